@@ -1,0 +1,23 @@
+# cmake --install: the binary, the plugins, the interface headers (and core headers for effects
+# that reuse Voronoi, splines, the rasteriser), and a CMake package for find_package(celwater).
+include(CMakePackageConfigHelpers)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/celwater DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/src/core DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/celwater
+        FILES_MATCHING PATTERN "*.h")
+install(TARGETS celwater_core EXPORT celwaterTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${CMAKE_INSTALL_INCLUDEDIR}/celwater)
+install(EXPORT celwaterTargets NAMESPACE celwater:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/celwater)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/celwaterConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/celwaterConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/celwater)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/celwaterConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/celwaterConfig.cmake ${PROJECT_BINARY_DIR}/celwaterConfigVersion.cmake
+        ${PROJECT_SOURCE_DIR}/cmake/CelwaterEffect.cmake ${PROJECT_SOURCE_DIR}/cmake/CelwaterEmbed.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/celwater)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/schemas DESTINATION ${CMAKE_INSTALL_DATADIR}/celwater)
+if(CELWATER_BUILD_CLI)
+  install(TARGETS celwater RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(DIRECTORY ${CELWATER_USD_PLUGINFO_DIR} DESTINATION ${CMAKE_INSTALL_DATADIR}/celwater)
+  install(FILES ${CELWATER_TBB_SHIM_DIR}/libtbb.so.12 DESTINATION ${CMAKE_INSTALL_LIBDIR}/celwater/tbb)
+endif()

@@ -1,0 +1,100 @@
+// celwater — the effect plugin interface. One shared module per effect exports one entry point,
+// `celwater_effect_module`, made by CELWATER_EXPORT_EFFECT at the end of the effect's entry file.
+// The host checks `apiVersion` on load, validates the job's `params` against `paramsSchema`
+// (defaults applied) and only then calls `create`. Every call into a module is guarded: an
+// exception becomes an error message naming the effect, never a crash of the run.
+#ifndef CELWATER_EFFECT_H
+#define CELWATER_EFFECT_H
+
+#include <celwater/framedata.h>
+#include <celwater/params.h>
+
+#include <glm/vec3.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+namespace celwater {
+
+/// Bumped whenever a type in this header or in framedata.h / image.h / params.h changes layout.
+constexpr int kEffectApiVersion = 1;
+
+/// Polled by long computations; `true` means stop as soon as possible (OpenVDB's interrupter idea).
+class Interrupter {
+public:
+    virtual ~Interrupter() = default;
+    virtual bool wasInterrupted() const { return false; }
+};
+
+/// The frame range of the job (inclusive), as the job file gives it.
+struct FrameRange {
+    int start = 1;
+    int end = 1;
+    int step = 1;
+    double fps = 24.0;
+};
+
+/// Everything an effect may know about its job. No file names, no environment: effects are pure.
+struct EffectContext {
+    std::string jobName;
+    FrameRange frames;
+    int resolution = 1024;       ///< texture maps' width and height, pixels
+    std::uint64_t seed = 0;      ///< the job's seed
+    Params params;               ///< the effect's parameters, validated, defaults applied
+    std::string workingSpace;    ///< name of the scene-linear working space (e.g. "ACEScg")
+    /// Converts a colour given in the job (sRGB texture encoding) to the working space.
+    std::function<glm::vec3(const glm::vec3&)> srgbToWorking;
+};
+
+/// Settings of the shot render (the paper's "Rendering" step).
+struct RenderSettings {
+    int width = 1280;
+    int height = 720;
+};
+
+/// An effect: built once per job from its context, then asked for frames, possibly from many
+/// threads at once. `evaluate` must be a pure function of (context, frame): no state carried
+/// between frames, so any frame can be computed alone, in any order, on any machine.
+class Effect {
+public:
+    virtual ~Effect() = default;
+    /// Surface, texture layers, height fields, camera, ship and lights of one frame.
+    virtual FrameData evaluate(double frame, const Interrupter* interrupt = nullptr) const = 0;
+    /// Fills `data.render` with the shot seen through `data.camera`. The default projects the
+    /// displaced, textured surface over a sky (core renderer); effects with their own composite
+    /// (e.g. underwater light scattering) override it.
+    virtual void render(FrameData& data, const RenderSettings& settings) const;
+};
+
+/// What a module exports. Plain data so that the host can read it before creating anything.
+struct EffectModule {
+    int apiVersion;               ///< must equal the host's kEffectApiVersion
+    const char* name;             ///< the job's `effect` value, and the module's file stem
+    const char* summary;          ///< one line for `celwater effects`
+    const char* paramsSchema;     ///< JSON Schema (draft 7) of `params`, with defaults
+    std::unique_ptr<Effect> (*create)(const EffectContext& context);
+};
+
+}  // namespace celwater
+
+#if defined(_WIN32)
+#define CELWATER_EFFECT_API extern "C" __declspec(dllexport)
+#else
+#define CELWATER_EFFECT_API extern "C" __attribute__((visibility("default")))
+#endif
+
+/// Exports an effect: CELWATER_EXPORT_EFFECT(ocean, "FFT ocean", kSchemaText, OceanEffect)
+/// where OceanEffect has a constructor taking `const celwater::EffectContext&`.
+#define CELWATER_EXPORT_EFFECT(NAME, SUMMARY, SCHEMA, CLASS)                                  \
+    CELWATER_EFFECT_API const celwater::EffectModule* celwater_effect_module() {              \
+        static const celwater::EffectModule module{                                           \
+            celwater::kEffectApiVersion, #NAME, SUMMARY, SCHEMA,                              \
+            [](const celwater::EffectContext& c) -> std::unique_ptr<celwater::Effect> {       \
+                return std::make_unique<CLASS>(c);                                            \
+            }};                                                                               \
+        return &module;                                                                       \
+    }
+
+#endif  // CELWATER_EFFECT_H

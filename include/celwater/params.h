@@ -1,0 +1,80 @@
+// celwater — an effect's parameters: the job's `params` object after validation against the
+// effect's schema, with the schema's defaults filled in. Read each value once, by name, in the
+// effect's constructor; a missing key or a wrong type throws ParamError naming the JSON path.
+#ifndef CELWATER_PARAMS_H
+#define CELWATER_PARAMS_H
+
+#include <nlohmann/json.hpp>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace celwater {
+
+class ParamError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+class Params {
+public:
+    Params() : mValue(nlohmann::json::object()) {}
+    explicit Params(nlohmann::json value, std::string path = "params")
+        : mValue(std::move(value)), mPath(std::move(path)) {}
+
+    bool has(const std::string& key) const { return mValue.is_object() && mValue.contains(key); }
+
+    /// The value at `key` as T (double, int, bool, std::string, ...).
+    template <typename T>
+    T get(const std::string& key) const {
+        const nlohmann::json& v = at(key);
+        try {
+            return v.get<T>();
+        } catch (const nlohmann::json::exception&) {
+            throw ParamError(mPath + "." + key + ": unexpected type " + v.type_name());
+        }
+    }
+    /// A 2- or 3-element number array.
+    glm::dvec2 getVec2(const std::string& key) const {
+        auto v = numbers(key, 2);
+        return {v[0], v[1]};
+    }
+    glm::dvec3 getVec3(const std::string& key) const {
+        auto v = numbers(key, 3);
+        return {v[0], v[1], v[2]};
+    }
+    /// A nested object as its own Params (paths stay readable: params.camera.fov).
+    Params child(const std::string& key) const { return Params(at(key), mPath + "." + key); }
+
+    const nlohmann::json& json() const { return mValue; }
+    const std::string& path() const { return mPath; }
+
+private:
+    const nlohmann::json& at(const std::string& key) const {
+        if (!has(key)) throw ParamError(mPath + "." + key + ": missing");
+        return mValue.at(key);
+    }
+    std::vector<double> numbers(const std::string& key, std::size_t n) const {
+        const nlohmann::json& v = at(key);
+        if (!v.is_array() || v.size() != n)
+            throw ParamError(mPath + "." + key + ": expected an array of " + std::to_string(n) +
+                             " numbers");
+        std::vector<double> out;
+        for (const auto& e : v) {
+            if (!e.is_number()) throw ParamError(mPath + "." + key + ": expected numbers");
+            out.push_back(e.get<double>());
+        }
+        return out;
+    }
+
+    nlohmann::json mValue;
+    std::string mPath = "params";
+};
+
+}  // namespace celwater
+
+#endif  // CELWATER_PARAMS_H

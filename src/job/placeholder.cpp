@@ -1,0 +1,1 @@
+int celwater_job_placeholder;
