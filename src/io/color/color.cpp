@@ -1,0 +1,382 @@
+#include "io/color/color.h"
+
+#include <OpenColorIO/OpenColorIO.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+
+namespace celwater::io {
+
+namespace OCIO = OCIO_NAMESPACE;
+
+namespace {
+
+const char* const kBuiltinSource = "built-in";
+
+OCIO::TransformRcPtr builtin(const char* style,
+                             OCIO::TransformDirection dir = OCIO::TRANSFORM_DIR_FORWARD) {
+    auto t = OCIO::BuiltinTransform::Create();
+    t->setStyle(style);
+    t->setDirection(dir);
+    return t;
+}
+
+// ACES2065-1 → linear Rec.709 (D65, Bradford), through AP1 with OCIO's built-in transforms.
+OCIO::GroupTransformRcPtr ap0ToLinearRec709() {
+    auto g = OCIO::GroupTransform::Create();
+    g->appendTransform(builtin("ACEScg_to_ACES2065-1", OCIO::TRANSFORM_DIR_INVERSE));
+    g->appendTransform(builtin("UTILITY - ACES-AP1_to_LINEAR-REC709_BFD"));
+    return g;
+}
+
+OCIO::ColorSpaceRcPtr makeSpace(const char* name, const char* family, const char* description,
+                                const char* encoding, OCIO::ReferenceSpaceType ref =
+                                    OCIO::REFERENCE_SPACE_SCENE) {
+    auto cs = OCIO::ColorSpace::Create(ref);
+    cs->setName(name);
+    cs->setFamily(family);
+    cs->setDescription(description);
+    if (encoding[0] != '\0') cs->setEncoding(encoding);
+    cs->setBitDepth(OCIO::BIT_DEPTH_F32);
+    return cs;
+}
+
+// The names, roles and transforms follow the ACES CG config (cg-config-v1.0.0_aces-v1.3_ocio-v2.1)
+// so that scenes and comps set up against it agree with our files.
+OCIO::ConstConfigRcPtr buildBuiltinConfig() {
+    auto config = OCIO::Config::Create();
+    config->setName("celwater-builtin_aces-v1.3_ocio-v2.1");
+    config->setDescription(
+        "celwater's built-in config: a subset of the ACES CG config (ACES 1.3) made of "
+        "OpenColorIO 2.1 built-in transforms. Used when neither --ocio-config nor $OCIO is set.");
+
+    auto aces = makeSpace("ACES2065-1", "ACES", "The Academy Color Encoding System reference "
+                          "colour space.", "scene-linear");
+    aces->addAlias("aces2065_1");
+    aces->addAlias("ACES - ACES2065-1");
+    aces->addAlias("lin_ap0");
+    config->addColorSpace(aces);
+
+    auto cg = makeSpace("ACEScg", "ACES", "Convert ACEScg to ACES2065-1", "scene-linear");
+    cg->addAlias("ACES - ACEScg");
+    cg->addAlias("lin_ap1");
+    cg->addCategory("working-space");
+    cg->setTransform(builtin("ACEScg_to_ACES2065-1"), OCIO::COLORSPACE_DIR_TO_REFERENCE);
+    config->addColorSpace(cg);
+
+    auto lin709 = makeSpace("Linear Rec.709 (sRGB)", "Utility",
+                            "Convert ACES2065-1 to linear Rec.709 primaries, D65 white point",
+                            "scene-linear");
+    lin709->addAlias("lin_rec709_srgb");
+    lin709->addAlias("lin_rec709");
+    lin709->addAlias("lin_srgb");
+    lin709->addAlias("Utility - Linear - sRGB");
+    lin709->addCategory("working-space");
+    lin709->setTransform(ap0ToLinearRec709(), OCIO::COLORSPACE_DIR_FROM_REFERENCE);
+    config->addColorSpace(lin709);
+
+    auto srgbTx = makeSpace("sRGB - Texture", "Utility", "Convert ACES2065-1 to sRGB",
+                            "sdr-video");
+    srgbTx->addAlias("srgb_tx");
+    srgbTx->addAlias("srgb_texture");
+    srgbTx->addAlias("Utility - sRGB - Texture");
+    srgbTx->addAlias("Input - Generic - sRGB - Texture");
+    {
+        auto g = ap0ToLinearRec709();
+        auto curve = OCIO::ExponentWithLinearTransform::Create();
+        curve->setGamma({2.4, 2.4, 2.4, 1.0});
+        curve->setOffset({0.055, 0.055, 0.055, 0.0});
+        curve->setDirection(OCIO::TRANSFORM_DIR_INVERSE);
+        g->appendTransform(curve);
+        srgbTx->setTransform(g, OCIO::COLORSPACE_DIR_FROM_REFERENCE);
+    }
+    config->addColorSpace(srgbTx);
+
+    auto raw = makeSpace("Raw", "Utility", "The utility \"Raw\" colour space: data, never "
+                         "converted.", "data");
+    raw->addAlias("Utility - Raw");
+    raw->setIsData(true);
+    config->addColorSpace(raw);
+
+    // Display-referred side: CIE XYZ D65 is the display connection space.
+    auto xyz = makeSpace("CIE-XYZ-D65", "", "The \"CIE XYZ (D65)\" display connection colour "
+                         "space.", "display-linear", OCIO::REFERENCE_SPACE_DISPLAY);
+    xyz->addAlias("cie_xyz_d65");
+    config->addColorSpace(xyz);
+    auto srgbDisplay = makeSpace("sRGB - Display", "Display", "Convert CIE XYZ (D65 white) to "
+                                 "sRGB (piecewise EOTF)", "sdr-video",
+                                 OCIO::REFERENCE_SPACE_DISPLAY);
+    srgbDisplay->addAlias("srgb_display");
+    srgbDisplay->setTransform(builtin("DISPLAY - CIE-XYZ-D65_to_sRGB"),
+                              OCIO::COLORSPACE_DIR_FROM_REFERENCE);
+    config->addColorSpace(srgbDisplay);
+
+    auto acesSdr = OCIO::ViewTransform::Create(OCIO::REFERENCE_SPACE_SCENE);
+    acesSdr->setName("ACES 1.0 - SDR Video");
+    acesSdr->setDescription("Component of ACES Output Transforms for SDR D65 video");
+    acesSdr->setTransform(builtin("ACES-OUTPUT - ACES2065-1_to_CIE-XYZ-D65 - SDR-VIDEO_1.0"),
+                          OCIO::VIEWTRANSFORM_DIR_FROM_REFERENCE);
+    config->addViewTransform(acesSdr);
+    auto untone = OCIO::ViewTransform::Create(OCIO::REFERENCE_SPACE_SCENE);
+    untone->setName("Un-tone-mapped");
+    untone->setTransform(builtin("UTILITY - ACES-AP0_to_CIE-XYZ-D65_BFD"),
+                         OCIO::VIEWTRANSFORM_DIR_FROM_REFERENCE);
+    config->addViewTransform(untone);
+    config->setDefaultViewTransformName("Un-tone-mapped");
+
+    // The first view is the display's default: the ACES one.
+    config->addDisplayView("sRGB - Display", "ACES 1.0 - SDR Video", "ACES 1.0 - SDR Video",
+                           "sRGB - Display", "", "", "");
+    config->addDisplayView("sRGB - Display", "Un-tone-mapped", "Un-tone-mapped", "sRGB - Display",
+                           "", "", "");
+    config->addDisplayView("sRGB - Display", "Raw", "Raw", "");
+    config->setActiveDisplays("sRGB - Display");
+    config->setActiveViews("ACES 1.0 - SDR Video, Un-tone-mapped, Raw");
+    config->setInactiveColorSpaces("CIE-XYZ-D65, sRGB - Display");
+
+    config->setRole(OCIO::ROLE_SCENE_LINEAR, "ACEScg");
+    config->setRole("aces_interchange", "ACES2065-1");
+    config->setRole("cie_xyz_d65_interchange", "CIE-XYZ-D65");
+    config->setRole(OCIO::ROLE_COLOR_PICKING, "sRGB - Texture");
+    config->setRole(OCIO::ROLE_MATTE_PAINT, "sRGB - Texture");
+    config->setRole(OCIO::ROLE_TEXTURE_PAINT, "sRGB - Texture");
+    config->setRole(OCIO::ROLE_DATA, "Raw");
+
+    auto rules = config->getFileRules()->createEditableCopy();
+    rules->setDefaultRuleColorSpace("ACES2065-1");
+    config->setFileRules(rules);
+
+    config->validate();  // throws: a broken built-in config is a programming error
+    return config;
+}
+
+std::string joinNames(const std::vector<std::string>& names) {
+    std::string out;
+    for (const auto& n : names) out += (out.empty() ? "'" : ", '") + n + "'";
+    return out;
+}
+
+}  // namespace
+
+struct ColorManager::Impl {
+    OCIO::ConstConfigRcPtr config;
+    std::string source;
+    std::string working;
+    std::string data = "Raw";
+    std::string srgbSpace;  // empty when the config has none
+    std::string display;
+    std::string view;
+    OCIO::ConstCPUProcessorRcPtr srgbToWorking;
+    OCIO::ConstCPUProcessorRcPtr toDisplay;
+
+    mutable std::mutex cacheMutex;
+    mutable std::map<std::pair<std::string, std::string>, OCIO::ConstCPUProcessorRcPtr> cache;
+
+    std::string where() const {
+        return source == kBuiltinSource ? std::string("the built-in OCIO config")
+                                        : "OCIO config '" + source + "'";
+    }
+
+    OCIO::ConstCPUProcessorRcPtr processor(const std::string& from, const std::string& to) const {
+        std::lock_guard<std::mutex> lock(cacheMutex);
+        auto key = std::make_pair(from, to);
+        auto it = cache.find(key);
+        if (it != cache.end()) return it->second;
+        OCIO::ConstCPUProcessorRcPtr cpu;
+        try {
+            cpu = config->getProcessor(from.c_str(), to.c_str())->getDefaultCPUProcessor();
+        } catch (const OCIO::Exception& e) {
+            throw std::runtime_error(where() + ": cannot convert '" + from + "' to '" + to +
+                                     "': " + e.what());
+        }
+        cache.emplace(key, cpu);
+        return cpu;
+    }
+
+    void buildDisplay(const std::string& d, const std::string& v) {
+        auto t = OCIO::DisplayViewTransform::Create();
+        t->setSrc(working.c_str());
+        t->setDisplay(d.c_str());
+        t->setView(v.c_str());
+        try {
+            toDisplay = config->getProcessor(t)->getDefaultCPUProcessor();
+        } catch (const OCIO::Exception& e) {
+            throw std::runtime_error(where() + ": cannot build display '" + d + "' view '" + v +
+                                     "': " + e.what());
+        }
+        display = d;
+        view = v;
+    }
+};
+
+ColorManager::ColorManager() : ColorManager(std::nullopt, std::nullopt) {}
+
+ColorManager::ColorManager(std::optional<std::string> configPath,
+                           std::optional<std::string> envOcio)
+    : mImpl(std::make_unique<Impl>()) {
+    Impl& m = *mImpl;
+    std::string path;
+    if (configPath && !configPath->empty()) path = *configPath;
+    else if (envOcio && !envOcio->empty()) path = *envOcio;
+
+    if (path.empty()) {
+        m.source = kBuiltinSource;
+        m.config = buildBuiltinConfig();
+    } else {
+        m.source = path;
+        if (path.rfind("ocio://", 0) == 0)
+            throw std::runtime_error("OCIO config '" + path + "': built-in 'ocio://' configs "
+                                     "need OpenColorIO 2.2 or later; this build has " +
+                                     std::string(OCIO::GetVersion()) +
+                                     ". Give the path of a .ocio file.");
+        try {
+            m.config = OCIO::Config::CreateFromFile(path.c_str());
+            m.config->validate();
+        } catch (const OCIO::Exception& e) {
+            throw std::runtime_error("OCIO config '" + path + "': " + e.what());
+        }
+    }
+
+    auto sceneLinear = m.config->getColorSpace(OCIO::ROLE_SCENE_LINEAR);
+    if (!sceneLinear)
+        throw std::runtime_error(m.where() + " has no 'scene_linear' role (the working space)");
+    m.working = sceneLinear->getName();
+    if (auto dataCs = m.config->getColorSpace(OCIO::ROLE_DATA)) m.data = dataCs->getName();
+
+    for (const char* candidate : {OCIO::ROLE_COLOR_PICKING, "sRGB - Texture", "srgb_tx"}) {
+        if (auto cs = m.config->getColorSpace(candidate)) {
+            m.srgbSpace = cs->getName();
+            break;
+        }
+    }
+    if (!m.srgbSpace.empty()) m.srgbToWorking = m.processor(m.srgbSpace, m.working);
+
+    const char* display = m.config->getDefaultDisplay();
+    if (!display || !*display) throw std::runtime_error(m.where() + " has no display");
+    const char* view = m.config->getDefaultView(display);
+    if (!view || !*view)
+        throw std::runtime_error(m.where() + ": display '" + display + "' has no view");
+    m.buildDisplay(display, view);
+}
+
+ColorManager::~ColorManager() = default;
+ColorManager::ColorManager(ColorManager&&) noexcept = default;
+ColorManager& ColorManager::operator=(ColorManager&&) noexcept = default;
+
+const std::string& ColorManager::configSource() const { return mImpl->source; }
+
+std::string ColorManager::serializedConfig() const {
+    std::ostringstream os;
+    mImpl->config->serialize(os);
+    return os.str();
+}
+
+std::string ColorManager::builtinConfigText() {
+    std::ostringstream os;
+    buildBuiltinConfig()->serialize(os);
+    return os.str();
+}
+
+const std::string& ColorManager::workingSpace() const { return mImpl->working; }
+const std::string& ColorManager::dataSpace() const { return mImpl->data; }
+
+std::vector<std::string> ColorManager::colorSpaceNames() const {
+    std::vector<std::string> names;
+    const int n = mImpl->config->getNumColorSpaces();
+    for (int i = 0; i < n; ++i) names.emplace_back(mImpl->config->getColorSpaceNameByIndex(i));
+    return names;
+}
+
+bool ColorManager::hasColorSpace(const std::string& name) const {
+    return static_cast<bool>(mImpl->config->getColorSpace(name.c_str()));
+}
+
+glm::vec3 ColorManager::srgbToWorking(glm::vec3 rgb) const {
+    if (!mImpl->srgbToWorking)
+        throw std::runtime_error(mImpl->where() + " has neither a 'color_picking' role nor an "
+                                 "'sRGB - Texture' colour space to read sRGB colours from");
+    float px[3] = {rgb.r, rgb.g, rgb.b};
+    mImpl->srgbToWorking->applyRGB(px);
+    return {px[0], px[1], px[2]};
+}
+
+glm::vec3 ColorManager::convert(glm::vec3 rgb, const std::string& from,
+                                const std::string& to) const {
+    for (const std::string* name : {&from, &to})
+        if (!hasColorSpace(*name))
+            throw std::runtime_error(mImpl->where() + " has no colour space '" + *name +
+                                     "'; it has " + joinNames(colorSpaceNames()));
+    float px[3] = {rgb.r, rgb.g, rgb.b};
+    mImpl->processor(from, to)->applyRGB(px);
+    return {px[0], px[1], px[2]};
+}
+
+const std::string& ColorManager::displayName() const { return mImpl->display; }
+const std::string& ColorManager::viewName() const { return mImpl->view; }
+
+std::vector<std::string> ColorManager::displayNames() const {
+    std::vector<std::string> names;
+    const int n = mImpl->config->getNumDisplays();
+    for (int i = 0; i < n; ++i) names.emplace_back(mImpl->config->getDisplay(i));
+    return names;
+}
+
+std::vector<std::string> ColorManager::viewNames(const std::string& display) const {
+    std::vector<std::string> names;
+    const int n = mImpl->config->getNumViews(display.c_str());
+    for (int i = 0; i < n; ++i) names.emplace_back(mImpl->config->getView(display.c_str(), i));
+    return names;
+}
+
+void ColorManager::setDisplayView(const std::string& display, const std::string& view) {
+    const auto displays = displayNames();
+    if (std::find(displays.begin(), displays.end(), display) == displays.end())
+        throw std::runtime_error(mImpl->where() + " has no display '" + display +
+                                 "'; displays: " + joinNames(displays));
+    const auto views = viewNames(display);
+    std::string chosen = view.empty() ? std::string(mImpl->config->getDefaultView(display.c_str()))
+                                      : view;
+    if (std::find(views.begin(), views.end(), chosen) == views.end())
+        throw std::runtime_error(mImpl->where() + ": display '" + display + "' has no view '" +
+                                 chosen + "'; views: " + joinNames(views));
+    mImpl->buildDisplay(display, chosen);
+}
+
+void ColorManager::toDisplay(Image& image) const {
+    const int r = image.channelIndex("R"), g = image.channelIndex("G"),
+              b = image.channelIndex("B");
+    if (r < 0 || g < 0 || b < 0)
+        throw std::runtime_error("toDisplay: the image has no R, G, B channels");
+    if (image.empty()) return;
+    const std::size_t nch = image.channels.size();
+    const int width = image.width;
+    const OCIO::ConstCPUProcessorRcPtr& cpu = mImpl->toDisplay;
+    // Each pixel is converted on its own, so the chunking cannot change the result.
+    tbb::parallel_for(tbb::blocked_range<int>(0, image.height, 16),
+                      [&](const tbb::blocked_range<int>& rows) {
+        std::vector<float> rgb(static_cast<std::size_t>(width) * 3);
+        for (int y = rows.begin(); y != rows.end(); ++y) {
+            float* row = image.pixels.data() + static_cast<std::size_t>(y) * width * nch;
+            for (int x = 0; x < width; ++x) {
+                rgb[3 * x + 0] = row[x * nch + r];
+                rgb[3 * x + 1] = row[x * nch + g];
+                rgb[3 * x + 2] = row[x * nch + b];
+            }
+            OCIO::PackedImageDesc desc(rgb.data(), width, 1, 3);
+            cpu->apply(desc);
+            for (int x = 0; x < width; ++x) {
+                row[x * nch + r] = rgb[3 * x + 0];
+                row[x * nch + g] = rgb[3 * x + 1];
+                row[x * nch + b] = rgb[3 * x + 2];
+            }
+        }
+    });
+}
+
+}  // namespace celwater::io

@@ -1,0 +1,76 @@
+// celwater — colour management through OpenColorIO 2.1. One ColorManager per process (or job):
+// it owns the config and caches the CPU processors the writers need.
+#ifndef CELWATER_IO_COLOR_COLOR_H
+#define CELWATER_IO_COLOR_COLOR_H
+
+#include <celwater/image.h>
+
+#include <glm/vec3.hpp>
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace celwater::io {
+
+/// Which config a ColorManager uses, in this order: an explicit path (`--ocio-config`), else the
+/// value of `$OCIO` (passed in by the caller: the writers read no environment), else celwater's
+/// built-in config — a small subset of the ACES CG config (ACES 1.3, OCIO 2.1) made of OCIO's
+/// built-in transforms, because OCIO 2.1 has no built-in configs (`ocio://` arrived in 2.2).
+///
+/// Thread safety: all const methods may be called concurrently; setDisplayView() may not run
+/// concurrently with anything else (call it once, before the frames).
+class ColorManager {
+public:
+    /// Empty strings count as unset. Throws std::runtime_error (config that cannot be read or
+    /// fails validation, no `scene_linear` role, no default display/view).
+    ColorManager(std::optional<std::string> configPath, std::optional<std::string> envOcio);
+    /// The built-in config.
+    ColorManager();
+    ~ColorManager();
+    ColorManager(ColorManager&&) noexcept;
+    ColorManager& operator=(ColorManager&&) noexcept;
+
+    /// Where the config came from: its file path, or "built-in".
+    const std::string& configSource() const;
+    /// The config as `.ocio` text (for the built-in one, the file a user can copy and edit).
+    std::string serializedConfig() const;
+
+    /// Name of the colour space the `scene_linear` role points to (ACEScg by default).
+    const std::string& workingSpace() const;
+    /// Name of the `data` role's colour space, or "Raw" when the config has no such role.
+    const std::string& dataSpace() const;
+    /// Active colour spaces, in config order.
+    std::vector<std::string> colorSpaceNames() const;
+    /// True if the config has this colour space (names, aliases or roles).
+    bool hasColorSpace(const std::string& name) const;
+
+    /// sRGB-encoded colour (role `color_picking`, else `sRGB - Texture`) to the working space.
+    glm::vec3 srgbToWorking(glm::vec3 rgb) const;
+    /// Any colour space to any other (processors cached per pair).
+    glm::vec3 convert(glm::vec3 rgb, const std::string& from, const std::string& to) const;
+
+    const std::string& displayName() const;
+    const std::string& viewName() const;
+    std::vector<std::string> displayNames() const;
+    std::vector<std::string> viewNames(const std::string& display) const;
+    /// Selects the display and view for toDisplay(); an empty view means the display's default.
+    /// Throws std::runtime_error listing the allowed names.
+    void setDisplayView(const std::string& display, const std::string& view = "");
+
+    /// Working space → display/view in place on the R, G, B channels (found by name); every
+    /// other channel (alpha, data) is untouched. Throws if the image has no R, G, B channels.
+    void toDisplay(Image& image) const;
+
+    /// The built-in config's text, without constructing a manager.
+    static std::string builtinConfigText();
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
+
+}  // namespace celwater::io
+
+#endif  // CELWATER_IO_COLOR_COLOR_H

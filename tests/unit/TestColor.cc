@@ -1,0 +1,170 @@
+// ColorManager: the built-in config, config precedence, conversions and display previews.
+// Writes color_conversions.json and celwater_builtin.ocio into $CELWATER_TEST_OUT (if set) for
+// tests/integration/test_writers.py to compare against PyPI OpenColorIO's ACES CG config.
+#include "io/color/color.h"
+
+#include <OpenColorIO/OpenColorIO.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <stdexcept>
+
+namespace fs = std::filesystem;
+namespace OCIO = OCIO_NAMESPACE;
+using celwater::Image;
+using celwater::io::ColorManager;
+
+class ColorTest : public ::testing::Test {
+protected:
+    void SetUp() override {
+        const char* out = std::getenv("CELWATER_TEST_OUT");
+        mOut = out && *out ? fs::path(out) : fs::path(::testing::TempDir()) / "celwater_color";
+        fs::create_directories(mOut);
+    }
+    static std::string errorOf(const std::function<void()>& f) {
+        try {
+            f();
+        } catch (const std::runtime_error& e) {
+            return e.what();
+        }
+        return "";
+    }
+    fs::path mOut;
+};
+
+TEST_F(ColorTest, BuiltinConfigValidatesAndRoundTrips) {
+    ColorManager cm;
+    EXPECT_EQ(cm.configSource(), "built-in");
+    const std::string text = cm.serializedConfig();
+    std::istringstream is(text);
+    OCIO::ConstConfigRcPtr reread = OCIO::Config::CreateFromStream(is);
+    EXPECT_NO_THROW(reread->validate());
+    EXPECT_STREQ(reread->getColorSpace("scene_linear")->getName(), "ACEScg");
+    EXPECT_EQ(text, ColorManager::builtinConfigText());
+    std::ofstream(mOut / "celwater_builtin.ocio") << text;
+}
+
+TEST_F(ColorTest, BuiltinNamesAndRoles) {
+    ColorManager cm;
+    EXPECT_EQ(cm.workingSpace(), "ACEScg");
+    EXPECT_EQ(cm.dataSpace(), "Raw");
+    const auto names = cm.colorSpaceNames();
+    for (const char* n : {"ACES2065-1", "ACEScg", "Linear Rec.709 (sRGB)", "sRGB - Texture", "Raw"})
+        EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
+    EXPECT_TRUE(cm.hasColorSpace("lin_ap1"));  // aliases resolve
+    EXPECT_EQ(cm.displayName(), "sRGB - Display");
+    EXPECT_EQ(cm.viewName(), "ACES 1.0 - SDR Video");
+    const auto views = cm.viewNames("sRGB - Display");
+    EXPECT_NE(std::find(views.begin(), views.end(), "Raw"), views.end());
+}
+
+TEST_F(ColorTest, SrgbToWorkingKeepsNeutralsNeutral) {
+    ColorManager cm;
+    const glm::vec3 white = cm.srgbToWorking(glm::vec3(1.0f));
+    const glm::vec3 grey = cm.srgbToWorking(glm::vec3(0.5f));
+    for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(white[c], 1.0f, 1e-5f);
+        EXPECT_NEAR(grey[c], 0.2140411f, 1e-5f);  // the sRGB curve at 0.5
+    }
+    EXPECT_EQ(cm.srgbToWorking(glm::vec3(0.0f)), glm::vec3(0.0f));
+}
+
+TEST_F(ColorTest, WritesConversionsForTheIntegrationTest) {
+    ColorManager cm;
+    const std::vector<glm::vec3> srgb = {{1, 1, 1},   {0.5f, 0.5f, 0.5f}, {1, 0, 0},
+                                         {0, 1, 0},   {0, 0, 1},          {0.2f, 0.45f, 0.7f},
+                                         {0.05f, 0.8f, 0.6f}};
+    nlohmann::json j;
+    j["config"] = cm.configSource();
+    j["working"] = cm.workingSpace();
+    for (const auto& c : srgb) {
+        const glm::vec3 w = cm.srgbToWorking(c);
+        const glm::vec3 lin = cm.convert(c, "sRGB - Texture", "Linear Rec.709 (sRGB)");
+        j["srgb_to_working"].push_back({{"in", {c.r, c.g, c.b}}, {"out", {w.r, w.g, w.b}}});
+        j["srgb_to_lin709"].push_back({{"in", {c.r, c.g, c.b}}, {"out", {lin.r, lin.g, lin.b}}});
+    }
+    // Working space → sRGB display through the ACES 1.0 SDR video view.
+    const std::vector<glm::vec3> scene = {{0.18f, 0.18f, 0.18f}, {1, 1, 1}, {0.5f, 0.1f, 0.05f},
+                                          {0.02f, 0.3f, 0.6f},    {4, 4, 4}};
+    Image img(static_cast<int>(scene.size()), 1, {"R", "G", "B", "A"});
+    for (std::size_t i = 0; i < scene.size(); ++i) {
+        for (int c = 0; c < 3; ++c) img.at(static_cast<int>(i), 0, c) = scene[i][c];
+        img.at(static_cast<int>(i), 0, 3) = 0.25f;
+    }
+    cm.toDisplay(img);
+    j["display"] = cm.displayName();
+    j["view"] = cm.viewName();
+    for (std::size_t i = 0; i < scene.size(); ++i) {
+        const int x = static_cast<int>(i);
+        j["working_to_display"].push_back(
+            {{"in", {scene[i].r, scene[i].g, scene[i].b}},
+             {"out", {img.at(x, 0, 0), img.at(x, 0, 1), img.at(x, 0, 2)}}});
+        EXPECT_EQ(img.at(x, 0, 3), 0.25f);  // alpha untouched
+    }
+    std::ofstream(mOut / "color_conversions.json") << j.dump(2) << "\n";
+}
+
+TEST_F(ColorTest, ToDisplayLeavesDataChannelsAndOrderAlone) {
+    ColorManager cm;
+    Image img(3, 2, {"mask", "B", "G", "R"}, 0.0f);
+    for (int y = 0; y < 2; ++y)
+        for (int x = 0; x < 3; ++x) {
+            img.at(x, y, 0) = 7.0f;
+            img.at(x, y, 1) = img.at(x, y, 2) = img.at(x, y, 3) = 0.18f;
+        }
+    cm.toDisplay(img);
+    EXPECT_EQ(img.at(2, 1, 0), 7.0f);
+    EXPECT_GT(img.at(2, 1, 3), 0.3f);  // mid grey lands around 0.39 in the ACES SDR view
+    EXPECT_LT(img.at(2, 1, 3), 0.5f);
+    Image noRgb(1, 1, {"height"});
+    EXPECT_NE(errorOf([&] { cm.toDisplay(noRgb); }).find("R, G, B"), std::string::npos);
+}
+
+TEST_F(ColorTest, DisplayViewSelectionListsAllowedNames) {
+    ColorManager cm;
+    cm.setDisplayView("sRGB - Display", "Raw");
+    EXPECT_EQ(cm.viewName(), "Raw");
+    Image img(1, 1, {"R", "G", "B"}, 2.5f);
+    cm.toDisplay(img);
+    EXPECT_EQ(img.at(0, 0, 0), 2.5f);  // the Raw view does nothing
+    cm.setDisplayView("sRGB - Display");
+    EXPECT_EQ(cm.viewName(), "ACES 1.0 - SDR Video");
+
+    const std::string badView = errorOf([&] { cm.setDisplayView("sRGB - Display", "Filmic"); });
+    EXPECT_NE(badView.find("'Filmic'"), std::string::npos) << badView;
+    EXPECT_NE(badView.find("'ACES 1.0 - SDR Video'"), std::string::npos) << badView;
+    const std::string badDisplay = errorOf([&] { cm.setDisplayView("P3 - Display", ""); });
+    EXPECT_NE(badDisplay.find("'sRGB - Display'"), std::string::npos) << badDisplay;
+    EXPECT_EQ(cm.viewName(), "ACES 1.0 - SDR Video");  // unchanged after an error
+}
+
+TEST_F(ColorTest, ConfigPrecedenceAndErrors) {
+    const fs::path cfg = mOut / "precedence.ocio";
+    std::ofstream(cfg) << ColorManager::builtinConfigText();
+
+    EXPECT_EQ(ColorManager(std::nullopt, cfg.string()).configSource(), cfg.string());
+    EXPECT_EQ(ColorManager(cfg.string(), std::string("/nowhere.ocio")).configSource(),
+              cfg.string());
+    EXPECT_EQ(ColorManager(std::string(), std::string()).configSource(), "built-in");
+
+    const std::string missing = errorOf([] { ColorManager(std::string("/no/such.ocio"), {}); });
+    EXPECT_NE(missing.find("/no/such.ocio"), std::string::npos) << missing;
+    const std::string uri = errorOf([] { ColorManager({}, std::string("ocio://default")); });
+    EXPECT_NE(uri.find("2.2"), std::string::npos) << uri;
+
+    const fs::path broken = mOut / "broken.ocio";
+    std::ofstream(broken) << "ocio_profile_version: 2\nroles: [\n";
+    EXPECT_NE(errorOf([&] { ColorManager(broken.string(), {}); }).find("broken.ocio"),
+              std::string::npos);
+
+    ColorManager cm;
+    const std::string noSpace = errorOf([&] { cm.convert(glm::vec3(1), "ACEScg", "Rec.2020"); });
+    EXPECT_NE(noSpace.find("'Rec.2020'"), std::string::npos) << noSpace;
+    EXPECT_NE(noSpace.find("'Linear Rec.709 (sRGB)'"), std::string::npos) << noSpace;
+}
