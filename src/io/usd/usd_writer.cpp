@@ -1,0 +1,839 @@
+#include "io/usd/usd_writer.h"
+
+#include "io/atomic_file.h"
+#include "io/usd/usd_runtime.h"
+
+#include <pxr/sdf/assetPath.h>
+#include <pxr/sdf/attributeSpec.h>
+#include <pxr/sdf/changeBlock.h>
+#include <pxr/sdf/layer.h>
+#include <pxr/sdf/listOp.h>
+#include <pxr/sdf/path.h>
+#include <pxr/sdf/primSpec.h>
+#include <pxr/sdf/relationshipSpec.h>
+#include <pxr/sdf/types.h>
+#include <pxr/tf/errorMark.h>
+#include <pxr/vt/array.h>
+#include <pxr/vt/dictionary.h>
+#include <pxr/vt/value.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <stdexcept>
+
+namespace celwater::io {
+
+namespace fs = std::filesystem;
+using namespace pxr;
+
+namespace {
+
+// Prim paths of USD_LAYOUT.md §2.
+const SdfPath kWorld("/World");
+const SdfPath kFx("/World/FX");
+const SdfPath kWater("/World/FX/Water");
+const SdfPath kGeom("/World/FX/Water/Geom");
+const SdfPath kSurface("/World/FX/Water/Geom/WaterSurface");
+const SdfPath kLooks("/World/FX/Water/Looks");
+const SdfPath kMaterial("/World/FX/Water/Looks/WaterMat");
+const SdfPath kHeight("/World/FX/WaterHeight");
+const SdfPath kVolume("/World/FX/WaterHeight/HeightVolume");
+const SdfPath kShip("/World/Ship");
+const SdfPath kCameras("/World/Cameras");
+const SdfPath kCamera("/World/Cameras/ShotCam");
+const SdfPath kLights("/World/Lights");
+
+const std::string kMeshStem = "water_mesh";
+
+struct XformSample {
+    GfVec3d translate;
+    GfVec3f rotate;
+    bool operator==(const XformSample& o) const {
+        return translate == o.translate && rotate == o.rotate;
+    }
+};
+
+struct CameraSample {
+    XformSample xform;
+    float focalLength, horizontalAperture, verticalAperture, focusDistance, fStop;
+    GfVec2f clippingRange;
+};
+
+struct LightSample {
+    XformSample xform;
+    GfVec3f color;
+    float intensity, angle;
+};
+
+struct Bounds {
+    GfVec3f min{std::numeric_limits<float>::max()};
+    GfVec3f max{std::numeric_limits<float>::lowest()};
+    bool empty() const { return min[0] > max[0]; }
+    void extend(const GfVec3f& p) {
+        for (int k = 0; k < 3; ++k) {
+            min[k] = std::min(min[k], p[k]);
+            max[k] = std::max(max[k], p[k]);
+        }
+    }
+    void extend(const Bounds& b) {
+        if (b.empty()) return;
+        extend(b.min);
+        extend(b.max);
+    }
+    VtVec3fArray extent() const { return VtVec3fArray{min, max}; }
+};
+
+// What finish() needs of every frame: a few hundred bytes.
+struct SmallSamples {
+    CameraSample camera;
+    std::optional<XformSample> ship;
+    std::map<std::string, LightSample> lights;
+    Bounds meshBounds;
+    Bounds fieldBounds;
+};
+
+struct MeshSamples {
+    VtVec3fArray points, normals, velocities, accelerations;
+    VtVec3fArray extent;
+};
+
+struct TextureInfo {
+    std::string name;        // layer name: file stem
+    std::string shader;      // "FoamTex"
+    std::string connectTo;   // Surface input name or ""
+    bool hasColor = false;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Small conversions.
+
+XformSample toSample(const Xform& x) {
+    return {GfVec3d(x.translate.x, x.translate.y, x.translate.z),
+            GfVec3f(x.rotateXYZ.x, x.rotateXYZ.y, x.rotateXYZ.z)};
+}
+
+VtVec3fArray toArray(const std::vector<glm::vec3>& v) {
+    VtVec3fArray out(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) out[i] = GfVec3f(v[i].x, v[i].y, v[i].z);
+    return out;
+}
+
+int frameNumber(double frame) { return static_cast<int>(std::lround(frame)); }
+
+// "foam" -> "FoamTex"; anything that is not an identifier character becomes '_'.
+std::string shaderName(const std::string& layer) {
+    std::string s = layer;
+    for (char& c : s)
+        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_') c = '_';
+    if (s.empty() || std::isdigit(static_cast<unsigned char>(s[0]))) s.insert(0, "_");
+    s[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(s[0])));
+    return s + "Tex";
+}
+
+std::string identifier(const std::string& name) {
+    std::string s = name;
+    for (char& c : s)
+        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_') c = '_';
+    if (s.empty() || std::isdigit(static_cast<unsigned char>(s[0]))) s.insert(0, "_");
+    return s;
+}
+
+// Path of an output file relative to the folder layers/ (where every non-root layer lives).
+std::string fromLayers(const std::string& outRelative) {
+    const std::string prefix = "layers/";
+    if (outRelative.compare(0, prefix.size(), prefix) == 0)
+        return "./" + outRelative.substr(prefix.size());
+    return "../" + outRelative;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Authoring helpers (all inside one SdfChangeBlock per layer).
+
+SdfPrimSpecHandle definePrim(const SdfLayerHandle& layer, const SdfPath& path,
+                             const std::string& typeName, const std::string& kind = "") {
+    SdfPrimSpecHandle prim = layer->GetPrimAtPath(path);
+    if (!prim) {
+        const SdfPath parent = path.GetParentPath();
+        prim = parent == SdfPath::AbsoluteRootPath()
+                   ? SdfPrimSpec::New(layer, path.GetName(), SdfSpecifierDef, typeName)
+                   : SdfPrimSpec::New(layer->GetPrimAtPath(parent), path.GetName(),
+                                      SdfSpecifierDef, typeName);
+    }
+    if (!prim) throw std::runtime_error("cannot define prim " + path.GetString());
+    if (!kind.empty()) prim->SetKind(TfToken(kind));
+    return prim;
+}
+
+// The ancestors every layer defines (USD_LAYOUT §2 types and kinds).
+void defineWorld(const SdfLayerHandle& layer) { definePrim(layer, kWorld, "Xform", "assembly"); }
+void defineWater(const SdfLayerHandle& layer) {
+    defineWorld(layer);
+    definePrim(layer, kFx, "Xform", "group");
+    definePrim(layer, kWater, "Xform", "component");
+}
+
+SdfAttributeSpecHandle attr(const SdfPrimSpecHandle& prim, const std::string& name,
+                            const SdfValueTypeName& type,
+                            SdfVariability variability = SdfVariabilityVarying) {
+    SdfAttributeSpecHandle a = SdfAttributeSpec::New(prim, name, type, variability, false);
+    if (!a) throw std::runtime_error("cannot create attribute " + prim->GetPath().GetString() +
+                                     "." + name);
+    return a;
+}
+
+template <class T>
+SdfAttributeSpecHandle attr(const SdfPrimSpecHandle& prim, const std::string& name,
+                            const SdfValueTypeName& type, const T& value,
+                            SdfVariability variability = SdfVariabilityVarying) {
+    SdfAttributeSpecHandle a = attr(prim, name, type, variability);
+    a->SetDefaultValue(VtValue(value));
+    return a;
+}
+
+void connect(const SdfAttributeSpecHandle& a, const SdfPath& source) {
+    a->GetConnectionPathList().Prepend(source);
+}
+
+void setInterpolation(const SdfLayerHandle& layer, const SdfAttributeSpecHandle& a) {
+    layer->SetField(a->GetPath(), TfToken("interpolation"), VtValue(TfToken("vertex")));
+}
+
+// Xform ops in XformCommonAPI order, sampled at every recorded frame.
+void authorXformOps(const SdfLayerHandle& layer, const SdfPrimSpecHandle& prim,
+                    const std::map<int, XformSample>& samples) {
+    auto t = attr(prim, "xformOp:translate", SdfValueTypeNames->Double3);
+    auto r = attr(prim, "xformOp:rotateXYZ", SdfValueTypeNames->Float3);
+    attr(prim, "xformOpOrder", SdfValueTypeNames->TokenArray,
+         VtTokenArray{TfToken("xformOp:translate"), TfToken("xformOp:rotateXYZ")},
+         SdfVariabilityUniform);
+    for (const auto& [frame, s] : samples) {
+        layer->SetTimeSample(t->GetPath(), frame, s.translate);
+        layer->SetTimeSample(r->GetPath(), frame, s.rotate);
+    }
+}
+
+// A value that may or may not vary: default = first sample, time samples only if it varies.
+template <class T>
+void authorMaybeAnimated(const SdfLayerHandle& layer, const SdfPrimSpecHandle& prim,
+                         const std::string& name, const SdfValueTypeName& type,
+                         const std::map<int, T>& samples, const T& fallback) {
+    auto a = attr(prim, name, type, samples.empty() ? fallback : samples.begin()->second);
+    bool varies = false;
+    for (const auto& [frame, v] : samples) varies |= !(v == samples.begin()->second);
+    if (!varies) return;
+    for (const auto& [frame, v] : samples) layer->SetTimeSample(a->GetPath(), frame, v);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+struct UsdStageWriter::Impl {
+    UsdStageInfo info;
+    // Structure (constant over the job).
+    bool hasMesh = false;
+    int nu = 0, nv = 0;
+    VtIntArray faceVertexCounts, faceVertexIndices;
+    VtVec2fArray st;
+    bool hasAccelerations = false;
+    std::vector<TextureInfo> textures;
+    std::vector<std::string> fields;  // grid names, structure order
+    std::vector<std::string> lightNames;
+    bool hasShip = false;
+    CameraSample fallbackCamera;
+    std::map<std::string, LightSample> fallbackLights;
+    Bounds fallbackMeshBounds, fallbackFieldBounds;
+
+    std::mutex mutex;
+    std::map<int, SmallSamples> small;
+    std::map<int, MeshSamples> mesh;  // Single mode only
+
+    Impl(UsdStageInfo i, const FrameData& structure);
+
+    void checkFrame(const FrameData& frame) const;
+    SmallSamples smallSamples(const FrameData& frame) const;
+    MeshSamples meshSamples(const FrameData& frame) const;
+
+    void setStageMetadata(const SdfLayerHandle& layer) const;
+    void writeLayer(const std::string& relative,
+                    const std::function<void(const SdfLayerHandle&)>& author) const;
+
+    Bounds meshBoundsUnion() const;
+    void authorMeshStatics(const SdfLayerHandle& layer) const;
+    void authorMeshSampleSpecs(const SdfLayerHandle& layer, bool withMetadata) const;
+    void authorMeshSamples(const SdfLayerHandle& layer, int frame, const MeshSamples& s) const;
+
+    void writeClip(int frame, const MeshSamples& s) const;
+    std::vector<std::string> writeMeshLayers();
+    void writeLook() const;
+    void writeHeight() const;
+    void writeCamera() const;
+    void writeLights() const;
+    void writeShip() const;
+    void writeRoot(const std::vector<std::string>& subLayers) const;
+};
+
+UsdStageWriter::Impl::Impl(UsdStageInfo i, const FrameData& structure) : info(std::move(i)) {
+    if (info.frames.empty()) throw std::runtime_error("USD stage: the job has no frames");
+    std::sort(info.frames.begin(), info.frames.end());
+    info.frames.erase(std::unique(info.frames.begin(), info.frames.end()), info.frames.end());
+    if (!(info.fps > 0.0)) throw std::runtime_error("USD stage: fps must be positive");
+
+    const SurfaceMesh& m = structure.surface;
+    hasMesh = !m.empty();
+    if (hasMesh) {
+        nu = m.nu;
+        nv = m.nv;
+        const std::size_t n = static_cast<std::size_t>(nu) * static_cast<std::size_t>(nv);
+        if (m.points.size() != n || m.normals.size() != n || m.velocities.size() != n ||
+            m.st.size() != n || (!m.accelerations.empty() && m.accelerations.size() != n))
+            throw std::runtime_error("USD stage: surface arrays do not match its " +
+                                     std::to_string(nu) + "x" + std::to_string(nv) + " grid");
+        hasAccelerations = !m.accelerations.empty();
+        const std::size_t quads = static_cast<std::size_t>(nu - 1) * (nv - 1);
+        faceVertexCounts.assign(quads, 4);
+        faceVertexIndices.reserve(quads * 4);
+        // Vertex (i, j) sits at +X i, +Z j. (i,j) (i+1,j) (i+1,j+1) (i,j+1) winds clockwise seen
+        // from +Y, i.e. faces -Y under USD's rightHanded orientation: author the reverse order.
+        for (int j = 0; j + 1 < nv; ++j) {
+            for (int i = 0; i + 1 < nu; ++i) {
+                faceVertexIndices.push_back(j * nu + i);
+                faceVertexIndices.push_back((j + 1) * nu + i);
+                faceVertexIndices.push_back((j + 1) * nu + i + 1);
+                faceVertexIndices.push_back(j * nu + i + 1);
+            }
+        }
+        st.resize(n);
+        for (std::size_t k = 0; k < n; ++k) st[k] = GfVec2f(m.st[k].x, m.st[k].y);
+    }
+
+    std::set<std::string> seen;
+    std::set<std::string> connected;
+    for (const TextureLayer& layer : structure.layers) {
+        TextureInfo t;
+        t.name = layer.name;
+        t.shader = shaderName(layer.name);
+        t.hasColor = layer.hasColor;
+        if (layer.name.empty()) throw std::runtime_error("USD stage: a texture layer has no name");
+        if (!seen.insert(t.shader).second)
+            throw std::runtime_error("USD stage: two texture layers map to shader " + t.shader);
+        const std::string& in = layer.materialInput;
+        if (in == "diffuse") t.connectTo = "diffuseColor";
+        else if (in == "emissive") t.connectTo = "emissiveColor";
+        else if (in == "displacement") t.connectTo = "displacement";
+        else if (!in.empty())
+            throw std::runtime_error("USD stage: texture layer '" + layer.name +
+                                     "' has unknown materialInput '" + in + "'");
+        // One source per Surface input: the first layer wins, later ones stay unconnected.
+        if (!t.connectTo.empty() && !connected.insert(t.connectTo).second) t.connectTo.clear();
+        textures.push_back(t);
+    }
+    std::set<std::string> fieldSeen;
+    for (const HeightField& f : structure.fields) {
+        if (f.name.empty()) throw std::runtime_error("USD stage: a height field has no name");
+        if (fieldSeen.insert(identifier(f.name)).second) fields.push_back(f.name);
+    }
+    for (const DistantLight& l : structure.lights) {
+        if (std::find(lightNames.begin(), lightNames.end(), identifier(l.name)) != lightNames.end())
+            throw std::runtime_error("USD stage: two lights named " + l.name);
+        lightNames.push_back(identifier(l.name));
+    }
+    hasShip = structure.ship.has_value();
+
+    SmallSamples fallback = smallSamples(structure);
+    fallbackCamera = fallback.camera;
+    fallbackLights = fallback.lights;
+    fallbackMeshBounds = fallback.meshBounds;
+    fallbackFieldBounds = fallback.fieldBounds;
+}
+
+void UsdStageWriter::Impl::checkFrame(const FrameData& frame) const {
+    const int f = frameNumber(frame.frame);
+    if (!std::binary_search(info.frames.begin(), info.frames.end(), f))
+        throw std::runtime_error("USD stage: frame " + std::to_string(f) +
+                                 " is not one of the job's frames");
+    if (!hasMesh) return;
+    const SurfaceMesh& m = frame.surface;
+    const std::size_t n = static_cast<std::size_t>(nu) * static_cast<std::size_t>(nv);
+    if (m.nu != nu || m.nv != nv || m.points.size() != n || m.normals.size() != n ||
+        m.velocities.size() != n || (hasAccelerations && m.accelerations.size() != n))
+        throw std::runtime_error("USD stage: frame " + std::to_string(f) +
+                                 ": surface topology or array sizes differ from the job's");
+}
+
+SmallSamples UsdStageWriter::Impl::smallSamples(const FrameData& frame) const {
+    SmallSamples s;
+    const Camera& c = frame.camera;
+    // Lens and film back are in tenths of a scene unit: mm / 100 on a meter stage (§7).
+    const float mmToTenths = 1.0f / 100.0f;
+    s.camera = {toSample(c.xform), c.focalLength * mmToTenths, c.horizontalAperture * mmToTenths,
+                c.verticalAperture * mmToTenths, c.focusDistance, c.fStop,
+                GfVec2f(c.clippingRange.x, c.clippingRange.y)};
+    if (frame.ship) s.ship = toSample(*frame.ship);
+    for (const DistantLight& l : frame.lights)
+        s.lights[identifier(l.name)] = {toSample(l.xform), GfVec3f(l.color.x, l.color.y, l.color.z),
+                                        l.intensity, l.angle};
+    for (const glm::vec3& p : frame.surface.points) s.meshBounds.extend(GfVec3f(p.x, p.y, p.z));
+    for (const HeightField& f : frame.fields) {
+        if (f.nx <= 0 || f.nz <= 0) continue;
+        // Samples are voxel centres of a one-voxel slab at y = 0.
+        const float h = static_cast<float>(0.5 * f.voxelSize);
+        const float x0 = static_cast<float>(f.origin.x), z0 = static_cast<float>(f.origin.y);
+        const float x1 = static_cast<float>(f.origin.x + (f.nx - 1) * f.voxelSize);
+        const float z1 = static_cast<float>(f.origin.y + (f.nz - 1) * f.voxelSize);
+        s.fieldBounds.extend(GfVec3f(x0 - h, -h, z0 - h));
+        s.fieldBounds.extend(GfVec3f(x1 + h, h, z1 + h));
+    }
+    return s;
+}
+
+MeshSamples UsdStageWriter::Impl::meshSamples(const FrameData& frame) const {
+    MeshSamples s;
+    s.points = toArray(frame.surface.points);
+    s.normals = toArray(frame.surface.normals);
+    s.velocities = toArray(frame.surface.velocities);
+    if (hasAccelerations) s.accelerations = toArray(frame.surface.accelerations);
+    Bounds b;
+    for (const GfVec3f& p : s.points) b.extend(p);
+    s.extent = b.extent();
+    return s;
+}
+
+void UsdStageWriter::Impl::setStageMetadata(const SdfLayerHandle& layer) const {
+    layer->SetDefaultPrim(TfToken("World"));
+    layer->SetField(SdfPath::AbsoluteRootPath(), TfToken("upAxis"), VtValue(TfToken("Y")));
+    layer->SetField(SdfPath::AbsoluteRootPath(), TfToken("metersPerUnit"), VtValue(1.0));
+    layer->SetTimeCodesPerSecond(info.fps);
+    layer->SetFramesPerSecond(info.fps);
+    layer->SetStartTimeCode(info.frames.front());
+    layer->SetEndTimeCode(info.frames.back());
+}
+
+// Creates the layer at a temporary sibling (same extension: Sdf picks the format by it),
+// authors it in one change block, saves, then renames it into place.
+void UsdStageWriter::Impl::writeLayer(
+    const std::string& relative, const std::function<void(const SdfLayerHandle&)>& author) const {
+    const fs::path finalPath = info.paths.absolute(relative);
+    std::error_code ec;
+    fs::create_directories(finalPath.parent_path(), ec);
+    if (ec)
+        throw std::runtime_error(finalPath.string() + ": cannot create folder: " + ec.message());
+    AtomicPath out(finalPath);
+    {
+        TfErrorMark mark;
+        SdfLayerRefPtr layer = SdfLayer::CreateNew(out.temp().string());
+        if (!layer) throw std::runtime_error(finalPath.string() + ": cannot create USD layer");
+        {
+            SdfChangeBlock block;
+            setStageMetadata(layer);
+            author(layer);
+        }
+        const bool saved = layer->Save();
+        if (!saved || !mark.IsClean()) {
+            std::string why = saved ? "" : "save failed";
+            for (const TfError& e : mark) why += (why.empty() ? "" : "; ") + e.GetCommentary();
+            mark.Clear();
+            throw std::runtime_error(finalPath.string() + ": cannot write USD layer: " + why);
+        }
+    }
+    out.commit();
+}
+
+Bounds UsdStageWriter::Impl::meshBoundsUnion() const {
+    Bounds b;
+    for (const auto& [frame, s] : small) b.extend(s.meshBounds);
+    return b.empty() ? fallbackMeshBounds : b;
+}
+
+// Statics of WaterSurface: topology, st, binding, metadata, conservative extent default.
+void UsdStageWriter::Impl::authorMeshStatics(const SdfLayerHandle& layer) const {
+    defineWater(layer);
+    definePrim(layer, kGeom, "Scope");
+    SdfPrimSpecHandle mesh = definePrim(layer, kSurface, "Mesh");
+    SdfTokenListOp schemas;
+    schemas.SetPrependedItems({TfToken("MaterialBindingAPI")});
+    layer->SetField(kSurface, TfToken("apiSchemas"), VtValue(schemas));
+
+    attr(mesh, "faceVertexCounts", SdfValueTypeNames->IntArray, faceVertexCounts);
+    attr(mesh, "faceVertexIndices", SdfValueTypeNames->IntArray, faceVertexIndices);
+    attr(mesh, "subdivisionScheme", SdfValueTypeNames->Token, TfToken("none"),
+         SdfVariabilityUniform);
+    attr(mesh, "doubleSided", SdfValueTypeNames->Bool, true, SdfVariabilityUniform);
+    auto stAttr = attr(mesh, "primvars:st", SdfValueTypeNames->TexCoord2fArray, st);
+    setInterpolation(layer, stAttr);
+    if (!textures.empty()) {
+        SdfRelationshipSpecHandle binding =
+            SdfRelationshipSpec::New(mesh, "material:binding", false);
+        binding->GetTargetPathList().Prepend(kMaterial);
+    }
+    authorMeshSampleSpecs(layer, true);
+    layer->GetAttributeAtPath(kSurface.AppendProperty(TfToken("extent")))
+        ->SetDefaultValue(VtValue(meshBoundsUnion().extent()));
+}
+
+// Specs of the sampled attributes (topology and single layers with metadata; manifest, clips).
+void UsdStageWriter::Impl::authorMeshSampleSpecs(const SdfLayerHandle& layer,
+                                                 bool withMetadata) const {
+    SdfPrimSpecHandle mesh = layer->GetPrimAtPath(kSurface);
+    attr(mesh, "points", SdfValueTypeNames->Point3fArray);
+    auto normals = attr(mesh, "normals", SdfValueTypeNames->Normal3fArray);
+    if (withMetadata) setInterpolation(layer, normals);
+    attr(mesh, "velocities", SdfValueTypeNames->Vector3fArray);
+    if (hasAccelerations) attr(mesh, "accelerations", SdfValueTypeNames->Vector3fArray);
+    attr(mesh, "extent", SdfValueTypeNames->Float3Array);
+}
+
+void UsdStageWriter::Impl::authorMeshSamples(const SdfLayerHandle& layer, int frame,
+                                             const MeshSamples& s) const {
+    auto set = [&](const char* name, const VtVec3fArray& v) {
+        layer->SetTimeSample(kSurface.AppendProperty(TfToken(name)), frame, v);
+    };
+    set("points", s.points);
+    set("normals", s.normals);
+    set("velocities", s.velocities);
+    if (hasAccelerations) set("accelerations", s.accelerations);
+    set("extent", s.extent);
+}
+
+void UsdStageWriter::Impl::writeClip(int frame, const MeshSamples& s) const {
+    writeLayer(info.paths.clip(kMeshStem, frame), [&](const SdfLayerHandle& layer) {
+        defineWater(layer);
+        definePrim(layer, kGeom, "Scope");
+        definePrim(layer, kSurface, "Mesh");
+        authorMeshSampleSpecs(layer, false);
+        authorMeshSamples(layer, frame, s);
+    });
+}
+
+std::vector<std::string> UsdStageWriter::Impl::writeMeshLayers() {
+    std::vector<std::string> written;
+    const std::string anchor = info.paths.layer(kMeshStem + ".usda");
+    if (info.mode == UsdMode::Single) {
+        for (int f : info.frames)
+            if (!mesh.count(f))
+                throw std::runtime_error(info.paths.absolute(anchor).string() +
+                                         ": single-layer mode has no mesh for frame " +
+                                         std::to_string(f) + " (add every frame, or use clips)");
+        const std::string data = info.paths.layer(kMeshStem + ".usdc");
+        writeLayer(data, [&](const SdfLayerHandle& layer) {
+            authorMeshStatics(layer);
+            for (const auto& [frame, s] : mesh) authorMeshSamples(layer, frame, s);
+        });
+        written.push_back(data);
+        writeLayer(anchor, [&](const SdfLayerHandle& layer) {
+            defineWater(layer);
+            layer->SetSubLayerPaths({fromLayers(data)});
+        });
+        written.push_back(anchor);
+        return written;
+    }
+
+    const std::string topology = info.paths.layer(kMeshStem + ".topology.usdc");
+    const std::string manifest = info.paths.layer(kMeshStem + ".manifest.usdc");
+    writeLayer(topology, [&](const SdfLayerHandle& layer) { authorMeshStatics(layer); });
+    written.push_back(topology);
+    writeLayer(manifest, [&](const SdfLayerHandle& layer) {
+        defineWater(layer);
+        definePrim(layer, kGeom, "Scope");
+        definePrim(layer, kSurface, "Mesh");
+        authorMeshSampleSpecs(layer, false);
+    });
+    written.push_back(manifest);
+    writeLayer(anchor, [&](const SdfLayerHandle& layer) {
+        defineWater(layer);
+        // Explicit clips (not a template): a missing clip warns instead of interpolating (§8).
+        VtArray<SdfAssetPath> assets;
+        VtVec2dArray active, times;
+        for (std::size_t k = 0; k < info.frames.size(); ++k) {
+            const int f = info.frames[k];
+            assets.push_back(SdfAssetPath(fromLayers(info.paths.clip(kMeshStem, f))));
+            active.push_back(GfVec2d(f, static_cast<double>(k)));
+            times.push_back(GfVec2d(f, f));
+        }
+        VtDictionary set;
+        set["primPath"] = VtValue(kWater.GetString());
+        set["manifestAssetPath"] = VtValue(SdfAssetPath(fromLayers(manifest)));
+        set["assetPaths"] = VtValue(assets);
+        set["active"] = VtValue(active);
+        set["times"] = VtValue(times);
+        VtDictionary clips;
+        clips["default"] = VtValue(set);
+        layer->SetField(kWater, TfToken("clips"), VtValue(clips));
+        layer->SetSubLayerPaths({fromLayers(topology)});
+    });
+    written.push_back(anchor);
+    return written;
+}
+
+void UsdStageWriter::Impl::writeLook() const {
+    writeLayer(info.paths.layer("water_look.usda"), [&](const SdfLayerHandle& layer) {
+        defineWater(layer);
+        definePrim(layer, kLooks, "Scope");
+        SdfPrimSpecHandle mat = definePrim(layer, kMaterial, "Material");
+        const SdfPath surfacePath = kMaterial.AppendChild(TfToken("Surface"));
+        const SdfPath readerPath = kMaterial.AppendChild(TfToken("StReader"));
+
+        connect(attr(mat, "outputs:surface", SdfValueTypeNames->Token),
+                surfacePath.AppendProperty(TfToken("outputs:surface")));
+        const bool displaced =
+            std::any_of(textures.begin(), textures.end(),
+                        [](const TextureInfo& t) { return t.connectTo == "displacement"; });
+        if (displaced)
+            connect(attr(mat, "outputs:displacement", SdfValueTypeNames->Token),
+                    surfacePath.AppendProperty(TfToken("outputs:displacement")));
+
+        SdfPrimSpecHandle surface = definePrim(layer, surfacePath, "Shader");
+        attr(surface, "info:id", SdfValueTypeNames->Token, TfToken("UsdPreviewSurface"),
+             SdfVariabilityUniform);
+        for (const TextureInfo& t : textures) {
+            if (t.connectTo.empty()) continue;
+            const SdfPath tex = kMaterial.AppendChild(TfToken(t.shader));
+            if (t.connectTo == "displacement")
+                connect(attr(surface, "inputs:displacement", SdfValueTypeNames->Float),
+                        tex.AppendProperty(TfToken("outputs:g")));  // dy: the height
+            else
+                connect(attr(surface, "inputs:" + t.connectTo, SdfValueTypeNames->Color3f),
+                        tex.AppendProperty(TfToken("outputs:rgb")));
+        }
+        // Effects give no shading parameters; a glossy water default.
+        attr(surface, "inputs:roughness", SdfValueTypeNames->Float, 0.1f);
+        attr(surface, "outputs:surface", SdfValueTypeNames->Token);
+        if (displaced) attr(surface, "outputs:displacement", SdfValueTypeNames->Token);
+
+        for (const TextureInfo& t : textures) {
+            SdfPrimSpecHandle tex = definePrim(layer, kMaterial.AppendChild(TfToken(t.shader)),
+                                               "Shader");
+            attr(tex, "info:id", SdfValueTypeNames->Token, TfToken("UsdUVTexture"),
+                 SdfVariabilityUniform);
+            // One path per frame (USD has no frame token); default = first frame for importers
+            // that read the default only.
+            auto file = attr(tex, "inputs:file", SdfValueTypeNames->Asset,
+                             SdfAssetPath(fromLayers(info.paths.texture(t.name,
+                                                                        info.frames.front()))));
+            for (int f : info.frames)
+                layer->SetTimeSample(file->GetPath(), f,
+                                     SdfAssetPath(fromLayers(info.paths.texture(t.name, f))));
+            // Colour EXRs are scene-linear: "raw" keeps Storm from decoding sRGB; colorSpace
+            // names their working space for colour-managed renderers.
+            if (t.hasColor && !info.workingSpace.empty())
+                file->SetColorSpace(TfToken(info.workingSpace));
+            connect(attr(tex, "inputs:st", SdfValueTypeNames->Float2),
+                    readerPath.AppendProperty(TfToken("outputs:result")));
+            attr(tex, "inputs:sourceColorSpace", SdfValueTypeNames->Token, TfToken("raw"));
+            attr(tex, "inputs:wrapS", SdfValueTypeNames->Token, TfToken("repeat"));
+            attr(tex, "inputs:wrapT", SdfValueTypeNames->Token, TfToken("repeat"));
+            attr(tex, "outputs:rgb", SdfValueTypeNames->Float3);
+            if (t.connectTo == "displacement") attr(tex, "outputs:g", SdfValueTypeNames->Float);
+        }
+
+        SdfPrimSpecHandle reader = definePrim(layer, readerPath, "Shader");
+        attr(reader, "info:id", SdfValueTypeNames->Token, TfToken("UsdPrimvarReader_float2"),
+             SdfVariabilityUniform);
+        attr(reader, "inputs:varname", SdfValueTypeNames->String, std::string("st"));
+        attr(reader, "outputs:result", SdfValueTypeNames->Float2);
+    });
+}
+
+void UsdStageWriter::Impl::writeHeight() const {
+    writeLayer(info.paths.layer("water_height.usda"), [&](const SdfLayerHandle& layer) {
+        defineWorld(layer);
+        definePrim(layer, kFx, "Xform", "group");
+        definePrim(layer, kHeight, "Xform", "component");
+        SdfPrimSpecHandle volume = definePrim(layer, kVolume, "Volume");
+        Bounds b;
+        for (const auto& [frame, s] : small) b.extend(s.fieldBounds);
+        if (b.empty()) b = fallbackFieldBounds;
+        if (!b.empty()) attr(volume, "extent", SdfValueTypeNames->Float3Array, b.extent());
+        for (const std::string& name : fields) {
+            const SdfPath fieldPath = kVolume.AppendChild(TfToken(identifier(name)));
+            // custom = true, as UsdVolVolume::CreateFieldRelationship makes it.
+            SdfRelationshipSpec::New(volume, "field:" + identifier(name), true)
+                ->GetTargetPathList()
+                .Prepend(fieldPath);
+            SdfPrimSpecHandle asset = definePrim(layer, fieldPath, "OpenVDBAsset");
+            auto file = attr(asset, "filePath", SdfValueTypeNames->Asset,
+                             SdfAssetPath(fromLayers(info.paths.vdb(info.frames.front()))));
+            for (int f : info.frames)
+                layer->SetTimeSample(file->GetPath(), f,
+                                     SdfAssetPath(fromLayers(info.paths.vdb(f))));
+            attr(asset, "fieldName", SdfValueTypeNames->Token, TfToken(name));
+            attr(asset, "fieldDataType", SdfValueTypeNames->Token, TfToken("float"));
+        }
+    });
+}
+
+void UsdStageWriter::Impl::writeCamera() const {
+    writeLayer(info.paths.layer("camera.usda"), [&](const SdfLayerHandle& layer) {
+        defineWorld(layer);
+        definePrim(layer, kCameras, "Scope");
+        SdfPrimSpecHandle cam = definePrim(layer, kCamera, "Camera");
+        std::map<int, XformSample> xforms;
+        std::map<int, float> focal, hap, vap, focus, fstop;
+        std::map<int, GfVec2f> clip;
+        for (const auto& [frame, s] : small) {
+            xforms[frame] = s.camera.xform;
+            focal[frame] = s.camera.focalLength;
+            hap[frame] = s.camera.horizontalAperture;
+            vap[frame] = s.camera.verticalAperture;
+            focus[frame] = s.camera.focusDistance;
+            fstop[frame] = s.camera.fStop;
+            clip[frame] = s.camera.clippingRange;
+        }
+        if (xforms.empty()) xforms[info.frames.front()] = fallbackCamera.xform;
+        authorXformOps(layer, cam, xforms);
+        const CameraSample& c = fallbackCamera;
+        authorMaybeAnimated(layer, cam, "focalLength", SdfValueTypeNames->Float, focal,
+                            c.focalLength);
+        authorMaybeAnimated(layer, cam, "horizontalAperture", SdfValueTypeNames->Float, hap,
+                            c.horizontalAperture);
+        authorMaybeAnimated(layer, cam, "verticalAperture", SdfValueTypeNames->Float, vap,
+                            c.verticalAperture);
+        authorMaybeAnimated(layer, cam, "focusDistance", SdfValueTypeNames->Float, focus,
+                            c.focusDistance);
+        authorMaybeAnimated(layer, cam, "fStop", SdfValueTypeNames->Float, fstop, c.fStop);
+        authorMaybeAnimated(layer, cam, "clippingRange", SdfValueTypeNames->Float2, clip,
+                            c.clippingRange);
+        attr(cam, "projection", SdfValueTypeNames->Token, TfToken("perspective"));
+    });
+}
+
+void UsdStageWriter::Impl::writeLights() const {
+    writeLayer(info.paths.layer("lights.usda"), [&](const SdfLayerHandle& layer) {
+        defineWorld(layer);
+        definePrim(layer, kLights, "Scope");
+        for (const std::string& name : lightNames) {
+            SdfPrimSpecHandle light =
+                definePrim(layer, kLights.AppendChild(TfToken(name)), "DistantLight");
+            std::map<int, XformSample> xforms;
+            std::map<int, float> intensity, angle;
+            std::map<int, GfVec3f> color;
+            for (const auto& [frame, s] : small) {
+                auto it = s.lights.find(name);
+                if (it == s.lights.end()) continue;
+                xforms[frame] = it->second.xform;
+                intensity[frame] = it->second.intensity;
+                angle[frame] = it->second.angle;
+                color[frame] = it->second.color;
+            }
+            const LightSample& fb = fallbackLights.at(name);
+            if (xforms.empty()) xforms[info.frames.front()] = fb.xform;
+            authorXformOps(layer, light, xforms);
+            authorMaybeAnimated(layer, light, "inputs:intensity", SdfValueTypeNames->Float,
+                                intensity, fb.intensity);
+            authorMaybeAnimated(layer, light, "inputs:color", SdfValueTypeNames->Color3f, color,
+                                fb.color);
+            authorMaybeAnimated(layer, light, "inputs:angle", SdfValueTypeNames->Float, angle,
+                                fb.angle);
+        }
+    });
+}
+
+void UsdStageWriter::Impl::writeShip() const {
+    writeLayer(info.paths.layer("ship.usda"), [&](const SdfLayerHandle& layer) {
+        defineWorld(layer);
+        SdfPrimSpecHandle ship = definePrim(layer, kShip, "Xform", "component");
+        std::map<int, XformSample> xforms;
+        for (const auto& [frame, s] : small)
+            if (s.ship) xforms[frame] = *s.ship;
+        authorXformOps(layer, ship, xforms);
+    });
+}
+
+void UsdStageWriter::Impl::writeRoot(const std::vector<std::string>& subLayers) const {
+    writeLayer(info.paths.rootLayer(), [&](const SdfLayerHandle& layer) {
+        std::vector<std::string> paths;
+        for (const std::string& s : subLayers) paths.push_back("./" + s);
+        layer->SetSubLayerPaths(paths);
+    });
+}
+
+// ---------------------------------------------------------------------------------------------
+
+UsdStageWriter::UsdStageWriter(UsdStageInfo info, const FrameData& structure) {
+    initUsdRuntime();
+    mImpl = std::make_unique<Impl>(std::move(info), structure);
+}
+
+UsdStageWriter::~UsdStageWriter() = default;
+
+std::vector<std::string> UsdStageWriter::addFrame(const FrameData& frame) {
+    Impl& d = *mImpl;
+    d.checkFrame(frame);
+    const int f = frameNumber(frame.frame);
+    SmallSamples small = d.smallSamples(frame);
+    std::vector<std::string> written;
+    if (d.hasMesh) {
+        MeshSamples mesh = d.meshSamples(frame);
+        if (d.info.mode == UsdMode::Clips) {
+            d.writeClip(f, mesh);  // outside the lock: clips are written in parallel
+            written.push_back(d.info.paths.clip(kMeshStem, f));
+        } else {
+            std::lock_guard<std::mutex> lock(d.mutex);
+            d.mesh[f] = std::move(mesh);
+        }
+    }
+    std::lock_guard<std::mutex> lock(d.mutex);
+    d.small[f] = std::move(small);
+    return written;
+}
+
+void UsdStageWriter::addTransforms(const FrameData& frame) {
+    Impl& d = *mImpl;
+    const int f = frameNumber(frame.frame);
+    if (!std::binary_search(d.info.frames.begin(), d.info.frames.end(), f))
+        throw std::runtime_error("USD stage: frame " + std::to_string(f) +
+                                 " is not one of the job's frames");
+    SmallSamples small = d.smallSamples(frame);
+    std::lock_guard<std::mutex> lock(d.mutex);
+    d.small[f] = std::move(small);
+}
+
+std::vector<std::string> UsdStageWriter::finish() {
+    Impl& d = *mImpl;
+    std::lock_guard<std::mutex> lock(d.mutex);
+    std::vector<std::string> written;
+    std::vector<std::string> subLayers;  // strongest first
+    const OutputPaths& p = d.info.paths;
+
+    d.writeCamera();
+    written.push_back(p.layer("camera.usda"));
+    subLayers.push_back(p.layer("camera.usda"));
+    if (!d.lightNames.empty()) {
+        d.writeLights();
+        written.push_back(p.layer("lights.usda"));
+        subLayers.push_back(p.layer("lights.usda"));
+    }
+    if (d.hasShip) {
+        d.writeShip();
+        written.push_back(p.layer("ship.usda"));
+        subLayers.push_back(p.layer("ship.usda"));
+    }
+    if (!d.fields.empty()) {
+        d.writeHeight();
+        written.push_back(p.layer("water_height.usda"));
+        subLayers.push_back(p.layer("water_height.usda"));
+    }
+    if (!d.textures.empty()) {
+        d.writeLook();
+        written.push_back(p.layer("water_look.usda"));
+        subLayers.push_back(p.layer("water_look.usda"));
+    }
+    if (d.hasMesh) {
+        for (std::string& s : d.writeMeshLayers()) written.push_back(std::move(s));
+        subLayers.push_back(p.layer(kMeshStem + ".usda"));
+    }
+    // The root last: it appears only once everything it names is in place.
+    d.writeRoot(subLayers);
+    written.push_back(p.rootLayer());
+    return written;
+}
+
+}  // namespace celwater::io
