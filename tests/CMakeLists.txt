@@ -11,3 +11,15 @@ if(_unit_sources)
     CELWATER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CELWATER_BINARY_DIR="${PROJECT_BINARY_DIR}")
   add_test(NAME unit COMMAND celwater_unit_tests)
 endif()
+
+# Broken effect modules for the CLI tests, in their own folder (never installed).
+set(_broken_names noentry wrongversion throwsatstart throwsatframe)
+set(_k 1)
+foreach(_name ${_broken_names})
+  add_library(celwater_fixture_${_name} MODULE fixtures/plugins/broken_effects.cpp)
+  target_link_libraries(celwater_fixture_${_name} PRIVATE celwater::core)
+  target_compile_definitions(celwater_fixture_${_name} PRIVATE BROKEN_KIND=${_k} BROKEN_NAME=${_name})
+  set_target_properties(celwater_fixture_${_name} PROPERTIES OUTPUT_NAME ${_name} PREFIX ""
+    LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests/broken_plugins CXX_VISIBILITY_PRESET hidden)
+  math(EXPR _k "${_k} + 1")
+endforeach()

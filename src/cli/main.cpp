@@ -1,15 +1,84 @@
-#include "io/usd/usd_runtime.h"
+// celwater — command line. Parses arguments only; the work is in commands.h.
+#include "cli/commands.h"
 
-#include <pxr/sdf/layer.h>
-#include <pxr/sdf/primSpec.h>
+#include <CLI/CLI.hpp>
 
+#include <cstdio>
 #include <iostream>
 
+#ifndef CELWATER_VERSION
+#define CELWATER_VERSION "0.0.0"
+#endif
+
 int main(int argc, char** argv) {
-    celwater::io::initUsdRuntime();
-    auto layer = pxr::SdfLayer::CreateNew(argc > 1 ? argv[1] : "/tmp/smoke.usdc");
-    pxr::SdfPrimSpec::New(layer->GetPseudoRoot(), "World", pxr::SdfSpecifierDef, "Xform");
-    layer->SetDefaultPrim(pxr::TfToken("World"));
-    layer->Save();
-    std::cout << "ok\n";
+    using namespace celwater::cli;
+    CLI::App app{"celwater " CELWATER_VERSION
+                 " - procedural cel-look water (caustics, wake, longshore) as USD, EXR and VDB caches"};
+    app.set_version_flag("--version", std::string("celwater ") + CELWATER_VERSION);
+    app.require_subcommand(1);
+    app.footer("Exit codes: 0 ok, 1 failed while rendering, 2 bad input (nothing written), 130 interrupted.\n"
+               "Examples:\n"
+               "  celwater render examples/ocean.json --out out/ocean\n"
+               "  celwater render shot.json --frames 1001-1050 --usd-mode clips --set params.grid=512\n"
+               "  celwater effects ocean");
+
+    bool verbose = false, quiet = false;
+    auto addCommon = [&](CLI::App* cmd, CommonOptions& o) {
+        cmd->add_option("JOB", o.jobFile, "Job file (JSON)")->required();
+        cmd->add_option("--set", o.overrides,
+                        "Override one job value by its dotted path, read as JSON else as a string "
+                        "(--set params.grid=512 --set output.compression=zip); repeatable")
+            ->type_name("KEY=VALUE")
+            ->take_all();
+        cmd->add_option("--ocio-config", o.ocioConfig, "OCIO config file (default: $OCIO, else built in)")
+            ->type_name("FILE");
+        cmd->add_flag("-v,--verbose", verbose, "More detail");
+        cmd->add_flag("-q,--quiet", quiet, "Errors only");
+    };
+
+    RenderOptions render;
+    CLI::App* renderCmd = app.add_subcommand("render", "Render a job: write its USD, EXR, VDB and preview files");
+    addCommon(renderCmd, render.common);
+    renderCmd->add_option("--out", render.outDir, "Output folder (default: out/<job name>)")->type_name("DIR");
+    renderCmd->add_option("--frames", render.frames,
+                          "Frames to render, oiiotool style: 1001-1100, 1-10x2, 1-10y2, 1,5,9 "
+                          "(default: the job's range)")
+        ->type_name("SPEC");
+    renderCmd->add_option("--threads", render.threads, "Worker threads (0 = all cores)")
+        ->check(CLI::Range(0, 1024));
+    renderCmd->add_flag("--resume", render.resume, "Skip frames whose files match the manifest");
+    renderCmd->add_option("--usd-mode", render.usdMode,
+                          "single: one .usdc with all samples; clips: one value clip per frame")
+        ->check(CLI::IsMember({"single", "clips"}));
+
+    CommonOptions validate;
+    CLI::App* validateCmd = app.add_subcommand("validate", "Check a job file (and its effect's params); write nothing");
+    addCommon(validateCmd, validate);
+
+    std::string effectName;
+    CLI::App* effectsCmd = app.add_subcommand("effects", "List the effects, or print one effect's parameters");
+    effectsCmd->add_option("NAME", effectName, "Effect to describe");
+    effectsCmd->add_flag("-v,--verbose", verbose, "Also show where each effect was found");
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+        std::fprintf(stderr, "celwater: error: %s\n", e.what());
+        std::fprintf(stderr, "Run with --help for more information.\n");
+        return kExitBadInput;
+    }
+    const Verbosity verbosity = quiet ? Verbosity::Quiet : (verbose ? Verbosity::Verbose : Verbosity::Normal);
+    render.common.verbosity = verbosity;
+    validate.verbosity = verbosity;
+    try {
+        if (*renderCmd) return runRender(render);
+        if (*validateCmd) return runValidate(validate);
+        if (*effectsCmd)
+            return runEffects(effectName.empty() ? std::nullopt : std::optional<std::string>(effectName), verbosity);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "celwater: error: %s\n", e.what());
+        return kExitFailure;
+    }
+    return kExitBadInput;
 }

@@ -4,5 +4,5 @@ celwater_embed_text(_job_schema_cpp celwater_schema_job ${PROJECT_SOURCE_DIR}/sc
 file(GLOB _job_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(celwater_job STATIC ${_job_sources} ${_job_schema_cpp})
 target_include_directories(celwater_job PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(celwater_job PUBLIC celwater::core fmt::fmt ${CMAKE_DL_LIBS} PRIVATE valijson)
+target_link_libraries(celwater_job PUBLIC celwater::core fmt::fmt ${CMAKE_DL_LIBS} PRIVATE valijson PkgConfig::XXHASH)
 target_compile_definitions(celwater_job PRIVATE CELWATER_PLUGIN_SUBDIR="${CELWATER_PLUGIN_SUBDIR}")

@@ -1,0 +1,44 @@
+// celwater — the subcommands. main.cpp parses arguments; these do the work and return exit codes:
+// 0 success, 1 a failure while rendering, 2 bad input (nothing written), 130 interrupted.
+#ifndef CELWATER_CLI_COMMANDS_H
+#define CELWATER_CLI_COMMANDS_H
+
+#include "cli/progress.h"
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace celwater::cli {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;
+constexpr int kExitBadInput = 2;
+constexpr int kExitInterrupted = 130;
+
+struct CommonOptions {
+    std::string jobFile;
+    std::vector<std::string> overrides;  ///< --set KEY=VALUE, in order
+    std::string ocioConfig;              ///< --ocio-config, else $OCIO, else the built-in config
+    Verbosity verbosity = Verbosity::Normal;
+};
+
+struct RenderOptions {
+    CommonOptions common;
+    std::string outDir;     ///< --out; default ./out/<job name>
+    std::string frames;     ///< --frames; default the job's range
+    int threads = 0;        ///< 0 = all cores
+    bool resume = false;
+    std::string usdMode;    ///< "" = the job's output.usd_mode
+};
+
+int runRender(const RenderOptions& options);
+int runValidate(const CommonOptions& options);
+int runEffects(const std::optional<std::string>& name, Verbosity verbosity);
+
+/// Prints `celwater: error: <line>` for each line to stderr.
+void printErrors(const std::vector<std::string>& lines, const std::string& context = "");
+
+}  // namespace celwater::cli
+
+#endif

@@ -1,0 +1,241 @@
+// celwater render: evaluate the effect frame by frame (in parallel), hand each FrameData to the
+// writers, keep the manifest, then write the USD stage that ties the frames together.
+#include "cli/commands.h"
+#include "cli/prepare.h"
+
+#include "core/framespec/framespec.h"
+#include "io/atomic_file.h"
+#include "io/exr/exr.h"
+#include "io/manifest/manifest.h"
+#include "io/paths.h"
+#include "io/preview/preview.h"
+#include "io/usd/usd_writer.h"
+#include "io/vdb/vdb.h"
+
+#include <fmt/format.h>
+
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <mutex>
+#include <set>
+
+#include <unistd.h>
+
+#ifndef CELWATER_VERSION
+#define CELWATER_VERSION "0.0.0"
+#endif
+
+namespace celwater::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::atomic<bool> gInterrupted{false};
+
+extern "C" void onSignal(int) { gInterrupted.store(true); }
+
+class SignalInterrupter : public Interrupter {
+public:
+    bool wasInterrupted() const override { return gInterrupted.load(); }
+};
+
+}  // namespace
+
+void printErrors(const std::vector<std::string>& lines, const std::string& context) {
+    for (const auto& line : lines) {
+        if (context.empty())
+            std::fprintf(stderr, "celwater: error: %s\n", line.c_str());
+        else
+            std::fprintf(stderr, "celwater: error: %s: %s\n", context.c_str(), line.c_str());
+    }
+}
+
+int runRender(const RenderOptions& o) {
+    // ---- 1. Everything that can be wrong with the input, before anything is written. ----
+    PreparedJob p;
+    try {
+        p = prepareJob(o.common.jobFile, o.common.overrides, o.common.ocioConfig);
+    } catch (const job::JobError& e) {
+        printErrors(e.problems(), o.common.jobFile);
+        return kExitBadInput;
+    }
+    const job::Job& job = p.job;
+    const std::vector<int> jobFrames = job.frameList();
+    std::vector<int> frames = jobFrames;
+    if (!o.frames.empty()) {
+        try {
+            frames = uniqueSorted(parseFrameSpec(o.frames));
+        } catch (const std::exception& e) {
+            printErrors({fmt::format("--frames: {}", e.what())});
+            return kExitBadInput;
+        }
+        const std::set<int> inJob(jobFrames.begin(), jobFrames.end());
+        for (int f : frames)
+            if (!inJob.count(f)) {
+                printErrors({fmt::format("--frames: expected frames of the job ({}), found {}",
+                                         formatFrameList(jobFrames), f)});
+                return kExitBadInput;
+            }
+    }
+    const std::string usdMode = o.usdMode.empty() ? job.output.usdMode : o.usdMode;
+    const fs::path outDir = o.outDir.empty() ? fs::path("out") / job.name : fs::path(o.outDir);
+    {
+        std::error_code ec;
+        if (fs::exists(outDir, ec) && !fs::is_directory(outDir, ec)) {
+            printErrors({fmt::format("--out: expected a folder, found a file: {}", outDir.string())});
+            return kExitBadInput;
+        }
+    }
+    std::unique_ptr<tbb::global_control> threadLimit;
+    if (o.threads > 0)
+        threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                            static_cast<std::size_t>(o.threads));
+    std::unique_ptr<Effect> effect;
+    try {
+        effect = p.plugin->create(makeContext(p));
+    } catch (const std::exception& e) {
+        printErrors({e.what()}, o.common.jobFile);
+        return kExitBadInput;
+    }
+
+    // ---- 2. Render. From here on files are written, each whole or not at all. ----
+    std::signal(SIGINT, onSignal);
+    std::signal(SIGTERM, onSignal);
+    const SignalInterrupter interrupter;
+    Progress progress(o.common.verbosity, ::isatty(STDERR_FILENO) == 1);
+    const io::OutputPaths paths(outDir, job.name, job.output.padding);
+    fs::create_directories(outDir);
+    for (const char* sub : {"", "textures", "vdb", "render", "preview", "layers", "layers/clips"})
+        io::removeStaleTemporaries(outDir / sub);
+
+    io::Manifest manifest(outDir, job.name, job.effect, job.hash(), CELWATER_VERSION);
+    if (o.resume && !manifest.loadExisting())
+        progress.note("--resume: no manifest of this job in " + outDir.string() + ", rendering all frames");
+
+    const std::string effectName = job.effect;
+    auto evaluate = [&](int frame) {
+        try {
+            return effect->evaluate(static_cast<double>(frame), &interrupter);
+        } catch (const std::exception& e) {
+            throw std::runtime_error(fmt::format("effect '{}' failed at frame {}: {}", effectName, frame, e.what()));
+        }
+    };
+
+    std::unique_ptr<io::UsdStageWriter> usd;
+    if (job.output.writeUsd) {
+        io::UsdStageInfo info{paths, jobFrames, job.frames.fps,
+                              usdMode == "clips" ? io::UsdMode::Clips : io::UsdMode::Single,
+                              p.color->workingSpace()};
+        usd = std::make_unique<io::UsdStageWriter>(info, evaluate(jobFrames.front()));
+    }
+    io::ExrOptions exrOptions;
+    exrOptions.compression = job.output.compression;
+    const RenderSettings renderSettings{job.output.renderWidth, job.output.renderHeight};
+    const bool needRender = job.output.writeRender || job.output.writePreview;
+
+    std::mutex errorMutex;
+    std::string firstError;
+    std::atomic<bool> failed{false};
+    std::atomic<int> rendered{0}, skipped{0};
+
+    progress.start(frames.size(), job.name);
+    tbb::parallel_for(std::size_t(0), frames.size(), [&](std::size_t i) {
+        if (failed.load() || gInterrupted.load()) return;
+        const int frame = frames[i];
+        const auto t0 = std::chrono::steady_clock::now();
+        try {
+            const bool complete = o.resume && manifest.frameComplete(frame);
+            if (complete && !usd) {
+                ++skipped;
+                progress.frameDone(frame, 0, 0, true, 0.0);
+                return;
+            }
+            FrameData data = evaluate(frame);
+            if (gInterrupted.load()) return;
+            if (complete) {
+                // Files are on disk; the stage still needs this frame's samples.
+                usd->addFrame(data, /*writeFiles=*/false);
+                ++skipped;
+                progress.frameDone(frame, 0, 0, true, 0.0);
+                return;
+            }
+            std::vector<std::string> files;
+            if (job.output.writeTextures)
+                for (const TextureLayer& layer : data.layers) {
+                    const std::string rel = paths.texture(layer.name, frame);
+                    io::writeLayerExr(paths.absolute(rel), layer, p.color->workingSpace(), exrOptions, frame);
+                    files.push_back(rel);
+                }
+            if (job.output.writeVdb && !data.fields.empty()) {
+                const std::string rel = paths.vdb(frame);
+                io::writeHeightVdb(paths.absolute(rel), data.fields, frame);
+                files.push_back(rel);
+            }
+            if (needRender) {
+                try {
+                    effect->render(data, renderSettings);
+                } catch (const std::exception& e) {
+                    throw std::runtime_error(fmt::format("effect '{}' failed to render frame {}: {}",
+                                                         effectName, frame, e.what()));
+                }
+                if (job.output.writeRender) {
+                    const std::string rel = paths.render(frame);
+                    io::ExrOptions ro = exrOptions;
+                    ro.colorspace = p.color->workingSpace();
+                    io::writeExr(paths.absolute(rel), data.render, ro);
+                    files.push_back(rel);
+                }
+                if (job.output.writePreview) {
+                    const std::string rel = paths.preview(frame);
+                    io::writePreviewPng(paths.absolute(rel), data.render, *p.color);
+                    files.push_back(rel);
+                }
+            }
+            if (usd)
+                for (auto& f : usd->addFrame(data, /*writeFiles=*/true)) files.push_back(f);
+            manifest.addFrame(frame, files);
+            std::uint64_t bytes = 0;
+            for (const auto& f : files) bytes += fs::file_size(paths.absolute(f));
+            ++rendered;
+            progress.frameDone(frame, files.size(), bytes, false,
+                               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        } catch (const std::exception& e) {
+            std::lock_guard<std::mutex> lock(errorMutex);
+            if (!failed.exchange(true)) firstError = e.what();
+        }
+    });
+    progress.finish();
+
+    if (failed.load()) {
+        printErrors({firstError, fmt::format("{} frames finished before the failure are kept; "
+                                             "fix the cause and run again with --resume", rendered.load())});
+        return kExitFailure;
+    }
+    if (gInterrupted.load()) {
+        std::fprintf(stderr, "celwater: interrupted: %d of %zu frames done; run again with --resume\n",
+                     rendered.load() + skipped.load(), frames.size());
+        return kExitInterrupted;
+    }
+    if (usd) {
+        try {
+            manifest.addJobFiles(usd->finish());
+        } catch (const std::exception& e) {
+            printErrors({fmt::format("writing the USD stage: {}", e.what())});
+            return kExitFailure;
+        }
+    }
+    manifest.save();
+    if (o.common.verbosity != Verbosity::Quiet)
+        std::fprintf(stderr, "celwater: %s: %d frames rendered, %d skipped, %zu files, %s in %.1f s -> %s\n",
+                     job.name.c_str(), rendered.load(), skipped.load(), manifest.fileCount(),
+                     humanBytes(manifest.totalBytes()).c_str(), progress.elapsed(), outDir.string().c_str());
+    return kExitOk;
+}
+
+}  // namespace celwater::cli

@@ -1,1 +1,0 @@
-int celwater_job_placeholder;

@@ -1,0 +1,118 @@
+#include "job/plugin_loader.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <set>
+
+#include <dlfcn.h>
+
+namespace celwater::job {
+
+namespace fs = std::filesystem;
+
+EffectPlugin::~EffectPlugin() {
+    // Effects made by the module must be destroyed before this (the CLI keeps the plugin alive
+    // longer than its effect). Closing is skipped: some libraries register atexit handlers.
+}
+
+std::shared_ptr<EffectPlugin> EffectPlugin::load(const fs::path& file) {
+    dlerror();
+    void* handle = ::dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!handle) {
+        const char* why = dlerror();
+        throw PluginError(fmt::format("cannot load effect module {}: {}", file.string(), why ? why : "unknown error"));
+    }
+    using EntryFn = const EffectModule* (*)();
+    auto entry = reinterpret_cast<EntryFn>(::dlsym(handle, "celwater_effect_module"));
+    if (!entry)
+        throw PluginError(fmt::format(
+            "{} is not a celwater effect: it has no entry point 'celwater_effect_module' "
+            "(end the effect's file with CELWATER_EXPORT_EFFECT)", file.string()));
+    const EffectModule* module = nullptr;
+    try {
+        module = entry();
+    } catch (const std::exception& e) {
+        throw PluginError(fmt::format("{}: the entry point threw: {}", file.string(), e.what()));
+    } catch (...) {
+        throw PluginError(fmt::format("{}: the entry point threw an unknown exception", file.string()));
+    }
+    if (!module) throw PluginError(fmt::format("{}: the entry point returned nothing", file.string()));
+    if (module->apiVersion != kEffectApiVersion)
+        throw PluginError(fmt::format(
+            "{} was built for effect interface version {}, this celwater has version {}: rebuild it "
+            "against this celwater's headers", file.string(), module->apiVersion, kEffectApiVersion));
+    auto plugin = std::shared_ptr<EffectPlugin>(new EffectPlugin());
+    plugin->mHandle = handle;
+    plugin->mModule = module;
+    plugin->mName = module->name ? module->name : file.stem().string();
+    plugin->mSummary = module->summary ? module->summary : "";
+    plugin->mFile = file;
+    try {
+        plugin->mSchema = nlohmann::json::parse(module->paramsSchema ? module->paramsSchema : "{}");
+    } catch (const nlohmann::json::parse_error& e) {
+        throw PluginError(fmt::format("{}: its parameter schema is not valid JSON: {}", file.string(), e.what()));
+    }
+    if (!plugin->mSchema.is_object())
+        throw PluginError(fmt::format("{}: its parameter schema is not a JSON object", file.string()));
+    if (!module->create) throw PluginError(fmt::format("{}: the module has no factory", file.string()));
+    return plugin;
+}
+
+std::unique_ptr<Effect> EffectPlugin::create(const EffectContext& context) const {
+    try {
+        std::unique_ptr<Effect> effect = mModule->create(context);
+        if (!effect) throw PluginError(fmt::format("effect '{}' returned no effect object", mName));
+        return effect;
+    } catch (const PluginError&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw PluginError(fmt::format("effect '{}' could not start: {}", mName, e.what()));
+    } catch (...) {
+        throw PluginError(fmt::format("effect '{}' could not start: unknown exception", mName));
+    }
+}
+
+std::vector<fs::path> pluginSearchPath(const std::string& envPluginPath) {
+    std::vector<fs::path> dirs;
+    std::size_t start = 0;
+    while (start <= envPluginPath.size()) {
+        std::size_t colon = envPluginPath.find(':', start);
+        std::string part = envPluginPath.substr(start, colon == std::string::npos ? std::string::npos : colon - start);
+        if (!part.empty()) dirs.emplace_back(part);
+        if (colon == std::string::npos) break;
+        start = colon + 1;
+    }
+    std::error_code ec;
+    fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+    if (!ec) dirs.push_back(exe.parent_path().parent_path() / CELWATER_PLUGIN_SUBDIR);
+    return dirs;
+}
+
+std::vector<std::string> availableEffects(const std::vector<fs::path>& searchPath) {
+    std::set<std::string> names;
+    for (const auto& dir : searchPath) {
+        std::error_code ec;
+        if (!fs::is_directory(dir, ec)) continue;
+        for (const auto& entry : fs::directory_iterator(dir, ec))
+            if (entry.path().extension() == ".so") names.insert(entry.path().stem().string());
+    }
+    return {names.begin(), names.end()};
+}
+
+std::shared_ptr<EffectPlugin> loadEffect(const std::string& name, const std::vector<fs::path>& searchPath) {
+    for (const auto& dir : searchPath) {
+        fs::path candidate = dir / (name + ".so");
+        std::error_code ec;
+        if (fs::exists(candidate, ec)) return EffectPlugin::load(candidate);
+    }
+    std::string dirs;
+    for (const auto& d : searchPath) dirs += (dirs.empty() ? "" : ", ") + d.string();
+    std::string found;
+    for (const auto& n : availableEffects(searchPath)) found += (found.empty() ? "" : ", ") + n;
+    throw PluginError(fmt::format("effect: expected one of the installed effects ({}), found \"{}\" "
+                                  "(searched {}; add folders with $CELWATER_PLUGIN_PATH)",
+                                  found.empty() ? "none" : found, name, dirs));
+}
+
+}  // namespace celwater::job

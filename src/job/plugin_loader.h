@@ -1,0 +1,67 @@
+// celwater — finds and loads effect plugins: `<dir>/<effect>.so` in each folder of
+// $CELWATER_PLUGIN_PATH (colon-separated, searched first), then the installation's plugin folder
+// (<prefix>/lib/celwater/plugins, found relative to the executable). A module that is missing,
+// lacks the entry point, was built for another interface version, or throws, gives a clear error.
+#ifndef CELWATER_JOB_PLUGIN_LOADER_H
+#define CELWATER_JOB_PLUGIN_LOADER_H
+
+#include <celwater/effect.h>
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace celwater::job {
+
+class PluginError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+/// A loaded module. Keeps the shared object open for as long as it (or an Effect it made) lives.
+class EffectPlugin {
+public:
+    ~EffectPlugin();
+    EffectPlugin(const EffectPlugin&) = delete;
+    EffectPlugin& operator=(const EffectPlugin&) = delete;
+
+    const std::string& name() const { return mName; }
+    const std::string& summary() const { return mSummary; }
+    const std::filesystem::path& file() const { return mFile; }
+    const nlohmann::json& paramsSchema() const { return mSchema; }
+
+    /// Calls the module's factory; an exception inside becomes a PluginError naming the effect.
+    std::unique_ptr<Effect> create(const EffectContext& context) const;
+
+    /// Loads one module file. Throws PluginError.
+    static std::shared_ptr<EffectPlugin> load(const std::filesystem::path& file);
+
+private:
+    EffectPlugin() = default;
+    void* mHandle = nullptr;
+    const EffectModule* mModule = nullptr;
+    std::string mName;
+    std::string mSummary;
+    std::filesystem::path mFile;
+    nlohmann::json mSchema;
+};
+
+/// The folders searched, in order: $CELWATER_PLUGIN_PATH's entries (given here), then the
+/// installation's plugin folder.
+std::vector<std::filesystem::path> pluginSearchPath(const std::string& envPluginPath);
+
+/// Loads the effect `name` from the first folder that has `<name>.so`. Throws PluginError listing
+/// the folders searched and the effects found there.
+std::shared_ptr<EffectPlugin> loadEffect(const std::string& name,
+                                         const std::vector<std::filesystem::path>& searchPath);
+
+/// Names of all effects found (first folder wins for duplicates), sorted.
+std::vector<std::string> availableEffects(const std::vector<std::filesystem::path>& searchPath);
+
+}  // namespace celwater::job
+
+#endif
