@@ -1,0 +1,264 @@
+#include "core/raster/raster.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace celwater {
+
+Rasterizer::Rasterizer(int width, int height, RasterOptions options)
+    : mWidth(std::max(width, 0)), mHeight(std::max(height, 0)), mOptions(options) {
+    mOptions.samples = std::max(mOptions.samples, 1);
+    mOptions.bandHeight = std::max(mOptions.bandHeight, 1);
+}
+
+void Rasterizer::clear() {
+    mShapes.clear();
+    mSegments.clear();
+    mEdges.clear();
+    mInstances.clear();
+}
+
+void Rasterizer::addStroke(const std::vector<glm::dvec2>& points, double width, float value) {
+    addStroke(points, std::vector<double>(points.size(), width), value);
+}
+
+void Rasterizer::addStroke(const std::vector<glm::dvec2>& points,
+                           const std::vector<double>& widths, float value) {
+    if (widths.size() != points.size())
+        throw std::invalid_argument("Rasterizer::addStroke: one width per point expected");
+    if (points.size() < 2) return;
+    Shape shape;
+    shape.first = mSegments.size();
+    shape.lo = glm::dvec2(1e300);
+    shape.hi = glm::dvec2(-1e300);
+    for (std::size_t i = 0; i + 1 < points.size(); ++i) {
+        const double ra = 0.5 * widths[i];
+        const double rb = 0.5 * widths[i + 1];
+        if (!(ra > 0.0 || rb > 0.0)) continue;
+        Segment s{points[i], points[i + 1], std::max(ra, 0.0), std::max(rb, 0.0)};
+        const double r = std::max(s.ra, s.rb) + 1.0;
+        shape.lo = glm::min(shape.lo, glm::min(s.a, s.b) - r);
+        shape.hi = glm::max(shape.hi, glm::max(s.a, s.b) + r);
+        mSegments.push_back(s);
+    }
+    shape.count = mSegments.size() - shape.first;
+    if (shape.count == 0) return;
+    shape.value = value;
+    addShape(shape);
+}
+
+void Rasterizer::addPolygon(const std::vector<std::vector<glm::dvec2>>& rings, FillRule rule,
+                            float value) {
+    Shape shape;
+    shape.polygon = true;
+    shape.rule = rule;
+    shape.value = value;
+    shape.first = mEdges.size();
+    shape.lo = glm::dvec2(1e300);
+    shape.hi = glm::dvec2(-1e300);
+    for (const auto& ring : rings) {
+        if (ring.size() < 3) continue;
+        for (std::size_t i = 0; i < ring.size(); ++i) {
+            const glm::dvec2 a = ring[i];
+            const glm::dvec2 b = ring[(i + 1) % ring.size()];
+            shape.lo = glm::min(shape.lo, a);
+            shape.hi = glm::max(shape.hi, a);
+            if (a.y == b.y) continue;
+            if (a.y < b.y)
+                mEdges.push_back({a.x, a.y, b.x, b.y, 1});
+            else
+                mEdges.push_back({b.x, b.y, a.x, a.y, -1});
+        }
+    }
+    shape.count = mEdges.size() - shape.first;
+    if (shape.count == 0) return;
+    shape.lo -= 1.0;
+    shape.hi += 1.0;
+    addShape(shape);
+}
+
+void Rasterizer::addShape(Shape shape) {
+    const std::size_t index = mShapes.size();
+    mShapes.push_back(shape);
+    const double w = mWidth;
+    const double h = mHeight;
+    int kx0 = 0, kx1 = 0, ky0 = 0, ky1 = 0;
+    if (mOptions.wrapX && mWidth > 0) {
+        kx0 = static_cast<int>(std::ceil(-shape.hi.x / w));
+        kx1 = static_cast<int>(std::floor((w - shape.lo.x) / w));
+    }
+    if (mOptions.wrapY && mHeight > 0) {
+        ky0 = static_cast<int>(std::ceil(-shape.hi.y / h));
+        ky1 = static_cast<int>(std::floor((h - shape.lo.y) / h));
+    }
+    for (int ky = ky0; ky <= ky1; ++ky)
+        for (int kx = kx0; kx <= kx1; ++kx) {
+            const glm::dvec2 off(kx * w, ky * h);
+            const glm::dvec2 lo = shape.lo + off;
+            const glm::dvec2 hi = shape.hi + off;
+            if (hi.x < 0.0 || hi.y < 0.0 || lo.x > w || lo.y > h) continue;
+            Instance in;
+            in.shape = index;
+            in.offset = off;
+            in.y0 = std::max(0, static_cast<int>(std::floor(lo.y)));
+            in.y1 = std::min(mHeight, static_cast<int>(std::ceil(hi.y)) + 1);
+            if (in.y1 > in.y0) mInstances.push_back(in);
+        }
+}
+
+void Rasterizer::render(CoverageImage& out) const {
+    out = CoverageImage(mWidth, mHeight, 0.0f);
+    draw(out, false, 0.0f);
+}
+
+void Rasterizer::renderMax(CoverageImage& target) const {
+    if (target.width != mWidth || target.height != mHeight)
+        throw std::invalid_argument("Rasterizer::renderMax: target size differs");
+    draw(target, false, 0.0f);
+}
+
+void Rasterizer::renderLabels(CoverageImage& out, float background) const {
+    out = CoverageImage(mWidth, mHeight, background);
+    draw(out, true, background);
+}
+
+void Rasterizer::draw(CoverageImage& target, bool labels, float background) const {
+    (void)background;
+    if (mWidth == 0 || mHeight == 0) return;
+    const int band = mOptions.bandHeight;
+    const int bands = (mHeight + band - 1) / band;
+    std::vector<std::vector<std::size_t>> bins(static_cast<std::size_t>(bands));
+    for (std::size_t i = 0; i < mInstances.size(); ++i) {
+        const Instance& in = mInstances[i];
+        if (labels && !mShapes[in.shape].polygon) continue;
+        for (int b = in.y0 / band; b <= (in.y1 - 1) / band && b < bands; ++b)
+            bins[static_cast<std::size_t>(b)].push_back(i);
+    }
+    tbb::parallel_for(tbb::blocked_range<int>(0, bands), [&](const tbb::blocked_range<int>& r) {
+        std::vector<float> acc;
+        std::vector<std::pair<double, int>> xs;
+        for (int b = r.begin(); b != r.end(); ++b) {
+            const int row0 = b * band;
+            const int row1 = std::min(mHeight, row0 + band);
+            for (std::size_t i : bins[static_cast<std::size_t>(b)]) {
+                const Instance& in = mInstances[i];
+                const int y0 = std::max(row0, in.y0);
+                const int y1 = std::min(row1, in.y1);
+                if (y0 >= y1) continue;
+                if (mShapes[in.shape].polygon)
+                    drawPolygon(target, in, y0, y1, labels, acc, xs);
+                else
+                    drawStroke(target, in, y0, y1);
+            }
+        }
+    });
+}
+
+void Rasterizer::drawStroke(CoverageImage& t, const Instance& in, int row0, int row1) const {
+    const Shape& shape = mShapes[in.shape];
+    for (std::size_t k = shape.first; k < shape.first + shape.count; ++k) {
+        const Segment& s = mSegments[k];
+        const glm::dvec2 a = s.a + in.offset;
+        const glm::dvec2 b = s.b + in.offset;
+        const double r = std::max(s.ra, s.rb) + 1.0;
+        const int y0 = std::max(row0, static_cast<int>(std::floor(std::min(a.y, b.y) - r)));
+        const int y1 = std::min(row1, static_cast<int>(std::ceil(std::max(a.y, b.y) + r)));
+        const int x0 = std::max(0, static_cast<int>(std::floor(std::min(a.x, b.x) - r)));
+        const int x1 = std::min(mWidth, static_cast<int>(std::ceil(std::max(a.x, b.x) + r)));
+        if (y0 >= y1 || x0 >= x1) continue;
+        const glm::dvec2 ab = b - a;
+        const double l2 = glm::dot(ab, ab);
+        const double inv = l2 > 0.0 ? 1.0 / l2 : 0.0;
+        const double dr = s.rb - s.ra;
+        for (int y = y0; y < y1; ++y) {
+            float* row = &t.values[static_cast<std::size_t>(y) * mWidth];
+            const double py = y + 0.5;
+            for (int x = x0; x < x1; ++x) {
+                const glm::dvec2 p(x + 0.5, py);
+                const glm::dvec2 ap = p - a;
+                const double u = std::clamp(glm::dot(ap, ab) * inv, 0.0, 1.0);
+                const double rad = s.ra + dr * u;
+                const glm::dvec2 q = ap - ab * u;
+                const double d = std::sqrt(q.x * q.x + q.y * q.y);
+                const double cov = std::min(d + 0.5, rad) - std::max(d - 0.5, -rad);
+                if (cov <= 0.0) continue;
+                const float c = static_cast<float>(std::min(cov, 1.0)) * shape.value;
+                if (c > row[x]) row[x] = c;
+            }
+        }
+    }
+}
+
+void Rasterizer::drawPolygon(CoverageImage& t, const Instance& in, int row0, int row1,
+                             bool labels, std::vector<float>& acc,
+                             std::vector<std::pair<double, int>>& xs) const {
+    const Shape& shape = mShapes[in.shape];
+    const int x0 = std::max(0, static_cast<int>(std::floor(shape.lo.x + in.offset.x)));
+    const int x1 = std::min(mWidth, static_cast<int>(std::ceil(shape.hi.x + in.offset.x)) + 1);
+    if (x0 >= x1) return;
+    const int samples = labels ? 1 : mOptions.samples;
+    const double weight = 1.0 / samples;
+    acc.assign(static_cast<std::size_t>(x1 - x0), 0.0f);
+    for (int y = row0; y < row1; ++y) {
+        bool any = false;
+        for (int sub = 0; sub < samples; ++sub) {
+            const double sy = y + (sub + 0.5) / samples - in.offset.y;
+            xs.clear();
+            for (std::size_t k = shape.first; k < shape.first + shape.count; ++k) {
+                const Edge& e = mEdges[k];
+                if (sy < e.y0 || sy >= e.y1) continue;
+                const double x = e.x0 + (sy - e.y0) * (e.x1 - e.x0) / (e.y1 - e.y0);
+                xs.emplace_back(x + in.offset.x, e.dir);
+            }
+            if (xs.size() < 2) continue;
+            std::sort(xs.begin(), xs.end());
+            int winding = 0;
+            for (std::size_t k = 0; k + 1 < xs.size(); ++k) {
+                winding += shape.rule == FillRule::EvenOdd ? 1 : xs[k].second;
+                const bool inside =
+                    shape.rule == FillRule::EvenOdd ? (winding & 1) != 0 : winding != 0;
+                if (!inside) continue;
+                double xa = std::max(xs[k].first, static_cast<double>(x0));
+                double xb = std::min(xs[k + 1].first, static_cast<double>(x1));
+                if (xb <= xa) continue;
+                any = true;
+                if (labels) {
+                    const int ia = std::max(x0, static_cast<int>(std::ceil(xa - 0.5)));
+                    const int ib = std::min(x1, static_cast<int>(std::ceil(xb - 0.5)));
+                    float* row = &t.values[static_cast<std::size_t>(y) * mWidth];
+                    for (int x = ia; x < ib; ++x) row[x] = std::max(row[x], shape.value);
+                    continue;
+                }
+                const int ia = static_cast<int>(std::floor(xa));
+                const int ib = static_cast<int>(std::floor(xb));
+                const float w = static_cast<float>(weight);
+                float* a = &acc[0] - x0;
+                if (ia == ib) {
+                    a[ia] += static_cast<float>((xb - xa) * weight);
+                    continue;
+                }
+                a[ia] += static_cast<float>((ia + 1 - xa) * weight);
+                for (int x = ia + 1; x < ib; ++x) a[x] += w;
+                if (ib < x1) a[ib] += static_cast<float>((xb - ib) * weight);
+            }
+        }
+        if (labels || !any) continue;
+        float* row = &t.values[static_cast<std::size_t>(y) * mWidth];
+        for (int x = x0; x < x1; ++x) {
+            float& a = acc[static_cast<std::size_t>(x - x0)];
+            if (a > 0.0f) {
+                const float c = std::min(a, 1.0f) * shape.value;
+                if (c > row[x]) row[x] = c;
+                a = 0.0f;
+            }
+        }
+    }
+}
+
+}  // namespace celwater
