@@ -1,0 +1,238 @@
+// celwater_bench — times the effect plugins in-process, with no file I/O: `Effect::evaluate`
+// alone, and `evaluate` + `render` (the whole frame the CLI hands to its writers).
+//
+// Each effect is set up the way the CLI sets it up: the example job file is read, `--set`-style
+// overrides applied, the job parsed, the plugin loaded from the plugin search path
+// (<exe>/../lib/celwater/plugins, after $CELWATER_PLUGIN_PATH), its params checked against its
+// schema (defaults filled) and the effect created from an EffectContext. Only the colour
+// conversion differs: a plain sRGB decode instead of OCIO, which the bench does not need.
+//
+// One benchmark iteration is one frame; iterations walk the job's frames (1001..1024 in the
+// examples) in order and wrap, so a run of N iterations covers N distinct frames when N <= 24.
+// Setup (plugin load, effect construction, one untimed warm-up frame) is outside the timing.
+//
+// Options of its own (the rest go to Google Benchmark, e.g. --benchmark_repetitions=3):
+//   --frames=N        iterations per run (default 24: the examples' whole frame range)
+//   --jobs-dir=DIR    where ocean.json and caustics.json are (default: the source examples/)
+//   --only=SUBSTRING  register only the cases whose name contains SUBSTRING (repeatable)
+// An effect that is not installed is skipped with a message; a job that does not validate is
+// an error (exit 1) after the other cases have run.
+#include "job/job.h"
+#include "job/plugin_loader.h"
+
+#include <celwater/effect.h>
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#ifndef CELWATER_BENCH_EXAMPLES_DIR
+#define CELWATER_BENCH_EXAMPLES_DIR "examples"
+#endif
+
+namespace {
+
+using celwater::EffectContext;
+namespace job = celwater::job;
+
+struct Options {
+    int frames = 24;
+    std::filesystem::path jobsDir = CELWATER_BENCH_EXAMPLES_DIR;
+    std::vector<std::string> only;
+};
+
+/// One benchmark case: an example job, its overrides, and whether the frame is also rendered.
+struct Case {
+    std::string name;
+    std::string jobFile;  ///< file name in the jobs folder
+    std::vector<std::string> overrides;
+    bool render = false;
+};
+
+/// A ready-to-run effect. `plugin` is declared first so that it outlives `effect`.
+struct Prepared {
+    std::shared_ptr<job::EffectPlugin> plugin;
+    std::unique_ptr<celwater::Effect> effect;
+    EffectContext context;
+    celwater::RenderSettings renderSettings;
+    std::vector<int> frames;
+};
+
+float srgbDecode(float c) {
+    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+/// Reads, overrides, validates and loads; does not create the effect (that may be heavy).
+/// Throws job::PluginError when the effect is not installed, job::JobError for a bad job.
+Prepared prepare(const Case& c, const Options& options) {
+    nlohmann::json doc = job::readJobFile(options.jobsDir / c.jobFile);
+    for (const auto& o : c.overrides) job::applyOverride(doc, o);
+    job::Job parsed = job::parseJob(std::move(doc));
+
+    Prepared p;
+    p.plugin = job::loadEffect(parsed.effect, job::pluginSearchPath(""));
+    job::checkParams(parsed, p.plugin->paramsSchema());
+
+    p.context.jobName = parsed.name;
+    p.context.frames = parsed.frames;
+    p.context.resolution = parsed.output.resolution;
+    p.context.seed = parsed.seed;
+    p.context.params = celwater::Params(parsed.document["params"], "params");
+    p.context.workingSpace = "ACEScg";
+    p.context.srgbToWorking = [](const glm::vec3& v) {
+        return glm::vec3(srgbDecode(v.r), srgbDecode(v.g), srgbDecode(v.b));
+    };
+    p.renderSettings.width = parsed.output.renderWidth;
+    p.renderSettings.height = parsed.output.renderHeight;
+    p.frames = parsed.frameList();
+    if (p.frames.empty()) throw job::JobError({"frames: the job has no frames"});
+    return p;
+}
+
+/// The effect of the case being run. Google Benchmark runs a case's repetitions back to back,
+/// so one effect is alive at a time and is built once per case, not once per repetition.
+struct Current {
+    std::string name;
+    std::unique_ptr<Prepared> prepared;
+};
+Current& current() {
+    static Current c;
+    return c;
+}
+
+Prepared& effectFor(const Case& c, const Prepared& loaded) {
+    Current& cur = current();
+    if (cur.name != c.name || !cur.prepared) {
+        cur.prepared.reset();
+        cur.name.clear();
+        auto p = std::make_unique<Prepared>();
+        p->plugin = loaded.plugin;
+        p->context = loaded.context;
+        p->renderSettings = loaded.renderSettings;
+        p->frames = loaded.frames;
+        p->effect = p->plugin->create(p->context);
+        // Warm-up: first-touch page faults and lazily built tables stay out of the timing.
+        celwater::FrameData warm = p->effect->evaluate(p->frames.front());
+        if (c.render) p->effect->render(warm, p->renderSettings);
+        cur.prepared = std::move(p);
+        cur.name = c.name;
+    }
+    return *cur.prepared;
+}
+
+void runCase(benchmark::State& state, const Case& c, const Prepared& loaded) {
+    Prepared* p = nullptr;
+    try {
+        p = &effectFor(c, loaded);
+    } catch (const std::exception& e) {
+        state.SkipWithError(e.what());
+        return;
+    }
+    const std::size_t count = p->frames.size();
+    std::size_t i = 0;
+    for (auto _ : state) {
+        const double frame = p->frames[i++ % count];
+        celwater::FrameData data = p->effect->evaluate(frame);
+        if (c.render) p->effect->render(data, p->renderSettings);
+        benchmark::DoNotOptimize(data);
+        benchmark::ClobberMemory();
+    }
+    state.counters["frames"] = static_cast<double>(std::min(i, count));
+}
+
+std::vector<Case> allCases() {
+    std::vector<Case> cases;
+    for (int grid : {256, 1024}) {
+        const std::string n = std::to_string(grid);
+        cases.push_back({"ocean_eval/grid:" + n, "ocean.json",
+                         {"params.grid=" + n, "output.resolution=" + n}, false});
+    }
+    for (int cells : {50, 100, 500, 5000}) {
+        const std::string n = std::to_string(cells);
+        cases.push_back({"caustics_texture_2048/cells:" + n, "caustics.json",
+                         {"params.cells=" + n, "output.resolution=2048"}, false});
+    }
+    for (int cells : {100, 500}) {
+        const std::string n = std::to_string(cells);
+        cases.push_back({"caustics_frame_1920x1080/cells:" + n, "caustics.json",
+                         {"params.cells=" + n, "output.resolution=2048",
+                          "output.render_resolution=[1920,1080]"},
+                         true});
+    }
+    return cases;
+}
+
+/// Takes this binary's own options out of argv, leaving Google Benchmark's.
+Options parseOptions(int& argc, char** argv) {
+    Options o;
+    int out = 1;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (a.rfind("--frames=", 0) == 0) {
+            o.frames = std::max(1, std::atoi(a.c_str() + 9));
+        } else if (a.rfind("--jobs-dir=", 0) == 0) {
+            o.jobsDir = a.substr(11);
+        } else if (a.rfind("--only=", 0) == 0) {
+            o.only.push_back(a.substr(7));
+        } else {
+            argv[out++] = argv[i];
+        }
+    }
+    argc = out;
+    return o;
+}
+
+bool selected(const Case& c, const Options& o) {
+    if (o.only.empty()) return true;
+    for (const auto& s : o.only)
+        if (c.name.find(s) != std::string::npos) return true;
+    return false;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    const Options options = parseOptions(argc, argv);
+    benchmark::Initialize(&argc, argv);
+    if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
+    benchmark::AddCustomContext("celwater_frames_per_run", std::to_string(options.frames));
+    benchmark::AddCustomContext("hardware_threads",
+                                std::to_string(std::thread::hardware_concurrency()));
+
+    bool badJob = false;
+    for (const Case& c : allCases()) {
+        if (!selected(c, options)) continue;
+        std::shared_ptr<Prepared> loaded;
+        try {
+            loaded = std::make_shared<Prepared>(prepare(c, options));
+        } catch (const job::PluginError& e) {
+            std::fprintf(stderr, "celwater_bench: skipping %s: effect not available: %s\n",
+                         c.name.c_str(), e.what());
+            continue;
+        } catch (const job::JobError& e) {
+            const bool missingFile = !std::filesystem::exists(options.jobsDir / c.jobFile);
+            std::fprintf(stderr, "celwater_bench: %s %s:\n", missingFile ? "skipping" : "error in",
+                         c.name.c_str());
+            for (const auto& line : e.problems()) std::fprintf(stderr, "  %s\n", line.c_str());
+            badJob = badJob || !missingFile;
+            continue;
+        }
+        benchmark::RegisterBenchmark(c.name.c_str(),
+                                     [c, loaded](benchmark::State& s) { runCase(s, c, *loaded); })
+            ->Iterations(options.frames)
+            ->Unit(benchmark::kMillisecond)
+            ->UseRealTime();
+    }
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    current().prepared.reset();
+    return badJob ? 1 : 0;
+}
