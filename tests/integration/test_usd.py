@@ -26,12 +26,12 @@ def _build_dir():
     return d if d.is_absolute() else REPO / d
 
 
-def _run_writer(out):
+def _run_writer(out, *extra):
     exe = _build_dir() / "bin" / "celwater_unit_tests"
     if not exe.exists():
         pytest.skip(f"{exe} not built (set CELWATER_BUILD_DIR)")
     env = dict(os.environ, CELWATER_USD_TEST_OUT=str(out))
-    r = subprocess.run([str(exe), "--gtest_filter=UsdWriter*"], env=env,
+    r = subprocess.run([str(exe), "--gtest_filter=UsdWriter*", *extra], env=env,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
 
@@ -298,7 +298,8 @@ def test_validation_has_no_errors(out, mode):
 
 
 def test_same_bytes_from_another_process(out, tmp_path):
-    _run_writer(tmp_path)
+    # Another test order, so Sdf's path tables fill in another order too.
+    _run_writer(tmp_path, "--gtest_shuffle", "--gtest_random_seed=3")
     for mode in MODES:
         a = sorted(p.relative_to(out / mode) for p in (out / mode).rglob("*.usd[ac]"))
         b = sorted(p.relative_to(tmp_path / mode) for p in (tmp_path / mode).rglob("*.usd[ac]"))

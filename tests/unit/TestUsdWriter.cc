@@ -187,6 +187,29 @@ TEST(UsdWriter, Deterministic) {
     }
 }
 
+// A farm job: two frame tasks write clips, a set-up task records the transforms and writes the
+// rest. Same bytes as one process writing everything, whichever frame serves as structure.
+TEST(UsdWriter, FarmChunksMatchOneProcess) {
+    const fs::path one = freshDir("farm_one"), farm = freshDir("farm_chunks");
+    writeStage(one, UsdMode::Clips, kFrames, 2);
+    {
+        UsdStageWriter taskA(makeInfo(farm, UsdMode::Clips), makeFrame(1002));
+        UsdStageWriter taskB(makeInfo(farm, UsdMode::Clips), makeFrame(1004));
+        taskB.addFrame(makeFrame(1004));
+        taskA.addFrame(makeFrame(1001));
+        taskB.addFrame(makeFrame(1003));
+        taskA.addFrame(makeFrame(1002));
+    }
+    UsdStageWriter setup(makeInfo(farm, UsdMode::Clips), makeFrame(1001));
+    for (int f : {1004, 1002, 1003, 1001}) setup.addTransforms(makeFrame(f));
+    setup.finish();
+    ASSERT_EQ(filesUnder(one), filesUnder(farm));
+    for (const std::string& f : filesUnder(one))
+        EXPECT_EQ(readAll(one / f), readAll(farm / f)) << f;
+    fs::remove_all(one);
+    fs::remove_all(farm);
+}
+
 TEST(UsdWriter, Errors) {
     const fs::path dir = freshDir("errors");
     {
