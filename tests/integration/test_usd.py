@@ -221,6 +221,10 @@ def test_material(out, mode):
         assert tex.GetInput("sourceColorSpace").Get() == "raw"
         assert tex.GetInput("wrapS").Get() == tex.GetInput("wrapT").Get() == "repeat"
         assert source(tex.GetInput("st")) == (f"{looks}/StReader", "result")
+    # Explicit list items, as UsdShade's ConnectToSource and Bind author them.
+    look = Sdf.Layer.FindOrOpen(str(out / mode / "layers" / "water_look.usda"))
+    spec = look.GetAttributeAtPath(f"{looks}/Surface.inputs:diffuseColor")
+    assert spec.connectionPathList.isExplicit
     reader = UsdShade.Shader(stage.GetPrimAtPath(f"{looks}/StReader"))
     assert reader.GetInput("varname").GetTypeName() == Sdf.ValueTypeNames.String
     assert reader.GetInput("varname").Get() == "st"

@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -43,14 +45,14 @@ fs::path freshDir(const std::string& name) {
     return dir;
 }
 
-// A 16x16 grid on the water plane with travelling sine waves (analytic velocities).
-FrameData makeFrame(int frame) {
+// A size x size grid on the water plane with travelling sine waves (analytic velocities).
+FrameData makeFrame(int frame, int size = 16) {
     FrameData d;
     d.frame = frame;
     const double t = frame / 24.0;
     SurfaceMesh& m = d.surface;
-    m.nu = 16;
-    m.nv = 16;
+    m.nu = size;
+    m.nv = size;
     for (int j = 0; j < m.nv; ++j) {
         for (int i = 0; i < m.nu; ++i) {
             const float x = static_cast<float>(i) * 0.5f, z = static_cast<float>(j) * 0.5f;
@@ -62,7 +64,7 @@ FrameData makeFrame(int frame) {
             m.normals.push_back(n / std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z));
             m.velocities.emplace_back(0.0f, dydt, 0.0f);
             m.accelerations.emplace_back(0.0f, static_cast<float>(-0.4 * std::sin(phase)), 0.0f);
-            m.st.emplace_back(i / 15.0f, j / 15.0f);
+            m.st.emplace_back(i / (size - 1.0f), j / (size - 1.0f));
         }
     }
     auto layer = [](std::string name, bool color, std::string input) {
@@ -244,4 +246,33 @@ TEST(UsdWriter, Errors) {
         }
     }
     fs::remove_all(dir);
+}
+
+// USD_LAYOUT §10's size (256 x 256 vertices, 100 frames), 4 threads; only with CELWATER_USD_PERF=1.
+TEST(UsdWriter, LargeJobTiming) {
+    if (!std::getenv("CELWATER_USD_PERF")) GTEST_SKIP() << "set CELWATER_USD_PERF=1 to run";
+    std::vector<int> frames;
+    for (int f = 1001; f <= 1100; ++f) frames.push_back(f);
+    for (UsdMode mode : {UsdMode::Clips, UsdMode::Single}) {
+        const fs::path dir = freshDir("large");
+        const auto start = std::chrono::steady_clock::now();
+        UsdStageInfo info{OutputPaths(dir, "shot"), frames, 24.0, mode, "ACEScg"};
+        UsdStageWriter writer(info, makeFrame(1001, 256));
+        std::vector<std::thread> pool;
+        for (int k = 0; k < 4; ++k)
+            pool.emplace_back([&, k] {
+                for (std::size_t i = k; i < frames.size(); i += 4)
+                    writer.addFrame(makeFrame(frames[i], 256));
+            });
+        for (std::thread& t : pool) t.join();
+        writer.finish();
+        const double s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        std::uintmax_t bytes = 0;
+        for (const auto& e : fs::recursive_directory_iterator(dir))
+            if (e.is_regular_file()) bytes += e.file_size();
+        std::printf("%s: %.2f s, %.1f MB\n", mode == UsdMode::Clips ? "clips" : "single", s,
+                    bytes / 1e6);
+        fs::remove_all(dir);
+    }
 }

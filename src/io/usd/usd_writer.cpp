@@ -198,8 +198,13 @@ SdfAttributeSpecHandle attr(const SdfPrimSpecHandle& prim, const std::string& na
     return a;
 }
 
+// Explicit list items (not prepends), as UsdShade's ConnectToSource and SetTargets author them.
 void connect(const SdfAttributeSpecHandle& a, const SdfPath& source) {
-    a->GetConnectionPathList().Prepend(source);
+    a->GetConnectionPathList().GetExplicitItems().push_back(source);
+}
+
+void target(const SdfRelationshipSpecHandle& r, const SdfPath& path) {
+    r->GetTargetPathList().GetExplicitItems().push_back(path);
 }
 
 void setInterpolation(const SdfLayerHandle& layer, const SdfAttributeSpecHandle& a) {
@@ -470,9 +475,7 @@ void UsdStageWriter::Impl::authorMeshStatics(const SdfLayerHandle& layer) const 
     auto stAttr = attr(mesh, "primvars:st", SdfValueTypeNames->TexCoord2fArray, st);
     setInterpolation(layer, stAttr);
     if (!textures.empty()) {
-        SdfRelationshipSpecHandle binding =
-            SdfRelationshipSpec::New(mesh, "material:binding", false);
-        binding->GetTargetPathList().Prepend(kMaterial);
+        target(SdfRelationshipSpec::New(mesh, "material:binding", false), kMaterial);
     }
     authorMeshSampleSpecs(layer, true);
     layer->GetAttributeAtPath(kSurface.AppendProperty(TfToken("extent")))
@@ -655,9 +658,7 @@ void UsdStageWriter::Impl::writeHeight() const {
         for (const std::string& name : fields) {
             const SdfPath fieldPath = kVolume.AppendChild(TfToken(identifier(name)));
             // custom = true, as UsdVolVolume::CreateFieldRelationship makes it.
-            SdfRelationshipSpec::New(volume, "field:" + identifier(name), true)
-                ->GetTargetPathList()
-                .Prepend(fieldPath);
+            target(SdfRelationshipSpec::New(volume, "field:" + identifier(name), true), fieldPath);
             SdfPrimSpecHandle asset = definePrim(layer, fieldPath, "OpenVDBAsset");
             auto file = attr(asset, "filePath", SdfValueTypeNames->Asset,
                              SdfAssetPath(fromLayers(info.paths.vdb(info.frames.front()))));
