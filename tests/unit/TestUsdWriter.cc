@@ -217,6 +217,9 @@ TEST(UsdWriter, Errors) {
     {
         UsdStageWriter writer(makeInfo(dir, UsdMode::Single), makeFrame(1001));
         EXPECT_THROW(writer.addFrame(makeFrame(999)), std::runtime_error);  // not a job frame
+        FrameData sub = makeFrame(1001);
+        sub.frame = 1001.5;
+        EXPECT_THROW(writer.addTransforms(sub), std::runtime_error);
         FrameData bad = makeFrame(1001);
         bad.surface.points.pop_back();
         EXPECT_THROW(writer.addFrame(bad), std::runtime_error);

@@ -263,6 +263,7 @@ struct UsdStageWriter::Impl {
 
     Impl(UsdStageInfo i, const FrameData& structure);
 
+    void checkJobFrame(const FrameData& frame) const;
     void checkFrame(const FrameData& frame) const;
     SmallSamples smallSamples(const FrameData& frame) const;
     MeshSamples meshSamples(const FrameData& frame) const;
@@ -360,11 +361,20 @@ UsdStageWriter::Impl::Impl(UsdStageInfo i, const FrameData& structure) : info(st
     fallbackFieldBounds = fallback.fieldBounds;
 }
 
-void UsdStageWriter::Impl::checkFrame(const FrameData& frame) const {
+void UsdStageWriter::Impl::checkJobFrame(const FrameData& frame) const {
     const int f = frameNumber(frame.frame);
+    // File names carry whole frame numbers: a subframe would silently take a neighbour's name.
+    if (std::abs(frame.frame - f) > 1e-6)
+        throw std::runtime_error("USD stage: frame " + std::to_string(frame.frame) +
+                                 " is not a whole frame");
     if (!std::binary_search(info.frames.begin(), info.frames.end(), f))
         throw std::runtime_error("USD stage: frame " + std::to_string(f) +
                                  " is not one of the job's frames");
+}
+
+void UsdStageWriter::Impl::checkFrame(const FrameData& frame) const {
+    checkJobFrame(frame);
+    const int f = frameNumber(frame.frame);
     if (!hasMesh) return;
     const SurfaceMesh& m = frame.surface;
     const std::size_t n = static_cast<std::size_t>(nu) * static_cast<std::size_t>(nv);
@@ -788,10 +798,8 @@ std::vector<std::string> UsdStageWriter::addFrame(const FrameData& frame) {
 
 void UsdStageWriter::addTransforms(const FrameData& frame) {
     Impl& d = *mImpl;
+    d.checkJobFrame(frame);
     const int f = frameNumber(frame.frame);
-    if (!std::binary_search(d.info.frames.begin(), d.info.frames.end(), f))
-        throw std::runtime_error("USD stage: frame " + std::to_string(f) +
-                                 " is not one of the job's frames");
     SmallSamples small = d.smallSamples(frame);
     std::lock_guard<std::mutex> lock(d.mutex);
     d.small[f] = std::move(small);
