@@ -1,0 +1,54 @@
+// celwater — EXR texture maps and renders through OpenImageIO: half float, named channels, the
+// colour space recorded in the header. Same Image and options → same bytes.
+#ifndef CELWATER_IO_EXR_EXR_WRITER_H
+#define CELWATER_IO_EXR_EXR_WRITER_H
+
+#include <celwater/framedata.h>
+#include <celwater/image.h>
+
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace celwater::io {
+
+struct ExrOptions {
+    /// none, rle, zips, zip, piz, pxr24, b44, b44a, dwaa, dwab (lossless: none rle zips zip piz;
+    /// pxr24 is lossless for half).
+    std::string compression = "piz";
+    /// Header `colorspace`: the working-space name for colour layers, "Raw" for data-only ones.
+    std::string colorSpace = "Raw";
+    std::string layerName;                  ///< `celwater/layer`, omitted if empty
+    std::optional<int> frame;               ///< `celwater/frame`, omitted if unset
+    std::vector<std::string> dataChannels;  ///< `celwater/dataChannels` (comma-separated)
+    /// `capDate` ("YYYY:MM:DD hh:mm:ss"). Empty by default: OIIO would otherwise write the
+    /// wall clock, and the same Image must give the same bytes. Give a reproducible date only.
+    std::string captureDate;
+};
+
+/// The compression names writeExr accepts.
+const std::vector<std::string>& exrCompressions();
+/// Throws std::runtime_error naming `name` and the accepted ones if it is not one of them.
+void validateExrCompression(const std::string& name);
+
+/// EXR `chromaticities` (red, green, blue, white xy) for the colour spaces we know by name
+/// (ACEScg/AP1 and ACES2065-1/AP0 with the ACES white, Rec.709 linear and sRGB with D65, and
+/// their ACES CG config aliases); nullopt for any other space and for data ("Raw"), where the
+/// attribute is omitted rather than guessed.
+std::optional<std::array<float, 8>> exrChromaticities(const std::string& colorSpace);
+
+/// Writes `img` as a half-float scanline EXR, channels in the Image's order, row 0 = first
+/// scanline. Through AtomicPath: the final file appears whole or not at all. Throws
+/// std::runtime_error (bad image, unknown compression, OIIO failure).
+void writeExr(const std::filesystem::path& finalPath, const Image& img, const ExrOptions& options);
+
+/// A texture layer: colorspace = `workingSpace` if layer.hasColor (R, G, B), else "Raw"; every
+/// channel but R, G, B is listed as data. `options` supplies compression and frame.
+void writeLayerExr(const std::filesystem::path& finalPath, const TextureLayer& layer,
+                   const std::string& workingSpace, const ExrOptions& options = {});
+
+}  // namespace celwater::io
+
+#endif  // CELWATER_IO_EXR_EXR_WRITER_H
