@@ -1,0 +1,425 @@
+"""Runs celwater's benchmarks (and, if asked, the Blender peers) and writes the results.
+
+Called by bench/run.sh after the build; see bench/README.md for what each figure means.
+Writes bench/results/latest.json and latest.md and prints the table. Every figure is a median
+over repetitions of this run, and every ratio compares figures of this run.
+"""
+
+import argparse
+import datetime
+import glob
+import json
+import os
+import platform
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+OCEAN_JOB = os.path.join(ROOT, "examples", "ocean.json")
+CAUSTICS_JOB = os.path.join(ROOT, "examples", "caustics.json")
+BLENDER_ARGS = ["-b", "--factory-startup", "-noaudio", "--python-exit-code", "1", "-P"]
+GOAL_OCEAN = 3.0      # product goal: >= 3x Blender's ocean bake at equal grid
+GOAL_CAUSTICS = 500.0  # product goal: >= 500x Cycles' Voronoi render
+
+
+def log(msg):
+    print(f"[bench] {msg}", file=sys.stderr, flush=True)
+
+
+def parse_args():
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--build-dir", default=os.path.join(ROOT, "build"))
+    p.add_argument("--results", default=os.path.join(HERE, "results"))
+    p.add_argument("--with-blender", action="store_true", help="also run the Blender peers")
+    p.add_argument("--quick", action="store_true", help="fewer frames (smoke check)")
+    p.add_argument("--repetitions", type=int, default=3, help="at least 3")
+    return p.parse_args()
+
+
+def median(values):
+    return statistics.median(values) if values else None
+
+
+# --- in-process effect timings (celwater_bench) --------------------------------------------
+
+def run_effects(build_dir, frames, reps, results):
+    exe = os.path.join(build_dir, "bin", "celwater_bench")
+    if not os.access(exe, os.X_OK):
+        log(f"celwater_bench not built ({os.path.relpath(exe, ROOT)}): no effect timings")
+        return {}, ["celwater_bench not built"]
+    out = os.path.join(results, "celwater_bench.json")
+    cmd = [exe, f"--frames={frames}", f"--benchmark_repetitions={reps}",
+           "--benchmark_display_aggregates_only=true",
+           f"--benchmark_out={out}", "--benchmark_out_format=json"]
+    log("celwater_bench: " + " ".join(cmd[1:]))
+    proc = subprocess.run(cmd, stderr=subprocess.PIPE, text=True)
+    notes = [line.strip() for line in proc.stderr.splitlines() if line.strip()]
+    for line in notes:
+        log(line)
+    if proc.returncode != 0:
+        notes.append(f"celwater_bench exited with {proc.returncode}")
+    if not os.path.exists(out):
+        return {}, notes
+    with open(out) as f:
+        data = json.load(f)
+    cases = {}
+    for b in data.get("benchmarks", []):
+        name = b.get("run_name", b["name"]).split("/iterations:")[0]
+        if b.get("error_occurred"):
+            notes.append(f"{name}: {b.get('error_message')}")
+            continue
+        entry = cases.setdefault(name, {"runs_ms": []})
+        if b.get("run_type") == "aggregate":
+            entry[b["aggregate_name"] + "_ms"] = b["real_time"]  # unit: ms (kMillisecond)
+        else:
+            entry["runs_ms"].append(b["real_time"])
+    for entry in cases.values():
+        entry.setdefault("median_ms", median(entry["runs_ms"]))
+    return cases, notes
+
+
+# --- whole-process timings (celwater render) -----------------------------------------------
+
+def timed(cmd, cwd=None):
+    """Wall seconds and child CPU seconds of one command; raises on failure."""
+    before = os.times()
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True)
+    wall = time.perf_counter() - t
+    after = os.times()
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd[:3])}... exited {proc.returncode}:\n"
+                           f"{proc.stderr[-2000:]}")
+    cpu = (after.children_user - before.children_user
+           + after.children_system - before.children_system)
+    return wall, cpu, proc.stdout
+
+
+def outputs_of(folder):
+    files = [f for f in glob.glob(os.path.join(folder, "**", "*"), recursive=True)
+             if os.path.isfile(f)]
+    layers = sorted({re.sub(r"\.\d+\.exr$", "", os.path.basename(f))
+                     for f in glob.glob(os.path.join(folder, "textures", "*.exr"))})
+    return {"files": len(files), "bytes": sum(os.path.getsize(f) for f in files),
+            "texture_layers": layers}
+
+
+def celwater_case(celwater, job, sets, frames, label, write=None):
+    sets = list(sets)
+    if write is not None:
+        sets.append("output.write=" + json.dumps(write))
+    args = ["render", job, "-q", "--usd-mode", "single", "--frames", f"1001-{1000 + frames}"]
+    for s in sets:
+        args += ["--set", s]
+
+    def run(tmp):
+        out = os.path.join(tmp, label)
+        shutil.rmtree(out, ignore_errors=True)
+        wall, cpu, _ = timed([celwater] + args + ["--out", out])
+        info = outputs_of(out)
+        shutil.rmtree(out, ignore_errors=True)
+        return {"wall_s": wall, "cpu_s": cpu, **info}
+
+    return {"label": label, "kind": "celwater", "frames": frames,
+            "command": "celwater " + " ".join(args + ["--out", "<tmp>"]), "run": run}
+
+
+def blender_bake_case(blender, resolution, frames, params):
+    label = f"blender_ocean_bake/grid:{resolution * resolution}"
+    script = os.path.join(HERE, "blender_ocean_bake.py")
+    extra = ["--resolution", str(resolution), "--spatial-size", str(params["patch_size"]),
+             "--wind", str(params["wind_speed"]), "--choppiness", str(params["choppiness"]),
+             "--seed", str(params["seed"]), "--start", "1001", "--end", str(1000 + frames)]
+
+    def run(tmp):
+        out = os.path.join(tmp, label.replace("/", "_"))
+        shutil.rmtree(out, ignore_errors=True)
+        wall, cpu, stdout = timed([blender] + BLENDER_ARGS + [script, "--"] + extra
+                                  + ["--out", out])
+        report = blender_report(stdout)
+        report["grid_checked"] = exr_size(os.path.join(out, "disp_1001.exr"))
+        shutil.rmtree(out, ignore_errors=True)
+        return {"wall_s": wall, "cpu_s": cpu, "inner_s": report["bake_seconds"], **report}
+
+    return {"label": label, "kind": "blender", "frames": frames,
+            "command": "blender " + " ".join(BLENDER_ARGS) + " bench/blender_ocean_bake.py -- "
+                       + " ".join(extra) + " --out <tmp>", "run": run}
+
+
+def blender_report(stdout):
+    for line in stdout.splitlines():
+        if line.startswith("CELWATER_BENCH_JSON "):
+            return json.loads(line.split(" ", 1)[1])
+    raise RuntimeError("the Blender script printed no CELWATER_BENCH_JSON line")
+
+
+def exr_size(path):
+    """(width, height) of an image, read with OpenImageIO's iinfo, or None."""
+    if not shutil.which("iinfo") or not os.path.exists(path):
+        return None
+    text = subprocess.run(["iinfo", path], stdout=subprocess.PIPE, text=True).stdout
+    m = re.search(r":\s*(\d+)\s*x\s*(\d+)", text)
+    return [int(m.group(1)), int(m.group(2))] if m else None
+
+
+def run_cases(cases, reps, tmp):
+    """Runs every case `reps` times, repetition-major (A B C, A B C, ...), so that a change in
+    the machine's load hits every case alike. Returns label -> summary."""
+    runs = {c["label"]: [] for c in cases}
+    for rep in range(reps):
+        for c in cases:
+            log(f"[{rep + 1}/{reps}] {c['label']}")
+            try:
+                runs[c["label"]].append(c["run"](tmp))
+            except Exception as e:  # one failing case must not lose the others
+                log(f"{c['label']}: FAILED: {e}")
+                runs[c["label"]].append({"error": str(e)})
+    summary = {}
+    for c in cases:
+        ok = [r for r in runs[c["label"]] if "error" not in r]
+        s = {"kind": c["kind"], "frames": c["frames"], "command": c["command"],
+             "repetitions": len(ok), "runs": runs[c["label"]]}
+        if ok:
+            s["wall_ms_per_frame"] = 1000.0 * median([r["wall_s"] for r in ok]) / c["frames"]
+            s["cpu_ms_per_frame"] = 1000.0 * median([r["cpu_s"] for r in ok]) / c["frames"]
+            if "inner_s" in ok[0]:
+                s["inner_ms_per_frame"] = (1000.0 * median([r["inner_s"] for r in ok])
+                                           / c["frames"])
+            for key in ("files", "bytes", "texture_layers", "grid_checked"):
+                if key in ok[0]:
+                    s[key] = ok[0][key]
+        else:
+            s["error"] = runs[c["label"]][-1]["error"]
+        summary[c["label"]] = s
+    return summary
+
+
+def cycles_cases(blender, frames, tmp):
+    script = os.path.join(HERE, "blender_voronoi_cycles.py")
+    out = {}
+    for width, height, cells in ((2048, 2048, 100), (1920, 1080, 100), (1920, 1080, 500)):
+        label = f"cycles_voronoi_{width}x{height}/cells:{cells}"
+        extra = ["--width", str(width), "--height", str(height), "--cells", str(cells),
+                 "--frames", str(frames)]
+        log(label)
+        folder = os.path.join(tmp, label.replace("/", "_"))
+        try:
+            wall, cpu, stdout = timed([blender] + BLENDER_ARGS + [script, "--"] + extra
+                                      + ["--out", folder])
+            report = blender_report(stdout)
+            out[label] = {"kind": "blender", "frames": frames,
+                          "command": "blender " + " ".join(BLENDER_ARGS)
+                                     + " bench/blender_voronoi_cycles.py -- " + " ".join(extra)
+                                     + " --out <tmp>",
+                          "repetitions": len(report["frame_seconds"]),
+                          "inner_ms_per_frame": report["ms_per_frame_median"],
+                          "wall_s": wall, "cpu_s": cpu, **report}
+        except Exception as e:
+            log(f"{label}: FAILED: {e}")
+            out[label] = {"kind": "blender", "error": str(e)}
+        shutil.rmtree(folder, ignore_errors=True)
+    return out
+
+
+# --- ratios and the report -----------------------------------------------------------------
+
+def ratio(num, den):
+    return num / den if num and den else None
+
+
+def ocean_params():
+    with open(OCEAN_JOB) as f:
+        job = json.load(f)
+    p = job.get("params", {})
+    return {"patch_size": p.get("patch_size", 200), "wind_speed": p.get("wind_speed", 12),
+            "choppiness": p.get("choppiness", 1.0), "seed": job.get("seed", 0)}
+
+
+def comparisons(effects, process, peers):
+    rows = []
+
+    def get(table, label, key):
+        return table.get(label, {}).get(key)
+
+    for grid, res in ((256, 16), (1024, 32)):
+        bake = f"blender_ocean_bake/grid:{grid}"
+        ours_tex = get(process, f"ocean_textures/grid:{grid}", "wall_ms_per_frame")
+        ours_all = get(process, f"ocean_all/grid:{grid}", "wall_ms_per_frame")
+        rows.append({
+            "what": f"ocean {grid}² displacement + foam EXRs: Blender bake / celwater "
+                    f"(textures only, whole process)",
+            "peer_ms": get(peers, bake, "inner_ms_per_frame"), "ours_ms": ours_tex,
+            "goal": GOAL_OCEAN})
+        rows.append({
+            "what": f"ocean {grid}²: Blender bake / celwater with all outputs (USD, EXR, VDB, "
+                    f"render, preview)",
+            "peer_ms": get(peers, bake, "inner_ms_per_frame"), "ours_ms": ours_all,
+            "goal": None})
+    pairs = (("cycles_voronoi_2048x2048/cells:100", "caustics_texture_2048/cells:100",
+              "caustics 2048² texture, 100 cells: Cycles Voronoi / celwater evaluate"),
+             ("cycles_voronoi_1920x1080/cells:100", "caustics_frame_1920x1080/cells:100",
+              "caustics 1920×1080 frame, 100 cells: Cycles / celwater evaluate + render"),
+             ("cycles_voronoi_1920x1080/cells:500", "caustics_frame_1920x1080/cells:500",
+              "caustics 1920×1080 frame, 500 cells: Cycles / celwater evaluate + render"))
+    for peer, ours, what in pairs:
+        rows.append({"what": what, "peer_ms": get(peers, peer, "inner_ms_per_frame"),
+                     "ours_ms": get(effects, ours, "median_ms"), "goal": GOAL_CAUSTICS})
+    rows.append({"what": "caustics 2048² texture, 100 cells, EXR written: Cycles / celwater "
+                         "(textures only, whole process)",
+                 "peer_ms": get(peers, "cycles_voronoi_2048x2048/cells:100",
+                                "inner_ms_per_frame"),
+                 "ours_ms": get(process, "caustics_textures_2048/cells:100",
+                                "wall_ms_per_frame"),
+                 "goal": None})
+    for r in rows:
+        r["ratio"] = ratio(r["peer_ms"], r["ours_ms"])
+        r["goal_met"] = (r["ratio"] >= r["goal"]) if r["ratio"] and r["goal"] else None
+    return rows
+
+
+def fmt(v, digits=1):
+    if v is None:
+        return "n/a"
+    if v >= 100:
+        return f"{v:,.0f}"
+    return f"{v:.{digits}f}" if v >= 1 else f"{v:.3f}"
+
+
+def markdown(report):
+    m = report["machine"]
+    lines = [f"# celwater benchmarks — {report['date']}", "",
+             f"Commit `{report['commit']}`, {m['cpus']} CPUs ({m['cpu']}), load average "
+             f"{m['load_before']} before / {m['load_after']} after; "
+             f"{'quick' if report['quick'] else 'full'} run, {report['repetitions']} "
+             f"repetitions, medians.", "",
+             "## In-process (celwater_bench: no file I/O)", "",
+             "| case | ms/frame (median) | min | max |", "|---|---:|---:|---:|"]
+    for name, e in report["effects"].items():
+        runs = e.get("runs_ms") or []
+        lines.append(f"| {name} | {fmt(e.get('median_ms'), 2)} | "
+                     f"{fmt(min(runs), 2) if runs else 'n/a'} | "
+                     f"{fmt(max(runs), 2) if runs else 'n/a'} |")
+    if not report["effects"]:
+        lines.append("| (none ran) | | | |")
+    lines += ["", "## Whole process (files written)", "",
+              "| case | frames | wall ms/frame | CPU ms/frame | inside ms/frame | written |",
+              "|---|---:|---:|---:|---:|---|"]
+    for name, p in list(report["process"].items()) + list(report["peers"].items()):
+        if "error" in p:
+            lines.append(f"| {name} | | failed | | | {p['error'][:80]!r} |")
+            continue
+        wall = p.get("wall_ms_per_frame")
+        if wall is None and "wall_s" in p:
+            wall = 1000.0 * p["wall_s"] / p["frames"]
+        cpu = p.get("cpu_ms_per_frame")
+        if cpu is None and "cpu_s" in p:
+            cpu = 1000.0 * p["cpu_s"] / p["frames"]
+        if "texture_layers" in p:
+            written = f"{p['files']} files, {p['bytes'] / 1e6:.0f} MB; EXR layers " + \
+                      ", ".join(p["texture_layers"])
+        elif "grid_checked" in p:
+            written = f"disp + foam EXR, {p['grid_checked']} px"
+        else:
+            written = "EXR"
+        lines.append(f"| {name} | {p['frames']} | {fmt(wall)} | {fmt(cpu)} | "
+                     f"{fmt(p.get('inner_ms_per_frame'))} | {written} |")
+    lines += ["", "## Ratios (peer ms/frame ÷ celwater ms/frame, same run)", "",
+              "| comparison | peer ms/frame | celwater ms/frame | ratio | goal |",
+              "|---|---:|---:|---:|---|"]
+    for r in report["ratios"]:
+        goal = "" if r["goal"] is None else (
+            f"≥{r['goal']:g}× " + {True: "met", False: "NOT met", None: "n/a"}[r["goal_met"]])
+        lines.append(f"| {r['what']} | {fmt(r['peer_ms'])} | {fmt(r['ours_ms'], 2)} | "
+                     f"{fmt(r['ratio'])}{'×' if r['ratio'] else ''} | {goal} |")
+    if report["notes"]:
+        lines += ["", "## Notes", ""] + [f"- {n}" for n in report["notes"]]
+    return "\n".join(lines) + "\n"
+
+
+def machine():
+    cpu = platform.processor() or "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {"cpus": os.cpu_count(), "cpu": cpu,
+            "load_before": " ".join(f"{x:.2f}" for x in os.getloadavg())}
+
+
+def git_commit():
+    try:
+        return subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"],
+                              stdout=subprocess.PIPE, text=True).stdout.strip() or "unknown"
+    except OSError:
+        return "unknown"
+
+
+def main():
+    args = parse_args()
+    reps = max(3, args.repetitions)
+    frames = 6 if args.quick else 24      # whole-process frames (the example range is 24)
+    bench_frames = 6 if args.quick else 24
+    cycles_frames = 3 if args.quick else 5
+    os.makedirs(args.results, exist_ok=True)
+    report = {"date": datetime.datetime.now().isoformat(timespec="seconds"),
+              "commit": git_commit(), "machine": machine(), "quick": args.quick,
+              "repetitions": reps, "notes": []}
+
+    effects, notes = run_effects(args.build_dir, bench_frames, reps, args.results)
+    report["effects"] = effects
+    report["notes"] += notes
+
+    celwater = os.path.join(args.build_dir, "bin", "celwater")
+    cases = []
+    if not os.access(celwater, os.X_OK):
+        report["notes"].append("celwater binary not built: no whole-process figures")
+    else:
+        for n in (256, 1024):
+            sets = [f"params.grid={n}", f"output.resolution={n}"]
+            cases.append(celwater_case(celwater, OCEAN_JOB, sets, frames,
+                                       f"ocean_all/grid:{n}"))
+            cases.append(celwater_case(celwater, OCEAN_JOB, sets, frames,
+                                       f"ocean_textures/grid:{n}", write=["textures"]))
+        if os.path.exists(CAUSTICS_JOB):
+            cases.append(celwater_case(celwater, CAUSTICS_JOB,
+                                       ["params.cells=100", "output.resolution=2048"], frames,
+                                       "caustics_textures_2048/cells:100", write=["textures"]))
+        else:
+            report["notes"].append("examples/caustics.json missing: no caustics process figure")
+    blender = shutil.which("blender") if args.with_blender else None
+    if args.with_blender and not blender:
+        report["notes"].append("--with-blender given but no blender on PATH")
+    if blender:
+        params = ocean_params()
+        for res in (16, 32):
+            cases.append(blender_bake_case(blender, res, frames, params))
+    with tempfile.TemporaryDirectory(prefix="celwater-bench-") as tmp:
+        timings = run_cases(cases, reps, tmp)
+        report["process"] = {k: v for k, v in timings.items() if v["kind"] == "celwater"}
+        report["peers"] = {k: v for k, v in timings.items() if v["kind"] == "blender"}
+        if blender:
+            report["peers"].update(cycles_cases(blender, cycles_frames, tmp))
+    report["machine"]["load_after"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    report["ratios"] = comparisons(report["effects"], report["process"], report["peers"])
+
+    with open(os.path.join(args.results, "latest.json"), "w") as f:
+        json.dump(report, f, indent=2)
+    text = markdown(report)
+    with open(os.path.join(args.results, "latest.md"), "w") as f:
+        f.write(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
