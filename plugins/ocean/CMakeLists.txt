@@ -1,0 +1,1 @@
+celwater_add_effect(ocean SOURCES ocean.cpp SCHEMA ${PROJECT_SOURCE_DIR}/schemas/effects/ocean.schema.json)

@@ -1,0 +1,275 @@
+/**
+ * .. _effect-ocean:
+ *
+ * Ocean (:monosp:`ocean`)
+ * -----------------------
+ *
+ * FFT random-wave water (Mastin, Watterberg, Mareda 1987; Tessendorf 2001), the water surface
+ * the paper's wake and longshore shots stand on: a periodic square patch of random waves drawn
+ * from a Phillips or JONSWAP spectrum, with choppy (sharpened) crests and whitecap foam where
+ * the surface is compressed. Every frame is a pure function of t = frame / fps. A wave's
+ * amplitude and phase depend only on its wave vector and the seed, so a `grid` 64 preview has
+ * the same big waves as the `grid` 2048 final.
+ *
+ * | parameter | type | units | default | range | animatable |
+ * |---|---|---|---|---|---|
+ * | grid | integer | samples per side | 256 | 64, 128, 256, 512, 1024, 2048 | no |
+ * | patch_size | number | m | 200 | 1 – 10000 | no |
+ * | wind_speed | number | m/s | 12 | 0.1 – 60 | no |
+ * | wind_direction | number | degrees from +X towards +Z | 90 | −360 – 360 | no |
+ * | spectrum | string | – | "phillips" | "phillips", "jonswap" | no |
+ * | jonswap_gamma | number | – | 3.3 | 1 – 10 | no |
+ * | fetch | number | m | 100000 | 100 – 1e7 | no |
+ * | small_wave_cutoff | number | m | 0.1 | 0 – 100 | no |
+ * | choppiness | number | – (λ) | 1.3 | 0 – 5 | no |
+ * | depth | number | m (0 = deep water) | 0 | 0 – 100000 | no |
+ * | amplitude | number | – (height scale) | 1 | 0 – 100 | no |
+ * | loop_period | number | s (0 = off) | 0 | 0 – 100000 | no |
+ * | foam_threshold | number | – (Jacobian) | 0.75 | −2 – 2 | no |
+ * | foam_gain | number | – | 3 | 0 – 1000 | no |
+ * | mesh_grid | integer | quads per side (0 = grid) | 0 | 0, 2 – 4096 | no |
+ * | camera.position | number[3] | m | [0, 10, 0] | any | no |
+ * | camera.target | number[3] | m | [0, 0, −120] | ≠ position | no |
+ * | camera.focal_length | number | mm | 35 | 1 – 2000 | no |
+ * | camera.horizontal_aperture | number | mm | 36 | 0.1 – 1000 | no |
+ * | camera.vertical_aperture | number | mm | 20.25 | 0.1 – 1000 | no |
+ * | sun.elevation | number | degrees | 35 | −90 – 90 | no |
+ * | sun.azimuth | number | degrees (0 = −Z, 90 = +X) | 150 | −360 – 360 | no |
+ * | sun.color | number[3] | sRGB | [1.0, 0.96, 0.88] | 0 – 1 each | no |
+ * | sun.intensity | number | – | 1 | 0 – 100000 | no |
+ * | look.water_deep | number[3] | sRGB | [0.1, 0.313, 0.485] | 0 – 1 each | no |
+ * | look.water_shallow | number[3] | sRGB | [0.248, 0.601, 0.701] | 0 – 1 each | no |
+ * | look.foam | number[3] | sRGB | [0.978, 0.987, 1.0] | 0 – 1 each | no |
+ * | look.sky_zenith | number[3] | sRGB | [0.461, 0.634, 0.906] | 0 – 1 each | no |
+ * | look.sky_horizon | number[3] | sRGB | [0.809, 0.896, 0.978] | 0 – 1 each | no |
+ * | look.cel_bands | integer | bands (0 = smooth) | 3 | 0 – 16 | no |
+ * | look.tile_repeat | integer | patches on each side | 2 | 0 – 64 | no |
+ *
+ * No parameter is keyed over time; the waves move because the surface is a function of time.
+ * The job's `seed` picks the waves; `output.resolution` sets the texture maps' size.
+ *
+ * - **Spectrum** — phillips: P(k) = α/(2π) · exp(−1/(k U²/g)²) / k⁴ · |k̂·ŵ|² · exp(−k² l²),
+ *   α = 0.0081 (l = small_wave_cutoff). jonswap: the JONSWAP frequency spectrum of wind speed,
+ *   fetch and gamma (peak ωp = 22 (g²/(U F))^⅓), mapped to wave numbers through the dispersion
+ *   and spread with the same cos² around the wind. Waves travel both up- and down-wind.
+ * - **Dispersion** — ω² = g k tanh(k depth); with loop_period T every ω is rounded to a
+ *   non-zero multiple of 2π/T and frame f and f + T·fps are identical.
+ * - **Choppiness** — rest point x moves to x + λD, D = Σ i k̂ h̃ e^{ik·x} (towards the crests).
+ * - **Foam** — J = (1 + λ∂Dx/∂x)(1 + λ∂Dz/∂z) − (λ∂Dx/∂z)² at each rest point,
+ *   foam = clamp((foam_threshold − J) · foam_gain, 0, 1), carried with the rest point. No state
+ *   from earlier frames: foam does not linger after the crest has passed.
+ *
+ * Outputs per frame:
+ * - `surface`: (M+1)² vertices, M = mesh_grid or grid, rest positions covering
+ *   [−L/2, L/2]² in X and Z (Y up); the last row and column repeat the first shifted by L so
+ *   patches tile. Normals analytic; velocities and accelerations analytic (m/s, m/s²).
+ *   st = rest position / L + ½, in [0, 1].
+ * - `layers`: "displacement" (dx, dy, dz in m, data, material input displacement) and "foam"
+ *   (foam, data, material input diffuse), resolution² texels sampled at texel centres in st
+ *   (rest) space, so mapped through st they follow the displaced surface. Row 0 is the top,
+ *   st.y = 0 the bottom row.
+ * - `fields`: "height" (m) and "mask" (foam) — grid × grid samples of the displaced surface
+ *   over world points (−L/2 + i L/N, −L/2 + k L/N), voxel size L/N, origin (−L/2, −L/2).
+ * - `camera` looking from camera.position at camera.target without roll, and one distant
+ *   light "Sun" shining from (elevation, azimuth).
+ * - `render`: the core shot renderer over a sky, the patch repeated look.tile_repeat times on
+ *   each side, foam from the "foam" layer.
+ *
+ * Cost: at grid 256 a frame's FFT work is a few ms; grid 1024 about ten times that.
+ *
+ * Example job (examples/ocean.json):
+ *
+ * .. code-block:: json
+ *
+ *     {
+ *       "name": "ocean",
+ *       "effect": "ocean",
+ *       "frames": {"start": 1001, "end": 1024, "fps": 24},
+ *       "output": {"resolution": 512},
+ *       "seed": 7,
+ *       "params": {
+ *         "grid": 256, "patch_size": 200, "wind_speed": 12, "wind_direction": 90,
+ *         "spectrum": "phillips", "choppiness": 1.3, "small_wave_cutoff": 0.1,
+ *         "foam_threshold": 0.75, "foam_gain": 3,
+ *         "camera": {"position": [0, 10, 0], "target": [0, 0, -120], "focal_length": 35},
+ *         "sun": {"elevation": 35, "azimuth": 150},
+ *         "look": {"cel_bands": 3, "tile_repeat": 2}
+ *       }
+ *     }
+ */
+#include <celwater/effect.h>
+
+#include "core/ocean/ocean.h"
+#include "core/ocean/ocean_frame.h"
+#include "core/render/shot.h"
+
+#include <glm/geometric.hpp>
+
+#include <cmath>
+#include <memory>
+#include <sstream>
+#include <string>
+
+extern const char* const celwater_schema_ocean;
+
+namespace celwater {
+
+namespace {
+
+// Readers with the default at the call: the host fills schema defaults, these keep the effect
+// usable (and identical) when it is created with a partial params object.
+Params childOf(const Params& p, const std::string& key) {
+    return p.has(key) ? p.child(key) : Params(nlohmann::json::object(), p.path() + "." + key);
+}
+
+double number(const Params& p, const std::string& key, double def, double lo, double hi) {
+    const double v = p.has(key) ? p.get<double>(key) : def;
+    if (!(v >= lo && v <= hi)) {
+        std::ostringstream msg;
+        msg << p.path() << "." << key << ": expected a number in [" << lo << ", " << hi
+            << "], found " << v;
+        throw ParamError(msg.str());
+    }
+    return v;
+}
+
+int integer(const Params& p, const std::string& key, int def, int lo, int hi) {
+    const int v = p.has(key) ? p.get<int>(key) : def;
+    if (v < lo || v > hi)
+        throw ParamError(p.path() + "." + key + ": expected an integer in [" +
+                         std::to_string(lo) + ", " + std::to_string(hi) + "], found " +
+                         std::to_string(v));
+    return v;
+}
+
+glm::dvec3 vec3(const Params& p, const std::string& key, const glm::dvec3& def) {
+    return p.has(key) ? p.getVec3(key) : def;
+}
+
+glm::dvec3 colour(const Params& p, const std::string& key, const glm::dvec3& def) {
+    const glm::dvec3 c = vec3(p, key, def);
+    for (int i = 0; i < 3; ++i)
+        if (!(c[i] >= 0.0 && c[i] <= 1.0))
+            throw ParamError(p.path() + "." + key + ": expected sRGB values in [0, 1]");
+    return c;
+}
+
+// Without a colour manager the working space is linear sRGB: decode the sRGB transfer only.
+glm::vec3 srgbDecode(const glm::vec3& c) {
+    glm::vec3 out;
+    for (int i = 0; i < 3; ++i)
+        out[i] = c[i] <= 0.04045f ? c[i] / 12.92f
+                                  : static_cast<float>(std::pow((c[i] + 0.055) / 1.055, 2.4));
+    return out;
+}
+
+}  // namespace
+
+class OceanEffect : public Effect {
+public:
+    explicit OceanEffect(const EffectContext& context) : mFps(context.frames.fps) {
+        const Params& p = context.params;
+        auto toWorking = [&](const glm::dvec3& srgb) {
+            const glm::vec3 c(srgb);
+            return context.srgbToWorking ? context.srgbToWorking(c) : srgbDecode(c);
+        };
+        if (!(mFps > 0.0)) throw ParamError("frames.fps: expected a number > 0");
+
+        ocean::OceanSettings s;
+        s.grid = p.has("grid") ? p.get<int>("grid") : 256;
+        if (s.grid < 64 || s.grid > 2048 || (s.grid & (s.grid - 1)) != 0)
+            throw ParamError(p.path() + ".grid: expected one of 64, 128, 256, 512, 1024, 2048, "
+                             "found " + std::to_string(s.grid));
+        s.patchSize = number(p, "patch_size", 200.0, 1.0, 1e4);
+        s.windSpeed = number(p, "wind_speed", 12.0, 0.1, 60.0);
+        s.windDirection = number(p, "wind_direction", 90.0, -360.0, 360.0);
+        const std::string spectrum = p.has("spectrum") ? p.get<std::string>("spectrum")
+                                                       : std::string("phillips");
+        if (spectrum == "phillips") s.spectrum = ocean::SpectrumType::Phillips;
+        else if (spectrum == "jonswap") s.spectrum = ocean::SpectrumType::Jonswap;
+        else
+            throw ParamError(p.path() + ".spectrum: expected one of \"phillips\", \"jonswap\", "
+                             "found \"" + spectrum + "\"");
+        s.jonswapGamma = number(p, "jonswap_gamma", 3.3, 1.0, 10.0);
+        s.fetch = number(p, "fetch", 100000.0, 100.0, 1e7);
+        s.smallWaveCutoff = number(p, "small_wave_cutoff", 0.1, 0.0, 100.0);
+        s.choppiness = number(p, "choppiness", 1.3, 0.0, 5.0);
+        s.depth = number(p, "depth", 0.0, 0.0, 1e5);
+        s.amplitude = number(p, "amplitude", 1.0, 0.0, 100.0);
+        s.loopPeriod = number(p, "loop_period", 0.0, 0.0, 1e5);
+        s.foamThreshold = number(p, "foam_threshold", 0.75, -2.0, 2.0);
+        s.foamGain = number(p, "foam_gain", 3.0, 0.0, 1000.0);
+        s.seed = context.seed;
+        mMeshGrid = integer(p, "mesh_grid", 0, 0, 4096);
+        if (mMeshGrid == 1) throw ParamError(p.path() + ".mesh_grid: expected 0 or >= 2, found 1");
+        mResolution = context.resolution;
+        if (mResolution <= 0) throw ParamError("output.resolution: expected an integer > 0");
+
+        const Params cam = childOf(p, "camera");
+        const glm::dvec3 position = vec3(cam, "position", {0.0, 10.0, 0.0});
+        const glm::dvec3 target = vec3(cam, "target", {0.0, 0.0, -120.0});
+        if (glm::length(target - position) <= 0.0)
+            throw ParamError(cam.path() + ".target: must differ from camera.position");
+        mCamera.xform.translate = position;
+        mCamera.xform.rotateXYZ = ocean::rotateXYZLookAt(position, target);
+        mCamera.focalLength = static_cast<float>(number(cam, "focal_length", 35.0, 1.0, 2000.0));
+        mCamera.horizontalAperture =
+            static_cast<float>(number(cam, "horizontal_aperture", 36.0, 0.1, 1000.0));
+        mCamera.verticalAperture =
+            static_cast<float>(number(cam, "vertical_aperture", 20.25, 0.1, 1000.0));
+        mCamera.focusDistance = static_cast<float>(glm::length(target - position));
+
+        const Params sun = childOf(p, "sun");
+        const double elevation = number(sun, "elevation", 35.0, -90.0, 90.0);
+        const double azimuth = number(sun, "azimuth", 150.0, -360.0, 360.0);
+        mSun.name = "Sun";
+        // The light shines along its local −Z: from the sun towards the scene.
+        mSun.xform.rotateXYZ =
+            ocean::rotateXYZLookingAlong(-ocean::sunDirection(elevation, azimuth));
+        mSun.color = toWorking(colour(sun, "color", {1.0, 0.96, 0.88}));
+        mSun.intensity = static_cast<float>(number(sun, "intensity", 1.0, 0.0, 1e5));
+
+        const Params look = childOf(p, "look");
+        mLook.waterDeep = toWorking(colour(look, "water_deep", {0.1, 0.313, 0.485}));
+        mLook.waterShallow = toWorking(colour(look, "water_shallow", {0.248, 0.601, 0.701}));
+        mLook.foamColor = toWorking(colour(look, "foam", {0.978, 0.987, 1.0}));
+        mLook.skyZenith = toWorking(colour(look, "sky_zenith", {0.461, 0.634, 0.906}));
+        mLook.skyHorizon = toWorking(colour(look, "sky_horizon", {0.809, 0.896, 0.978}));
+        mLook.celBands = integer(look, "cel_bands", 3, 0, 16);
+        mLook.tileRepeat = integer(look, "tile_repeat", 2, 0, 64);
+        mLook.foamLayer = "foam";
+
+        mOcean = std::make_unique<ocean::Ocean>(s);
+    }
+
+    FrameData evaluate(double frame, const Interrupter* interrupt) const override {
+        const ocean::OceanFrame f = mOcean->evaluate(frame / mFps, ocean::kAllOutputs, interrupt);
+        FrameData data;
+        data.frame = frame;
+        data.surface = ocean::buildSurfaceMesh(f, mMeshGrid);
+        data.layers.push_back(ocean::displacementLayer(f, mResolution));
+        data.layers.push_back(ocean::foamLayer(f, mResolution));
+        data.fields = ocean::worldHeightFields(f);
+        data.camera = mCamera;
+        data.lights.push_back(mSun);
+        return data;
+    }
+
+    void render(FrameData& data, const RenderSettings& settings) const override {
+        data.render = renderShot(data, settings, mLook);
+    }
+
+private:
+    double mFps;
+    int mMeshGrid = 0;
+    int mResolution = 512;
+    Camera mCamera;
+    DistantLight mSun;
+    ShotLook mLook;
+    std::unique_ptr<ocean::Ocean> mOcean;
+};
+
+}  // namespace celwater
+
+CELWATER_EXPORT_EFFECT(ocean, "FFT random-wave ocean with choppy crests and whitecap foam",
+                       celwater_schema_ocean, celwater::OceanEffect)
