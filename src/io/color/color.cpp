@@ -70,6 +70,12 @@ OCIO::ConstConfigRcPtr buildBuiltinConfig() {
     cg->setTransform(builtin("ACEScg_to_ACES2065-1"), OCIO::COLORSPACE_DIR_TO_REFERENCE);
     config->addColorSpace(cg);
 
+    auto cct = makeSpace("ACEScct", "ACES", "Convert ACEScct to ACES2065-1", "log");
+    cct->addAlias("ACES - ACEScct");
+    cct->addAlias("acescct_ap1");
+    cct->setTransform(builtin("ACEScct_to_ACES2065-1"), OCIO::COLORSPACE_DIR_TO_REFERENCE);
+    config->addColorSpace(cct);
+
     auto lin709 = makeSpace("Linear Rec.709 (sRGB)", "Utility",
                             "Convert ACES2065-1 to linear Rec.709 primaries, D65 white point",
                             "scene-linear");
@@ -141,6 +147,10 @@ OCIO::ConstConfigRcPtr buildBuiltinConfig() {
     config->setInactiveColorSpaces("CIE-XYZ-D65, sRGB - Display");
 
     config->setRole(OCIO::ROLE_SCENE_LINEAR, "ACEScg");
+    config->setRole(OCIO::ROLE_REFERENCE, "ACES2065-1");
+    config->setRole(OCIO::ROLE_RENDERING, "ACEScg");
+    config->setRole(OCIO::ROLE_COMPOSITING_LOG, "ACEScct");
+    config->setRole(OCIO::ROLE_COLOR_TIMING, "ACEScct");
     config->setRole("aces_interchange", "ACES2065-1");
     config->setRole("cie_xyz_d65_interchange", "CIE-XYZ-D65");
     config->setRole(OCIO::ROLE_COLOR_PICKING, "sRGB - Texture");
