@@ -99,7 +99,8 @@ void writeExr(const fs::path& finalPath, const Image& img, const ExrOptions& opt
 
     AtomicPath out(finalPath);
     {
-        auto output = OIIO::ImageOutput::create(out.temp().string());
+        // By format name: a caller's odd extension must not turn the file into another format.
+        auto output = OIIO::ImageOutput::create("openexr");
         if (!output)
             throw std::runtime_error("EXR " + finalPath.string() + ": " + OIIO::geterror());
         if (!output->open(out.temp().string(), spec))

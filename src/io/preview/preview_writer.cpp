@@ -50,7 +50,7 @@ void writePreviewPng(const fs::path& finalPath, const Image& sceneLinear,
     OIIO::ImageSpec spec(sceneLinear.width, sceneLinear.height, 3, OIIO::TypeDesc::UINT8);
     AtomicPath out(finalPath);
     {
-        auto output = OIIO::ImageOutput::create(out.temp().string());
+        auto output = OIIO::ImageOutput::create("png");
         if (!output)
             throw std::runtime_error("PNG " + finalPath.string() + ": " + OIIO::geterror());
         if (!output->open(out.temp().string(), spec) ||

@@ -115,7 +115,8 @@ void writeHeightVdb(const fs::path& finalPath, const std::vector<HeightField>& f
         grid->setTransform(xform);
         grid->setSaveFloatAsHalf(options.halfFloat);
         grid->insertMeta("celwater:units", openvdb::StringMetadata("meters"));
-        if (options.frame) grid->insertMeta("celwater:frame", openvdb::Int32Metadata(*options.frame));
+        if (options.frame)
+            grid->insertMeta("celwater:frame", openvdb::Int32Metadata(*options.frame));
 
         // Every sample is an active voxel, even where it equals the background (no pruning):
         // the slab's active mask is the height field's domain.
@@ -129,12 +130,13 @@ void writeHeightVdb(const fs::path& finalPath, const std::vector<HeightField>& f
 
     openvdb::MetaMap fileMeta;
     fileMeta.insertMeta("creator", openvdb::StringMetadata("celwater"));
-    if (options.frame) fileMeta.insertMeta("celwater:frame", openvdb::Int32Metadata(*options.frame));
+    if (options.frame)
+        fileMeta.insertMeta("celwater:frame", openvdb::Int32Metadata(*options.frame));
 
     AtomicPath out(finalPath);
     try {
         openvdb::io::File file(out.temp().string());
-        // One-voxel slabs fill each 8³ leaf to 12.5%: the active mask + Blosc is the fast small path.
+        // One-voxel slabs fill each 8³ leaf to 12.5%: active mask + Blosc is small and fast.
         file.setCompression(openvdb::io::COMPRESS_ACTIVE_MASK | openvdb::io::COMPRESS_BLOSC);
         file.write(grids, fileMeta);
         file.close();
