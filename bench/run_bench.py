@@ -115,7 +115,10 @@ def celwater_case(celwater, job, sets, frames, label, write=None):
     sets = list(sets)
     if write is not None:
         sets.append("output.write=" + json.dumps(write))
-    args = ["render", job, "-q", "--usd-mode", "single", "--frames", f"1001-{1000 + frames}"]
+    with open(job) as f:
+        start = json.load(f)["frames"]["start"]
+    args = ["render", job, "-q", "--usd-mode", "single",
+            "--frames", f"{start}-{start + frames - 1}"]
     for s in sets:
         args += ["--set", s]
 
