@@ -1,5 +1,6 @@
 // celwater — Voronoi diagrams of point sites in a rectangle: bounded (cells clipped to the box)
-// and tileable (periodic: the diagram of the sites repeated on a lattice with the box as its period).
+// and tileable (periodic: the diagram of the sites repeated on a lattice with the box as its
+// period).
 //
 // Source: paper section 3, eq. (1): VP(p_i) = {q : |p_i - q| <= |p_j - q|}; the diagram is the dual
 // of the Delaunay triangulation (built with CGAL's Delaunay_triangulation_2, Epick kernel).

@@ -1,0 +1,378 @@
+/**
+ * .. _effect-caustics:
+ *
+ * Caustics (:monosp:`caustics`)
+ * -----------------------------
+ *
+ * Water caustics seen from underwater, after section 4 of the paper (Fig. 3, 4, 5, 10): a
+ * Voronoi diagram of uniformly distributed sites, its edges drawn as curvy cardinal-spline lines
+ * (eq. 2) of sinusoidally varying width with round corners inside the cells, mapped on a flat
+ * water plane; a background image of the sky with the sun; light-scattering beams (ScatI) from
+ * the sun into the deep water; all projected through a camera below the surface. The Voronoi
+ * diagram is built once per job; its vertices move on small ellipses (4.3), the beams sway and
+ * the light near the sun pulses, all in closed form of t = frame / fps, so any frame can be
+ * computed alone. The generators are in `src/core/caustics/` (caustic_texture.h, scatter.h,
+ * underwater.h); this file reads the parameters and assembles the FrameData.
+ *
+ * | parameter | type | units | default | range | animatable |
+ * |---|---|---|---|---|---|
+ * | cells | integer | sites per tile | 100 | 1 – 20000 | no |
+ * | tileable | boolean | – | true | – | no |
+ * | loop_period | number | s (0 = off) | 0 | 0 – 100000 | no |
+ * | line.color | number[3] | sRGB | [0.9, 0.98, 1.0] | 0 – 1 each | no |
+ * | line.width | number | px at 1024 | 5 | 0 – 64 | no |
+ * | line.width_amplitude | number | – (relative) | 0.45 | 0 – 1 | no |
+ * | line.width_frequency | number | cycles per edge | 1 | 0 – 16 | no |
+ * | line.u1 | number | – (eq. 2) | 0.33 | 0.01 – 0.99, < u2 | no |
+ * | line.u2 | number | – (eq. 2) | 0.67 | 0.01 – 0.99, > u1 | no |
+ * | line.perturbation | number | fraction of edge length | 0.12 | 0 – 0.5 | no |
+ * | line.tension | number | – | 0 | −1 – 1 | no |
+ * | corner.enabled | boolean | – | true | – | no |
+ * | corner.radius | number | px at 1024 | 24 | 0 – 64 | no |
+ * | motion.radius_x | number | px at 1024 | 5 | 0 – 100 | no |
+ * | motion.radius_y | number | px at 1024 | 3 | 0 – 100 | no |
+ * | motion.period | number | s | 4 | 0.01 – 100000 | no |
+ * | motion.period_jitter | number | – (relative) | 0.3 | 0 – 0.9 | no |
+ * | sky.sun | number[2] | fraction of view (x →right, y →down) | [0.5, 0.25] | 0 – 1 | no |
+ * | sky.sun_radius | number | fraction of view height | 0.035 | 0 – 1 | no |
+ * | sky.glow_radius | number | fraction of view height | 0.45 | 0 – 4 | no |
+ * | sky.top_color | number[3] | sRGB | [0.25, 0.62, 0.74] | 0 – 1 each | no |
+ * | sky.bottom_color | number[3] | sRGB | [0.0, 0.22, 0.38] | 0 – 1 each | no |
+ * | sky.sun_color | number[3] | sRGB | [1.0, 0.99, 0.92] | 0 – 1 each | no |
+ * | sky.glow_color | number[3] | sRGB | [0.62, 0.89, 0.9] | 0 – 1 each | no |
+ * | sky.sun_intensity | number | – | 1 | 0 – 100000 | no |
+ * | scatter.beams | integer | m1 | 7 | 0 – 64 | no |
+ * | scatter.spread | number | degrees | 50 | 0 – 89 | no |
+ * | scatter.beam_width | number | degrees (Δ) | 2.2 | 0.01 – 45 | no |
+ * | scatter.h1 | number | fraction of height from bottom | 0.38 | 0 – 1, < h2 | no |
+ * | scatter.h2 | number | fraction of height from bottom | 0.45 | 0 – 1, < 1 − sky.sun[1] | no |
+ * | scatter.central_beams | integer | beams | 3 | 0 – 64, ≤ beams | no |
+ * | scatter.beam_color | number[3] | sRGB | [0.75, 0.94, 0.96] | 0 – 1 each | no |
+ * | scatter.beam_opacity | number | – | 0.22 | 0 – 1 | no |
+ * | scatter.beam_fade | number | – | 0.8 | 0 – 1 | no |
+ * | scatter.bright_color | number[3] | sRGB | [1.0, 0.99, 0.9] | 0 – 1 each | no |
+ * | scatter.dark_color | number[3] | sRGB | [0.62, 0.89, 0.9] | 0 – 1 each | no |
+ * | scatter.near_opacity | number | – | 0.55 | 0 – 1 | no |
+ * | scatter.opacity | number | – | 1 | 0 – 1 | no |
+ * | scatter.sway_amplitude | number | degrees | 3 | 0 – 45 | no |
+ * | scatter.sway_period | number | s | 5 | 0.01 – 100000 | no |
+ * | scatter.pulse_period | number | s | 3 | 0.01 – 100000 | no |
+ * | scatter.pulse_amount | number | – (relative) | 0.25 | 0 – 1 | no |
+ * | water.height | number | m | 0 | −1e5 – 1e5 | no |
+ * | water.size | number | m | 60 | 0.01 – 1e6 | no |
+ * | water.tiles | number | repeats across the plane | 12 | 0.01 – 10000 | no |
+ * | water.mesh_resolution | integer | vertices per side | 33 | 2 – 1025 | no |
+ * | water.color | number[3] | sRGB | [0.36, 0.72, 0.78] | 0 – 1 each | no |
+ * | water.opacity | number | – | 0.45 | 0 – 1 | no |
+ * | water.line_opacity | number | – | 1 | 0 – 1 | no |
+ * | water.fog_distance | number | m | 30 | 0.01 – 1e6 | no |
+ * | camera.position | number[3] | m | [0, −3, 4] | below water.height | no |
+ * | camera.target | number[3] | m | [0, −1.2, −6] | ≠ position | no |
+ * | camera.focal_length | number | mm | 18 | 1 – 2000 | no |
+ * | camera.horizontal_aperture | number | mm | 36 | 0.1 – 1000 | no |
+ * | camera.vertical_aperture | number | mm | 20.25 | 0.1 – 1000 | no |
+ *
+ * No parameter is keyed over time: the motion is a closed-form function of time. The job's
+ * `seed` picks the sites, the per-edge perturbations and phases, the ellipses and the beams;
+ * `output.resolution` sets the caustic texture's size (widths and radii are given at 1024 and
+ * scale with it); `output.render_resolution` sets the underwater frame (1920 × 1080 suits).
+ *
+ * Outputs
+ * - layer `caustics` (resolution²): R, G, B = line colour × A (premultiplied, working space),
+ *   A = max(line, corner); data channels `line` (line coverage), `corner` (round-corner fill),
+ *   `cellid` (site index of the Voronoi cell under each pixel centre, as a float; in a tileable
+ *   texture a cell crossing the border has one id on both sides). Material input "emissive".
+ * - layer `scatter`: ScatI (R, G, B premultiplied, A), resolution wide and
+ *   resolution · vertical_aperture / horizontal_aperture high. No material input.
+ * - surface: the water plane, a mesh_resolution² grid at y = water.height over
+ *   x, z ∈ [−size/2, size/2], normals +Y (the underside is seen through USD's doubleSided),
+ *   velocities zero, st = ((x + size/2)/size, (z + size/2)/size) · tiles — st exceeds 1 and
+ *   relies on repeat wrap (t = 0 is the texture's bottom row).
+ * - camera: camera.*; lights: DistantLight "Sun" pointing from the sun seen at sky.sun.
+ * - render: the underwater composite (own projection, see underwater.h: the background image
+ *   surface and the mip-mapped texture are not what the core shot renderer draws).
+ *
+ * Checks before any work: line.u1 < line.u2, scatter.h1 < scatter.h2 < 1 − sky.sun[1],
+ * scatter.central_beams ≤ scatter.beams, camera below the water and not at its target.
+ *
+ * Example job (`examples/caustics.json`):
+ *
+ * .. code-block:: json
+ *
+ *     {"name": "caustics", "effect": "caustics",
+ *      "frames": {"start": 1, "end": 24, "fps": 24},
+ *      "output": {"resolution": 1024, "render_resolution": [1920, 1080]},
+ *      "seed": 3, "params": {"cells": 100}}
+ */
+#include <celwater/effect.h>
+
+#include "core/caustics/caustic_texture.h"
+#include "core/caustics/scatter.h"
+#include "core/caustics/underwater.h"
+#include "core/math/random.h"
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+extern const char* const celwater_schema_caustics;
+
+namespace celwater {
+namespace {
+
+Params childOf(const Params& p, const std::string& key) {
+    return p.has(key) ? p.child(key) : Params(nlohmann::json::object(), p.path() + "." + key);
+}
+
+double number(const Params& p, const std::string& key, double def) {
+    return p.has(key) ? p.get<double>(key) : def;
+}
+
+int integer(const Params& p, const std::string& key, int def) {
+    return p.has(key) ? p.get<int>(key) : def;
+}
+
+bool boolean(const Params& p, const std::string& key, bool def) {
+    return p.has(key) ? p.get<bool>(key) : def;
+}
+
+glm::dvec3 vec3(const Params& p, const std::string& key, const glm::dvec3& def) {
+    return p.has(key) ? p.getVec3(key) : def;
+}
+
+float srgbDecode(float c) {
+    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+class CausticsEffect : public Effect {
+public:
+    explicit CausticsEffect(const EffectContext& context)
+        : mResolution(context.resolution), mSeed(context.seed), mFps(context.frames.fps),
+          mNetwork(readTexture(context.params), hashKeys(context.seed, {0xca057})) {
+        const Params& p = context.params;
+        auto colour = [&](const Params& q, const std::string& key, const glm::dvec3& def) {
+            const glm::vec3 c(vec3(q, key, def));
+            if (context.srgbToWorking) return context.srgbToWorking(c);
+            return glm::vec3(srgbDecode(c.r), srgbDecode(c.g), srgbDecode(c.b));
+        };
+        const double loop = number(p, "loop_period", 0.0);
+        // Whole-frame loops are reduced on the frame number, exactly, so that frame f and
+        // f + loop·fps give the same bytes.
+        const double loopFrames = loop * mFps;
+        if (loop > 0.0 && std::abs(loopFrames - std::round(loopFrames)) < 1e-9)
+            mLoopFrames = std::round(loopFrames);
+
+        const Params line = childOf(p, "line");
+        mLineColor = colour(line, "color", {0.9, 0.98, 1.0});
+
+        const Params sky = childOf(p, "sky");
+        mSky.sun = p.has("sky") && sky.has("sun") ? sky.getVec2("sun") : glm::dvec2(0.5, 0.25);
+        mSky.sunRadius = number(sky, "sun_radius", 0.035);
+        mSky.glowRadius = number(sky, "glow_radius", 0.45);
+        mSky.top = colour(sky, "top_color", {0.25, 0.62, 0.74});
+        mSky.bottom = colour(sky, "bottom_color", {0.0, 0.22, 0.38});
+        mSky.sunColor = colour(sky, "sun_color", {1.0, 0.99, 0.92});
+        mSky.glow = colour(sky, "glow_color", {0.62, 0.89, 0.9});
+        mSunIntensity = static_cast<float>(number(sky, "sun_intensity", 1.0));
+
+        const Params sc = childOf(p, "scatter");
+        mScatter.beams = integer(sc, "beams", 7);
+        mScatter.spread = number(sc, "spread", 50.0);
+        mScatter.beamWidth = number(sc, "beam_width", 2.2);
+        mScatter.h1 = number(sc, "h1", 0.38);
+        mScatter.h2 = number(sc, "h2", 0.45);
+        mScatter.centralBeams = integer(sc, "central_beams", 3);
+        mScatter.beam = colour(sc, "beam_color", {0.75, 0.94, 0.96});
+        mScatter.bright = colour(sc, "bright_color", {1.0, 0.99, 0.9});
+        mScatter.dark = colour(sc, "dark_color", {0.62, 0.89, 0.9});
+        const double opacity = number(sc, "opacity", 1.0);
+        mScatter.beamOpacity = number(sc, "beam_opacity", 0.22) * opacity;
+        mScatter.beamFade = number(sc, "beam_fade", 0.8);
+        mScatter.nearOpacity = number(sc, "near_opacity", 0.55) * opacity;
+        mScatter.swayAmplitude = number(sc, "sway_amplitude", 3.0);
+        mScatter.swayPeriod = number(sc, "sway_period", 5.0);
+        mScatter.pulsePeriod = number(sc, "pulse_period", 3.0);
+        mScatter.pulseAmount = number(sc, "pulse_amount", 0.25);
+        mScatter.loopPeriod = loop;
+        if (!(mScatter.h1 < mScatter.h2))
+            throw ParamError(sc.path() + ".h1: must be below h2 (H1 < H2)");
+        if (!(mScatter.h2 < 1.0 - mSky.sun.y))
+            throw ParamError(sc.path() + ".h2: must be below the sun (h2 < 1 - sky.sun[1])");
+        if (mScatter.centralBeams > mScatter.beams)
+            throw ParamError(sc.path() + ".central_beams: must not exceed beams");
+
+        const Params water = childOf(p, "water");
+        mLook.height = number(water, "height", 0.0);
+        mLook.size = number(water, "size", 60.0);
+        mLook.tiles = number(water, "tiles", 12.0);
+        mMeshResolution = integer(water, "mesh_resolution", 33);
+        mLook.surfaceColor = colour(water, "color", {0.36, 0.72, 0.78});
+        mLook.surfaceOpacity = number(water, "opacity", 0.45);
+        mLineOpacity = number(water, "line_opacity", 1.0);
+        mLook.lineColor = mLineColor;
+        mLook.fogDistance = number(water, "fog_distance", 30.0);
+
+        const Params cam = childOf(p, "camera");
+        const glm::dvec3 from = vec3(cam, "position", {0.0, -3.0, 4.0});
+        const glm::dvec3 to = vec3(cam, "target", {0.0, -1.2, -6.0});
+        if (!(glm::length(to - from) > 0.0))
+            throw ParamError(cam.path() + ".target: must differ from position");
+        if (!(from.y < mLook.height))
+            throw ParamError(cam.path() + ".position: must be below water.height");
+        mCamera.xform.translate = from;
+        mCamera.xform.rotateXYZ = lookAtRotateXYZ(from, to);
+        mCamera.focalLength = static_cast<float>(number(cam, "focal_length", 18.0));
+        mCamera.horizontalAperture = static_cast<float>(number(cam, "horizontal_aperture", 36.0));
+        mCamera.verticalAperture = static_cast<float>(number(cam, "vertical_aperture", 20.25));
+        mCamera.focusDistance = static_cast<float>(glm::length(to - from));
+
+        // The Sun: the world direction of the ray through the sun seen in the background.
+        const int aw = 1000;
+        const double aspect = mCamera.verticalAperture / mCamera.horizontalAperture;
+        const int ah = std::max(1, static_cast<int>(std::lround(aw * aspect)));
+        const glm::dvec3 toward = cameraRay(mCamera, mSky.sun.x * aw, mSky.sun.y * ah, aw, ah);
+        mSun.name = "Sun";
+        mSun.xform.rotateXYZ = towardRotateXYZ(toward);
+        mSun.color = mSky.sunColor;
+        mSun.intensity = mSunIntensity;
+        mScatterHeight = std::max(1, static_cast<int>(std::lround(mResolution * ah / double(aw))));
+        buildSurface();
+    }
+
+    FrameData evaluate(double frame, const Interrupter* interrupt) const override {
+        (void)interrupt;
+        const double t = timeOf(frame);
+        FrameData data;
+        data.frame = frame;
+        data.surface = mSurface;
+        data.camera = mCamera;
+        data.lights.push_back(mSun);
+
+        const CausticTexture tex = mNetwork.render(t, mResolution);
+        TextureLayer caustics;
+        caustics.name = "caustics";
+        caustics.hasColor = true;
+        caustics.materialInput = "emissive";
+        caustics.image = Image(mResolution, mResolution,
+                               {"R", "G", "B", "A", "line", "corner", "cellid"});
+        float* px = caustics.image.pixels.data();
+        const std::size_t n = tex.line.values.size();
+        for (std::size_t i = 0; i < n; ++i, px += 7) {
+            const float a = std::max(tex.line.values[i], tex.corner.values[i]);
+            px[0] = mLineColor.r * a;
+            px[1] = mLineColor.g * a;
+            px[2] = mLineColor.b * a;
+            px[3] = a;
+            px[4] = tex.line.values[i];
+            px[5] = tex.corner.values[i];
+            px[6] = tex.cellId.values[i];
+        }
+        data.layers.push_back(std::move(caustics));
+
+        TextureLayer scatter;
+        scatter.name = "scatter";
+        scatter.hasColor = true;
+        scatter.image = renderScatter(mScatter, mSky, mSeed, t, mResolution, mScatterHeight);
+        data.layers.push_back(std::move(scatter));
+        return data;
+    }
+
+    void render(FrameData& data, const RenderSettings& settings) const override {
+        const double t = timeOf(data.frame);
+        CoverageImage alpha;
+        for (const TextureLayer& layer : data.layers) {
+            if (layer.name != "caustics") continue;
+            const int a = layer.image.channelIndex("A");
+            if (a < 0) break;
+            alpha = CoverageImage(layer.image.width, layer.image.height);
+            const int nc = layer.image.channelCount();
+            for (std::size_t i = 0; i < alpha.values.size(); ++i)
+                alpha.values[i] = layer.image.pixels[i * nc + static_cast<std::size_t>(a)] *
+                                  static_cast<float>(mLineOpacity);
+        }
+        const TextureMips mips(alpha);
+        const Image background = renderBackground(mSky, settings.width, settings.height);
+        const Image scatter =
+            renderScatter(mScatter, mSky, mSeed, t, settings.width, settings.height);
+        data.render = renderUnderwater(data.camera, mLook, mips, background, scatter);
+    }
+
+private:
+    double timeOf(double frame) const {
+        if (mLoopFrames > 0.0) {
+            frame = std::fmod(frame, mLoopFrames);
+            if (frame < 0.0) frame += mLoopFrames;
+        }
+        return frame / mFps;
+    }
+
+    static CausticTextureParams readTexture(const Params& p) {
+        CausticTextureParams tp;
+        tp.cells = integer(p, "cells", 100);
+        tp.tileable = boolean(p, "tileable", true);
+        tp.loopPeriod = number(p, "loop_period", 0.0);
+        const Params line = childOf(p, "line");
+        tp.line.width = number(line, "width", 5.0);
+        tp.line.widthAmplitude = number(line, "width_amplitude", 0.45);
+        tp.line.widthFrequency = number(line, "width_frequency", 1.0);
+        tp.line.u1 = number(line, "u1", 0.33);
+        tp.line.u2 = number(line, "u2", 0.67);
+        tp.line.perturbation = number(line, "perturbation", 0.12);
+        tp.line.tension = number(line, "tension", 0.0);
+        if (!(tp.line.u1 < tp.line.u2))
+            throw ParamError(line.path() + ".u1: must be smaller than u2 (0 < u1 < u2 < 1)");
+        const Params corner = childOf(p, "corner");
+        tp.corner.enabled = boolean(corner, "enabled", true);
+        tp.corner.radius = number(corner, "radius", 24.0);
+        const Params motion = childOf(p, "motion");
+        tp.motion.radiusX = number(motion, "radius_x", 5.0);
+        tp.motion.radiusY = number(motion, "radius_y", 3.0);
+        tp.motion.period = number(motion, "period", 4.0);
+        tp.motion.periodJitter = number(motion, "period_jitter", 0.3);
+        return tp;
+    }
+
+    void buildSurface() {
+        const int n = std::max(mMeshResolution, 2);
+        mSurface.nu = mSurface.nv = n;
+        const double half = 0.5 * mLook.size;
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                const double u = static_cast<double>(i) / (n - 1);
+                const double v = static_cast<double>(j) / (n - 1);
+                mSurface.points.emplace_back(static_cast<float>(-half + u * mLook.size),
+                                             static_cast<float>(mLook.height),
+                                             static_cast<float>(-half + v * mLook.size));
+                mSurface.normals.emplace_back(0.0f, 1.0f, 0.0f);
+                mSurface.velocities.emplace_back(0.0f);
+                mSurface.st.emplace_back(static_cast<float>(u * mLook.tiles),
+                                         static_cast<float>(v * mLook.tiles));
+            }
+    }
+
+    int mResolution;
+    std::uint64_t mSeed;
+    double mFps;
+    double mLoopFrames = 0.0;
+    CausticNetwork mNetwork;
+    glm::vec3 mLineColor{1.0f};
+    SkyParams mSky;
+    ScatterParams mScatter;
+    UnderwaterLook mLook;
+    double mLineOpacity = 1.0;
+    float mSunIntensity = 1.0f;
+    int mMeshResolution = 33;
+    int mScatterHeight = 1;
+    Camera mCamera;
+    DistantLight mSun;
+    SurfaceMesh mSurface;
+};
+
+}  // namespace
+}  // namespace celwater
+
+CELWATER_EXPORT_EFFECT(caustics,
+                       "Water caustics seen from underwater: Voronoi caustic texture, sun, beams",
+                       celwater_schema_caustics, celwater::CausticsEffect)

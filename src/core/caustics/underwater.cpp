@@ -1,0 +1,199 @@
+#include "core/caustics/underwater.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace celwater {
+namespace {
+
+constexpr double kDegree = 0.017453292519943295;
+
+glm::dmat3 fromRows(double a, double b, double c, double d, double e, double f, double g,
+                    double h, double i) {
+    return glm::dmat3(a, d, g, b, e, h, c, f, i);  // glm is column-major
+}
+
+int wrapIndex(int i, int n) {
+    const int r = i % n;
+    return r < 0 ? r + n : r;
+}
+
+}  // namespace
+
+glm::dmat3 underwaterRotation(const glm::vec3& degrees) {
+    const double x = degrees.x * kDegree;
+    const double y = degrees.y * kDegree;
+    const double z = degrees.z * kDegree;
+    const glm::dmat3 rx = fromRows(1, 0, 0, 0, std::cos(x), -std::sin(x), 0, std::sin(x),
+                                   std::cos(x));
+    const glm::dmat3 ry = fromRows(std::cos(y), 0, std::sin(y), 0, 1, 0, -std::sin(y), 0,
+                                   std::cos(y));
+    const glm::dmat3 rz = fromRows(std::cos(z), -std::sin(z), 0, std::sin(z), std::cos(z), 0, 0,
+                                   0, 1);
+    return rz * ry * rx;
+}
+
+glm::vec3 lookAtRotateXYZ(const glm::dvec3& from, const glm::dvec3& to) {
+    const glm::dvec3 d = glm::normalize(to - from);
+    const double pitch = std::asin(std::clamp(d.y, -1.0, 1.0));
+    const double yaw = std::atan2(-d.x, -d.z);
+    return glm::vec3(static_cast<float>(pitch / kDegree), static_cast<float>(yaw / kDegree), 0.0f);
+}
+
+glm::vec3 towardRotateXYZ(const glm::dvec3& towardLight) {
+    const glm::dvec3 d = glm::normalize(towardLight);
+    const double pitch = -std::asin(std::clamp(d.y, -1.0, 1.0));
+    const double yaw = std::atan2(d.x, d.z);
+    return glm::vec3(static_cast<float>(pitch / kDegree), static_cast<float>(yaw / kDegree), 0.0f);
+}
+
+glm::dvec3 cameraRay(const Camera& camera, double px, double py, int width, int height) {
+    const double hAp = camera.horizontalAperture;
+    const double vAp = hAp * height / std::max(width, 1);
+    const glm::dvec3 local((px / width - 0.5) * hAp, (0.5 - py / height) * vAp,
+                           -static_cast<double>(camera.focalLength));
+    return glm::normalize(underwaterRotation(camera.xform.rotateXYZ) * local);
+}
+
+TextureMips::TextureMips(const CoverageImage& base) {
+    if (base.width <= 0 || base.height <= 0) return;
+    mLevels.push_back(base);
+    while (mLevels.back().width > 1 || mLevels.back().height > 1) {
+        const CoverageImage& prev = mLevels.back();
+        CoverageImage next(std::max(1, prev.width / 2), std::max(1, prev.height / 2));
+        tbb::parallel_for(tbb::blocked_range<int>(0, next.height),
+                          [&](const tbb::blocked_range<int>& r) {
+                              for (int y = r.begin(); y != r.end(); ++y)
+                                  for (int x = 0; x < next.width; ++x) {
+                                      const int x0 = wrapIndex(2 * x, prev.width);
+                                      const int x1 = wrapIndex(2 * x + 1, prev.width);
+                                      const int y0 = wrapIndex(2 * y, prev.height);
+                                      const int y1 = wrapIndex(2 * y + 1, prev.height);
+                                      next.at(x, y) = 0.25f * (prev.at(x0, y0) + prev.at(x1, y0) +
+                                                               prev.at(x0, y1) + prev.at(x1, y1));
+                                  }
+                          });
+        mLevels.push_back(std::move(next));
+    }
+}
+
+float TextureMips::bilinear(int level, double x, double y) const {
+    const CoverageImage& img = mLevels[static_cast<std::size_t>(level)];
+    const double sx = x * img.width / mLevels[0].width - 0.5;
+    const double sy = y * img.height / mLevels[0].height - 0.5;
+    const double fx = std::floor(sx);
+    const double fy = std::floor(sy);
+    const float ux = static_cast<float>(sx - fx);
+    const float uy = static_cast<float>(sy - fy);
+    const int ix = static_cast<int>(std::fmod(fx, static_cast<double>(img.width)));
+    const int iy = static_cast<int>(std::fmod(fy, static_cast<double>(img.height)));
+    const int x0 = wrapIndex(ix, img.width);
+    const int x1 = wrapIndex(ix + 1, img.width);
+    const int y0 = wrapIndex(iy, img.height);
+    const int y1 = wrapIndex(iy + 1, img.height);
+    const float top = img.at(x0, y0) * (1.0f - ux) + img.at(x1, y0) * ux;
+    const float bottom = img.at(x0, y1) * (1.0f - ux) + img.at(x1, y1) * ux;
+    return top * (1.0f - uy) + bottom * uy;
+}
+
+float TextureMips::sample(double x, double y, double lod) const {
+    if (mLevels.empty()) return 0.0f;
+    const double top = static_cast<double>(mLevels.size() - 1);
+    lod = std::clamp(lod, 0.0, top);
+    const int l0 = static_cast<int>(std::floor(lod));
+    const int l1 = std::min(l0 + 1, static_cast<int>(top));
+    const float u = static_cast<float>(lod - l0);
+    const float a = bilinear(l0, x, y);
+    if (u <= 0.0f || l1 == l0) return a;
+    return a * (1.0f - u) + bilinear(l1, x, y) * u;
+}
+
+Image renderUnderwater(const Camera& camera, const UnderwaterLook& look,
+                       const TextureMips& texture, const Image& background,
+                       const Image& scatter) {
+    const int w = background.width;
+    const int h = background.height;
+    Image out(w, h, {"R", "G", "B", "A"}, 1.0f);
+    if (w <= 0 || h <= 0) return out;
+    const bool haveScatter = scatter.width == w && scatter.height == h &&
+                             scatter.channelCount() >= 4;
+    const int bgc = background.channelCount();
+    const glm::dmat3 rot = underwaterRotation(camera.xform.rotateXYZ);
+    const glm::dvec3 eye = camera.xform.translate;
+    const double hAp = camera.horizontalAperture;
+    const double vAp = hAp * h / w;
+    // Unnormalised ray direction, linear in the pixel position.
+    const glm::dvec3 base = rot * glm::dvec3(-0.5 * hAp, 0.5 * vAp, -camera.focalLength);
+    const glm::dvec3 dx = rot * glm::dvec3(hAp / w, 0.0, 0.0);
+    const glm::dvec3 dy = rot * glm::dvec3(0.0, -vAp / h, 0.0);
+    const double half = 0.5 * look.size;
+    const double rise = look.height - eye.y;
+    const double fog = std::max(look.fogDistance, 1e-9);
+    const double tileScale = look.tiles / look.size;
+    const double resX = texture.width();
+    const double resY = texture.height();
+    tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& r) {
+        for (int y = r.begin(); y != r.end(); ++y) {
+            const float* bg = &background.pixels[static_cast<std::size_t>(y) * w * bgc];
+            const float* sc = haveScatter ? &scatter.pixels[static_cast<std::size_t>(y) * w *
+                                                            scatter.channelCount()]
+                                          : nullptr;
+            float* px = &out.pixels[static_cast<std::size_t>(y) * w * 4];
+            for (int x = 0; x < w; ++x, px += 4, bg += bgc) {
+                glm::vec3 c(bg[0], bg[1], bg[2]);
+                const glm::dvec3 d = base + dx * (x + 0.5) + dy * (y + 0.5);
+                if (d.y > 1e-12 && rise > 0.0) {
+                    const double t = rise / d.y;
+                    const double hx = eye.x + t * d.x;
+                    const double hz = eye.z + t * d.z;
+                    if (std::abs(hx) <= half && std::abs(hz) <= half) {
+                        // Fog by distance, and a fade over the outer quarter of the plane so its
+                        // edge never shows.
+                        const double edge = std::min(1.0, (half - std::max(std::abs(hx),
+                                                                            std::abs(hz))) /
+                                                              (0.25 * half));
+                        const double f = std::exp(-t * glm::length(d) / fog) * edge;
+                        const float as = static_cast<float>(look.surfaceOpacity * f);
+                        c = c * (1.0f - as) + look.surfaceColor * as;
+                        if (!texture.empty()) {
+                            // Texel coordinates here and one pixel right and down.
+                            auto texel = [&](const glm::dvec3& dir, double& u, double& v) {
+                                const double tt = rise / dir.y;
+                                u = (eye.x + tt * dir.x + half) * tileScale;
+                                v = 1.0 - (eye.z + tt * dir.z + half) * tileScale;
+                            };
+                            double u0, v0, u1, v1, u2, v2;
+                            texel(d, u0, v0);
+                            const glm::dvec3 ddx = d + dx;
+                            const glm::dvec3 ddy = d + dy;
+                            u1 = u0, v1 = v0, u2 = u0, v2 = v0;
+                            if (ddx.y > 1e-12) texel(ddx, u1, v1);
+                            if (ddy.y > 1e-12) texel(ddy, u2, v2);
+                            const double fx = std::hypot((u1 - u0) * resX, (v1 - v0) * resY);
+                            const double fy = std::hypot((u2 - u0) * resX, (v2 - v0) * resY);
+                            const double lod = std::log2(std::max({fx, fy, 1e-9}));
+                            const float al = texture.sample(u0 * resX, v0 * resY, lod) *
+                                             static_cast<float>(f);
+                            c = c * (1.0f - al) + look.lineColor * al;
+                        }
+                    }
+                }
+                if (sc) {
+                    const float* s = sc + static_cast<std::size_t>(x) * scatter.channelCount();
+                    c = c * (1.0f - s[3]) + glm::vec3(s[0], s[1], s[2]);
+                }
+                px[0] = c.r;
+                px[1] = c.g;
+                px[2] = c.b;
+            }
+        }
+    });
+    return out;
+}
+
+}  // namespace celwater

@@ -1,0 +1,80 @@
+// celwater — the underwater view of the caustics effect (paper section 4, Fig. 3): the caustic
+// texture mapped on a flat, horizontal water plane, plane and background image projected onto
+// the view plane of a perspective camera below the surface, and ScatI blended over the result.
+//
+// Scene: Y up, meters. The plane is y = height over x, z in [-size/2, size/2]; its texture
+// coordinates are st = ((x + size/2) / size, (z + size/2) / size) · tiles (repeating), with t = 0
+// on the bottom row of the texture image (USD UsdUVTexture's convention). The camera follows
+// celwater::Camera: it looks down its local -Z, +Y up, rotateXYZ in degrees applied X, then Y,
+// then Z; the horizontal aperture and the image's aspect ratio fix the field of view (the
+// vertical aperture is horizontalAperture · height / width, so pixels stay square).
+// The background is an image surface filling the view behind the water (Fig. 3a): it is mapped
+// to the view plane as is. Per pixel (colours scene-linear, working space):
+//     f = exp(-distance / fogDistance) · edge for a ray reaching the plane, else 0, where edge
+//       fades linearly from 1 to 0 over the outer quarter of the plane (no visible border)
+//     c = background · (1 - a_s) + surfaceColor · a_s,  a_s = surfaceOpacity · f
+//     c = c · (1 - a_l) + lineColor · a_l,              a_l = coverage(st) · f
+//     c = c · (1 - A) + RGB                             (ScatI, premultiplied)
+// The texture is filtered with a box mip-map (trilinear, footprint from the analytic ray
+// derivatives), so the distant network fades smoothly instead of aliasing.
+// Rows are rendered in parallel; the result does not depend on the thread count.
+#ifndef CELWATER_CORE_CAUSTICS_UNDERWATER_H
+#define CELWATER_CORE_CAUSTICS_UNDERWATER_H
+
+#include "core/raster/raster.h"
+
+#include <celwater/framedata.h>
+#include <celwater/image.h>
+
+#include <glm/mat3x3.hpp>
+#include <glm/vec3.hpp>
+
+#include <vector>
+
+namespace celwater {
+
+struct UnderwaterLook {
+    double height = 0.0;     ///< water plane height, meters
+    double size = 60.0;      ///< plane extent, meters
+    double tiles = 12.0;     ///< texture repeats across the plane
+    glm::vec3 surfaceColor{0.1f, 0.45f, 0.55f};
+    double surfaceOpacity = 0.45;
+    glm::vec3 lineColor{0.8f, 0.95f, 1.0f};
+    double fogDistance = 30.0;  ///< meters
+};
+
+/// Rotation matrix of XformCommonAPI's rotateXYZ (degrees): Rz · Ry · Rx (the convention of
+/// core/render/shot.h's rotationXYZ).
+glm::dmat3 underwaterRotation(const glm::vec3& degrees);
+/// rotateXYZ (roll 0) of a camera at `from` whose -Z looks at `to`.
+glm::vec3 lookAtRotateXYZ(const glm::dvec3& from, const glm::dvec3& to);
+/// rotateXYZ (roll 0) of a light whose +Z points along `towardLight` (it shines along -Z).
+glm::vec3 towardRotateXYZ(const glm::dvec3& towardLight);
+/// World direction (unit) of the ray through image point (px, py) in pixels of a w × h image.
+glm::dvec3 cameraRay(const Camera& camera, double px, double py, int width, int height);
+
+/// A box-filtered mip pyramid of a square or rectangular coverage image, wrapped in x and y.
+class TextureMips {
+public:
+    TextureMips() = default;
+    explicit TextureMips(const CoverageImage& base);
+    bool empty() const { return mLevels.empty(); }
+    int levels() const { return static_cast<int>(mLevels.size()); }
+    int width() const { return mLevels.empty() ? 0 : mLevels[0].width; }
+    int height() const { return mLevels.empty() ? 0 : mLevels[0].height; }
+    /// Trilinear sample at texel coordinates (x, y) of level 0 (wrapped), level of detail lod.
+    float sample(double x, double y, double lod) const;
+
+private:
+    float bilinear(int level, double x, double y) const;
+    std::vector<CoverageImage> mLevels;
+};
+
+/// The final underwater frame, RGBA (A = 1), background.width × background.height; `scatter`
+/// must have the same size (or be empty). An empty `texture` draws the plane without lines.
+Image renderUnderwater(const Camera& camera, const UnderwaterLook& look,
+                       const TextureMips& texture, const Image& background, const Image& scatter);
+
+}  // namespace celwater
+
+#endif  // CELWATER_CORE_CAUSTICS_UNDERWATER_H
