@@ -1,16 +1,745 @@
-// Placeholder until the renderer lands: a sky gradient only.
+// The shot renderer: a tiled, binned triangle rasteriser with a z-buffer, near-plane clipping,
+// perspective-correct attributes and supersampling, and a cel shader for water and sky.
+//
+// Pipeline (every stage is a pure function of its inputs, so the image does not depend on how
+// TBB splits the work):
+//   1. Vertices to camera space (relative to the eye in double precision, stored as float).
+//   2. Triangles in a fixed global order (visible patch copies, then mesh triangles) are cut into
+//      fixed-size chunks. Each chunk clips its triangles against the near plane, projects them
+//      and records screen-space planes (barycentrics, 1/w, perspective-correct barycentrics of
+//      the source triangle) plus the screen tiles ("bins") each result touches.
+//   3. The (bin, triangle) pairs are scattered into per-bin lists, chunk by chunk, which keeps
+//      the global order inside every bin.
+//   4. One task per bin rasterises its list in order into a small local z-buffer (ties keep the
+//      earlier triangle), shades every sample and box-filters the samples into output pixels.
 #include "core/render/shot.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/constants.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/vec2.hpp>
+#include <glm/vec4.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <vector>
 
 namespace celwater {
 
-Image renderShot(const FrameData&, const RenderSettings& settings, const ShotLook& look) {
-    Image img(settings.width, settings.height, {"R", "G", "B", "A"}, 1.0f);
-    for (int y = 0; y < img.height; ++y)
-        for (int x = 0; x < img.width; ++x) {
-            float t = static_cast<float>(y) / static_cast<float>(img.height);
-            glm::vec3 c = look.skyZenith * (1.0f - t) + look.skyHorizon * t;
-            for (int ch = 0; ch < 3; ++ch) img.at(x, y, ch) = c[ch];
+namespace {
+
+constexpr int kBinPixels = 32;           ///< output pixels per bin side
+constexpr int kChunkTriangles = 8192;    ///< triangles per setup task (fixed: not thread-dependent)
+constexpr double kMinNear = 1e-3;        ///< meters
+constexpr float kWaterIor = 1.333f;      ///< water's index of refraction (underwater view)
+constexpr float kFoamShadow = 0.8f;      ///< brightness of foam in the darkest band
+constexpr float kSnellWindow = 0.9f;     ///< sky transmitted through the surface from below
+constexpr float kGlowWidth = 0.08f;      ///< radians, e-folding width of the sun glow
+constexpr float kGlowCutoff = 0.73f;     ///< cos of the angle (0.75 rad) where the glow is < 1e-4
+const glm::vec3 kDefaultSun = glm::normalize(glm::vec3(0.4f, 0.55f, -0.73f));
+
+/// floor() for values well inside int's range, without a libm call (baseline x86-64 has no
+/// rounding instruction).
+inline int floorInt(float x) {
+    const int i = int(x);
+    return x < float(i) ? i - 1 : i;
+}
+inline int floorInt(double x) {
+    const int i = int(x);
+    return x < double(i) ? i - 1 : i;
+}
+inline int ceilInt(double x) {
+    const int i = int(x);
+    return x > double(i) ? i + 1 : i;
+}
+
+glm::dmat3 rotX(double a) {
+    const double c = std::cos(a), s = std::sin(a);
+    // glm is column-major: dmat3(col0, col1, col2).
+    return glm::dmat3(glm::dvec3(1, 0, 0), glm::dvec3(0, c, s), glm::dvec3(0, -s, c));
+}
+glm::dmat3 rotY(double a) {
+    const double c = std::cos(a), s = std::sin(a);
+    return glm::dmat3(glm::dvec3(c, 0, -s), glm::dvec3(0, 1, 0), glm::dvec3(s, 0, c));
+}
+glm::dmat3 rotZ(double a) {
+    const double c = std::cos(a), s = std::sin(a);
+    return glm::dmat3(glm::dvec3(c, s, 0), glm::dvec3(-s, c, 0), glm::dvec3(0, 0, 1));
+}
+
+/// A triangle after clipping and projection, with everything the bin tasks need as screen-space
+/// planes f(x, y) = a·x + b·y + c over supersample coordinates.
+struct ScreenTri {
+    double lam[3][3];  ///< barycentrics of the (clipped) screen triangle: {a, b, c} per vertex
+    double iw[3];      ///< 1 / view depth
+    double bw[2][3];   ///< (1/w) · barycentrics of the source mesh triangle, weights 0 and 1
+    double rcpA[3];    ///< 1 / lam[k][0] (0 where that is 0)
+    std::uint32_t v[3];  ///< the source mesh triangle's vertex indices
+    int x0, y0, x1, y1;  ///< inclusive sample bounding box, clamped to the image
+};
+
+struct BinRef {
+    std::uint32_t bin;
+    std::uint32_t local;  ///< index in the chunk's ScreenTri list
+};
+
+struct Chunk {
+    std::vector<ScreenTri> tris;
+    std::vector<BinRef> refs;
+};
+
+/// A texture layer ready for sampling.
+struct Sampler {
+    const Image* image = nullptr;
+    int ch[4] = {0, 0, 0, -1};  ///< channel of R, G, B, A (-1 = constant 1)
+
+    explicit operator bool() const { return image != nullptr && !image->empty(); }
+
+    /// Bilinear, repeat wrap; st.y = 0 is the bottom row. Returns RGBA (A = 1 if absent).
+    glm::vec4 sample(glm::vec2 st, int count) const {
+        const int w = image->width, h = image->height, nc = image->channelCount();
+        // Wrap into [0, 1) first (NaN and infinities become 0), then find the texels.
+        auto frac = [](float v) {
+            if (!(v > -1e6f && v < 1e6f)) return 0.0f;
+            const float f = v - float(floorInt(v));
+            return f >= 0.0f && f < 1.0f ? f : 0.0f;
+        };
+        const float fx = frac(st.x) * float(w) - 0.5f;
+        const float fy = (1.0f - frac(st.y)) * float(h) - 0.5f;
+        int x0 = floorInt(fx), y0 = floorInt(fy);  // in [-1, w] and [-1, h]
+        const float tx = fx - float(x0), ty = fy - float(y0);
+        x0 = x0 < 0 ? x0 + w : (x0 >= w ? x0 - w : x0);
+        y0 = y0 < 0 ? y0 + h : (y0 >= h ? y0 - h : y0);
+        const int x1 = x0 + 1 >= w ? 0 : x0 + 1, y1 = y0 + 1 >= h ? 0 : y0 + 1;
+        const float* px = image->pixels.data();
+        auto at = [&](int x, int y, int c) {
+            return px[(std::size_t(y) * std::size_t(w) + std::size_t(x)) * std::size_t(nc) +
+                      std::size_t(c)];
+        };
+        glm::vec4 out(1.0f);
+        for (int k = 0; k < count; ++k) {
+            const int c = ch[k];
+            if (c < 0) continue;
+            const float a = at(x0, y0, c) + (at(x1, y0, c) - at(x0, y0, c)) * tx;
+            const float b = at(x0, y1, c) + (at(x1, y1, c) - at(x0, y1, c)) * tx;
+            out[k] = a + (b - a) * ty;
         }
+        return out;
+    }
+};
+
+const Image* findLayer(const FrameData& data, const std::string& name) {
+    if (name.empty()) return nullptr;
+    for (const TextureLayer& layer : data.layers)
+        if (layer.name == name && !layer.image.empty()) return &layer.image;
+    return nullptr;
+}
+
+Sampler foamSampler(const FrameData& data, const std::string& name) {
+    Sampler s;
+    s.image = findLayer(data, name);
+    return s;
+}
+
+Sampler colorSampler(const FrameData& data, const std::string& name) {
+    Sampler s;
+    s.image = findLayer(data, name);
+    if (!s.image) return s;
+    const Image& im = *s.image;
+    const int r = im.channelIndex("R"), g = im.channelIndex("G"), b = im.channelIndex("B");
+    if (r >= 0 && g >= 0 && b >= 0) {
+        s.ch[0] = r;
+        s.ch[1] = g;
+        s.ch[2] = b;
+        s.ch[3] = im.channelIndex("A");
+    } else if (im.channelCount() >= 3) {
+        s.ch[0] = 0;
+        s.ch[1] = 1;
+        s.ch[2] = 2;
+        s.ch[3] = im.channelCount() >= 4 ? 3 : -1;
+    } else {
+        s.ch[0] = s.ch[1] = s.ch[2] = 0;
+        s.ch[3] = im.channelCount() >= 2 ? 1 : -1;
+    }
+    return s;
+}
+
+float quantize(float v, int bands) {
+    if (bands <= 0) return v;
+    if (bands == 1) return 1.0f;
+    const float x = v * float(bands);
+    const int b = x < float(bands - 1) ? floorInt(x) : bands - 1;
+    return float(b) / float(bands - 1);
+}
+
+glm::vec3 mix3(const glm::vec3& a, const glm::vec3& b, float t) { return a + (b - a) * t; }
+
+/// Everything the shader needs, fixed for one render.
+struct Shader {
+    const ShotLook* look = nullptr;
+    glm::vec3 sun{0.0f, 1.0f, 0.0f};  ///< towards the sun
+    glm::vec3 sunTint{1.0f};          ///< light colour × intensity
+    float sunCosRadius = 1.0f;        ///< cos of the disc's angular radius
+    float glintCos = 1.0f;
+    Sampler foam;
+    Sampler color;
+    // Mesh attributes.
+    const glm::vec3* normals = nullptr;
+    const glm::vec2* st = nullptr;
+
+    glm::vec3 sky(const glm::vec3& d, bool withSun) const {
+        const ShotLook& L = *look;
+        const float e = d.y > 0.0f ? std::sqrt(d.y) : 0.0f;
+        glm::vec3 c = mix3(L.skyHorizon, L.skyZenith, e);
+        if (withSun) {
+            const float cs = glm::dot(d, sun);
+            if (L.sunDiscIntensity > 0.0f && cs >= sunCosRadius)
+                c += sunTint * L.sunDiscIntensity;
+            if (L.sunGlow > 0.0f && cs > kGlowCutoff) {
+                const float ang = std::sqrt(std::max(0.0f, 2.0f * (1.0f - cs)));
+                c += sunTint * (L.sunGlow * std::exp(-ang / kGlowWidth));
+            }
+        }
+        return c;
+    }
+
+    /// Underwater fog colour seen along d: deep when looking down, shallow when looking up.
+    glm::vec3 fog(const glm::vec3& d) const {
+        const float t = std::min(1.0f, std::max(0.0f, 0.5f + 0.5f * d.y));
+        return mix3(look->waterDeep, look->waterShallow, t);
+    }
+
+    glm::vec3 miss(const glm::vec3& d) const { return look->underwater ? fog(d) : sky(d, true); }
+
+    /// Shades a surface hit. d: unit view ray (world), dist: meters along it, tri: source
+    /// triangle's vertex indices, b: its barycentrics.
+    glm::vec3 surface(const glm::vec3& d, float dist, const std::uint32_t v[3],
+                      const glm::vec3& b) const {
+        const ShotLook& L = *look;
+        glm::vec3 n = normals[v[0]] * b.x + normals[v[1]] * b.y + normals[v[2]] * b.z;
+        const float len = glm::length(n);
+        n = len > 0.0f ? n / len : glm::vec3(0.0f, 1.0f, 0.0f);
+        if (glm::dot(n, d) > 0.0f) n = -n;  // two-sided: face the camera
+        const glm::vec3 view = -d;
+        const float facing = std::min(1.0f, std::max(0.0f, glm::dot(n, view)));
+        glm::vec2 uv(0.0f);
+        if (st) uv = st[v[0]] * b.x + st[v[1]] * b.y + st[v[2]] * b.z;
+
+        glm::vec3 out;
+        float band;
+        if (!L.underwater) {
+            band = quantize(std::max(0.0f, glm::dot(n, sun)), L.celBands);
+            out = mix3(L.waterDeep, L.waterShallow * sunTint, band);
+            const float g = 1.0f - facing, g2 = g * g;
+            const float f5 = g2 * g2 * g;
+            float fres = 0.02f + 0.98f * f5;
+            if (L.celBands > 0)
+                fres = float(floorInt(fres * float(L.celBands))) / float(L.celBands);
+            const glm::vec3 refl = glm::reflect(d, n);
+            if (fres > 0.0f) out = mix3(out, sky(refl, false), fres);
+            if (L.glintStrength > 0.0f && glm::dot(refl, sun) >= glintCos)
+                out += sunTint * L.glintStrength;
+        } else {
+            // From below: the sky through Snell's window, the deep beyond it.
+            band = quantize(std::max(0.0f, -glm::dot(n, sun)), L.celBands);
+            const glm::vec3 t = glm::refract(d, n, kWaterIor);
+            if (glm::dot(t, t) > 0.0f)
+                out = sky(glm::normalize(t), true) * kSnellWindow;
+            else
+                out = L.waterDeep;
+        }
+        if (foam) {
+            const float f = std::min(1.0f, std::max(0.0f, foam.sample(uv, 1).x));
+            if (f > 0.0f) {
+                const glm::vec3 lit = L.foamColor * mix3(glm::vec3(kFoamShadow), sunTint, band);
+                out = mix3(out, lit, f);
+            }
+        }
+        if (color) {
+            const glm::vec4 c = color.sample(uv, 4);
+            const float a = std::min(1.0f, std::max(0.0f, c.w));
+            out = mix3(out, glm::vec3(c), a);
+        }
+        if (!L.underwater) {
+            if (L.hazeDistance > 0.0f) {
+                const float h = 1.0f - std::exp(-dist / L.hazeDistance);
+                out = mix3(out, L.skyHorizon, h);
+            }
+        } else {
+            const float vis = std::max(1e-6f, L.underwaterVisibility);
+            out = mix3(out, fog(d), 1.0f - std::exp(-dist / vis));
+        }
+        return out;
+    }
+};
+
+void computeNormals(const SurfaceMesh& m, std::vector<glm::vec3>& out) {
+    out.assign(m.points.size(), glm::vec3(0.0f));
+    for (int j = 0; j + 1 < m.nv; ++j)
+        for (int i = 0; i + 1 < m.nu; ++i) {
+            const int a = j * m.nu + i, b = a + 1, c = a + m.nu + 1, d = a + m.nu;
+            const glm::vec3 n1 = glm::cross(m.points[c] - m.points[a], m.points[b] - m.points[a]);
+            const glm::vec3 n2 = glm::cross(m.points[d] - m.points[a], m.points[c] - m.points[a]);
+            out[a] += n1 + n2;
+            out[b] += n1;
+            out[c] += n1 + n2;
+            out[d] += n2;
+        }
+    for (glm::vec3& n : out) {
+        const float l = glm::length(n);
+        n = l > 0.0f ? n / l : glm::vec3(0.0f, 1.0f, 0.0f);
+        if (n.y < 0.0f) n = -n;  // the grid may run either way round; normals point up
+    }
+}
+
+inline void triVertices(std::uint32_t t, int nu, std::uint32_t v[3]) {
+    const std::uint32_t q = t >> 1, i = q % std::uint32_t(nu - 1), j = q / std::uint32_t(nu - 1);
+    const std::uint32_t v00 = j * std::uint32_t(nu) + i, v10 = v00 + 1;
+    const std::uint32_t v01 = v00 + std::uint32_t(nu), v11 = v01 + 1;
+    v[0] = v00;
+    if ((t & 1u) == 0) {
+        v[1] = v10;
+        v[2] = v11;
+    } else {
+        v[1] = v11;
+        v[2] = v01;
+    }
+}
+
+struct Projection {
+    double f;   ///< focal length in samples
+    double cx;  ///< principal point, samples
+    double cy;
+    int sw, sh;  ///< supersampled image size
+    double nearZ, farZ;
+};
+
+/// A projected vertex: screen position in samples and 1 / view depth (valid when in front of
+/// the near plane).
+struct ProjVert {
+    double x, y, iw;
+    bool front;  ///< z <= -near
+    bool far;    ///< z < -far
+};
+
+ProjVert project(const glm::dvec3& p, const Projection& P) {
+    ProjVert v;
+    v.front = p.z <= -P.nearZ;
+    v.far = p.z < -P.farZ;
+    v.iw = v.front ? 1.0 / -p.z : 0.0;
+    v.x = P.cx + P.f * p.x * v.iw;
+    v.y = P.cy - P.f * p.y * v.iw;
+    return v;
+}
+
+/// Appends one projected triangle (vertices in front of the near plane) with the source
+/// barycentrics of its corners, and the bins it touches.
+void emitTriangle(const ProjVert* v[3], const glm::dvec3* bary[3], const std::uint32_t tri[3],
+                  const Projection& P, int binSide, int binsX, Chunk& out) {
+    for (int k = 0; k < 3; ++k)
+        if (!(std::isfinite(v[k]->x) && std::isfinite(v[k]->y))) return;
+    // Bounds clamped to just outside the image, so that the casts below cannot overflow.
+    auto clampX = [&](double x) { return std::min(double(P.sw) + 1.0, std::max(-1.0, x)); };
+    auto clampY = [&](double y) { return std::min(double(P.sh) + 1.0, std::max(-1.0, y)); };
+    const double minX = clampX(std::min({v[0]->x, v[1]->x, v[2]->x}));
+    const double maxX = clampX(std::max({v[0]->x, v[1]->x, v[2]->x}));
+    const double minY = clampY(std::min({v[0]->y, v[1]->y, v[2]->y}));
+    const double maxY = clampY(std::max({v[0]->y, v[1]->y, v[2]->y}));
+    // Samples sit at integer + 0.5.
+    const int x0 = std::max(0, ceilInt(minX - 0.5));
+    const int x1 = std::min(P.sw - 1, floorInt(maxX - 0.5));
+    const int y0 = std::max(0, ceilInt(minY - 0.5));
+    const int y1 = std::min(P.sh - 1, floorInt(maxY - 0.5));
+    if (x0 > x1 || y0 > y1) return;  // off screen, or between sample centres
+    const double det = (v[1]->y - v[2]->y) * (v[0]->x - v[2]->x) +
+                       (v[2]->x - v[1]->x) * (v[0]->y - v[2]->y);
+    if (!(std::abs(det) > 1e-12)) return;  // degenerate
+    ScreenTri st;
+    const double a0 = (v[1]->y - v[2]->y) / det, b0 = (v[2]->x - v[1]->x) / det;
+    const double a1 = (v[2]->y - v[0]->y) / det, b1 = (v[0]->x - v[2]->x) / det;
+    const double c0 = -(a0 * v[2]->x + b0 * v[2]->y);
+    const double c1 = -(a1 * v[2]->x + b1 * v[2]->y);
+    const double lam[3][3] = {{a0, b0, c0}, {a1, b1, c1}, {-a0 - a1, -b0 - b1, 1.0 - c0 - c1}};
+    for (int k = 0; k < 3; ++k) {
+        for (int c = 0; c < 3; ++c) st.lam[k][c] = lam[k][c];
+        st.rcpA[k] = lam[k][0] != 0.0 ? 1.0 / lam[k][0] : 0.0;
+    }
+    for (int c = 0; c < 3; ++c) {
+        st.iw[c] = lam[0][c] * v[0]->iw + lam[1][c] * v[1]->iw + lam[2][c] * v[2]->iw;
+        for (int j = 0; j < 2; ++j)
+            st.bw[j][c] = lam[0][c] * v[0]->iw * (*bary[0])[j] +
+                          lam[1][c] * v[1]->iw * (*bary[1])[j] +
+                          lam[2][c] * v[2]->iw * (*bary[2])[j];
+    }
+    st.v[0] = tri[0];
+    st.v[1] = tri[1];
+    st.v[2] = tri[2];
+    st.x0 = x0;
+    st.x1 = x1;
+    st.y0 = y0;
+    st.y1 = y1;
+    const std::uint32_t local = std::uint32_t(out.tris.size());
+    out.tris.push_back(st);
+    for (int by = y0 / binSide; by <= y1 / binSide; ++by)
+        for (int bx = x0 / binSide; bx <= x1 / binSide; ++bx)
+            out.refs.push_back({std::uint32_t(by * binsX + bx), local});
+}
+
+const glm::dvec3 kCorner[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+
+/// Sets up one mesh triangle (vertex indices `tri`): pv are its projected vertices, pc its
+/// camera-space positions
+/// (used only when it crosses the near plane, which is then clipped, never dropped).
+void setupTriangle(const ProjVert pv[3], const glm::dvec3 pc[3], const std::uint32_t tri[3],
+                   const Projection& P, int binSide, int binsX, Chunk& out) {
+    if (pv[0].far && pv[1].far && pv[2].far) return;
+    if (!pv[0].front && !pv[1].front && !pv[2].front) return;
+    if (pv[0].front && pv[1].front && pv[2].front) {
+        const ProjVert* v[3] = {&pv[0], &pv[1], &pv[2]};
+        const glm::dvec3* b[3] = {&kCorner[0], &kCorner[1], &kCorner[2]};
+        emitTriangle(v, b, tri, P, binSide, binsX, out);
+        return;
+    }
+    // Sutherland–Hodgman against z = -near (inside: z <= -near): a triangle or a quad.
+    const double zn = -P.nearZ;
+    ProjVert poly[4];
+    glm::dvec3 bary[4];
+    int count = 0;
+    for (int k = 0; k < 3; ++k) {
+        const int k1 = (k + 1) % 3;
+        const bool ia = pv[k].front, ib = pv[k1].front;
+        if (ia) {
+            poly[count] = pv[k];
+            bary[count++] = kCorner[k];
+        }
+        if (ia != ib) {
+            const double t = (zn - pc[k].z) / (pc[k1].z - pc[k].z);
+            glm::dvec3 c = pc[k] + (pc[k1] - pc[k]) * t;
+            c.z = zn;
+            poly[count] = project(c, P);
+            poly[count].front = true;
+            poly[count].iw = 1.0 / P.nearZ;
+            bary[count++] = kCorner[k] + (kCorner[k1] - kCorner[k]) * t;
+        }
+    }
+    for (int fan = 1; fan + 1 < count; ++fan) {
+        const ProjVert* v[3] = {&poly[0], &poly[fan], &poly[fan + 1]};
+        const glm::dvec3* b[3] = {&bary[0], &bary[fan], &bary[fan + 1]};
+        emitTriangle(v, b, tri, P, binSide, binsX, out);
+    }
+}
+
+constexpr std::uint32_t kNoOwner = 0xffffffffu;
+
+/// Rasterises `t` (number `id` of the bin's list) into a bin's local buffers (origin ox, oy;
+/// side n samples).
+void rasterise(const ScreenTri& t, std::uint32_t id, int ox, int oy, int n, float nearIw,
+               float farIw, float* depth, std::uint32_t* owner) {
+    const int x0 = std::max(t.x0, ox), x1 = std::min(t.x1, ox + n - 1);
+    const int y0 = std::max(t.y0, oy), y1 = std::min(t.y1, oy + n - 1);
+    for (int y = y0; y <= y1; ++y) {
+        const double py = double(y) + 0.5;
+        // Span of sample x where all three barycentrics are >= 0.
+        double lo = double(x0) + 0.5, hi = double(x1) + 0.5;
+        bool empty = false;
+        for (int k = 0; k < 3; ++k) {
+            const double a = t.lam[k][0];
+            const double r = t.lam[k][1] * py + t.lam[k][2];
+            if (a > 0.0) {
+                lo = std::max(lo, -r * t.rcpA[k]);
+            } else if (a < 0.0) {
+                hi = std::min(hi, -r * t.rcpA[k]);
+            } else if (r < 0.0) {
+                empty = true;
+            }
+        }
+        if (empty || !(lo <= hi)) continue;
+        const int sx0 = std::max(x0, ceilInt(lo - 0.5));
+        const int sx1 = std::min(x1, floorInt(hi - 0.5));
+        float* drow = depth + std::size_t(y - oy) * std::size_t(n) - ox;
+        std::uint32_t* orow = owner + std::size_t(y - oy) * std::size_t(n) - ox;
+        const double iwRow = t.iw[1] * py + t.iw[2];
+        for (int x = sx0; x <= sx1; ++x) {
+            const float iw = float(t.iw[0] * (double(x) + 0.5) + iwRow);
+            if (!(iw <= nearIw) || iw < farIw) continue;  // outside the clipping range
+            if (iw > drow[x]) {  // nearer wins; a tie keeps the earlier triangle
+                drow[x] = iw;
+                orow[x] = id;
+            }
+        }
+    }
+}
+
+}  // namespace
+
+glm::dmat3 rotationXYZ(const glm::vec3& degrees) {
+    const double k = glm::pi<double>() / 180.0;
+    return rotZ(degrees.z * k) * rotY(degrees.y * k) * rotX(degrees.x * k);
+}
+
+glm::vec3 sunDirection(const FrameData& data) {
+    if (data.lights.empty()) return kDefaultSun;
+    const glm::dvec3 d = rotationXYZ(data.lights[0].xform.rotateXYZ) * glm::dvec3(0, 0, 1);
+    return glm::normalize(glm::vec3(d));
+}
+
+Image renderShot(const FrameData& data, const RenderSettings& settings, const ShotLook& look) {
+    const int W = settings.width, H = settings.height;
+    if (W <= 0 || H <= 0) return Image(0, 0, {"R", "G", "B", "A"});
+    const Camera& cam = data.camera;
+    if (!(cam.focalLength > 0.0f) || !(cam.horizontalAperture > 0.0f))
+        throw std::invalid_argument("renderShot: focal length and horizontal aperture must be > 0");
+    const SurfaceMesh& mesh = data.surface;
+    const bool haveMesh = !mesh.empty();
+    if (haveMesh && mesh.points.size() != std::size_t(mesh.nu) * std::size_t(mesh.nv))
+        throw std::invalid_argument(
+            "renderShot: surface has " + std::to_string(mesh.points.size()) +
+            " points, expected nu*nv = " +
+            std::to_string(std::size_t(mesh.nu) * std::size_t(mesh.nv)));
+
+    const int ss = std::max(1, std::min(4, look.supersample));
+    Projection P;
+    P.sw = W * ss;
+    P.sh = H * ss;
+    P.f = double(cam.focalLength) / double(cam.horizontalAperture) * double(P.sw);
+    P.cx = 0.5 * double(P.sw);
+    P.cy = 0.5 * double(P.sh);
+    P.nearZ = cam.clippingRange.x > 0.0f ? double(cam.clippingRange.x) : kMinNear;
+    P.farZ = std::max(P.nearZ, double(cam.clippingRange.y));
+    const float nearIw = float(1.0 / P.nearZ) * 1.0001f;  // tolerate rounding at the near plane
+    const float farIw = float(1.0 / P.farZ);
+
+    const glm::dmat3 camRot = rotationXYZ(cam.xform.rotateXYZ);  // world from camera
+    const glm::dmat3 viewRot = glm::transpose(camRot);           // camera from world
+    const glm::dvec3 eye = cam.xform.translate;
+
+    // Shader set-up.
+    Shader sh;
+    sh.look = &look;
+    sh.sun = sunDirection(data);
+    if (!data.lights.empty()) {
+        sh.sunTint = data.lights[0].color * data.lights[0].intensity;
+        const float radius = std::max(0.25f, 0.5f * data.lights[0].angle);
+        sh.sunCosRadius = std::cos(radius * glm::pi<float>() / 180.0f);
+    } else {
+        sh.sunCosRadius = std::cos(0.265f * glm::pi<float>() / 180.0f);
+    }
+    sh.glintCos = std::cos(std::max(0.0f, look.glintSize) * glm::pi<float>() / 180.0f);
+    std::vector<glm::vec3> ownNormals;
+    if (haveMesh) {
+        if (mesh.normals.size() == mesh.points.size()) {
+            sh.normals = mesh.normals.data();
+        } else {
+            computeNormals(mesh, ownNormals);
+            sh.normals = ownNormals.data();
+        }
+        if (mesh.st.size() == mesh.points.size()) {
+            sh.st = mesh.st.data();
+            sh.foam = foamSampler(data, look.foamLayer);
+            sh.color = colorSampler(data, look.colorLayer);
+        }
+    }
+
+    // 1. Vertices to camera space (relative to the eye in double, then float).
+    const std::size_t nVerts = haveMesh ? mesh.points.size() : 0;
+    std::vector<glm::vec3> camPts(nVerts);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nVerts, 4096),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t k = r.begin(); k < r.end(); ++k)
+                              camPts[k] = glm::vec3(viewRot * (glm::dvec3(mesh.points[k]) - eye));
+                      });
+
+    // Visible copies of the periodic patch, as camera-space offsets.
+    std::vector<glm::dvec3> copies;
+    if (haveMesh) {
+        const int k = std::max(0, look.tileRepeat);
+        const double lx = double(mesh.points[std::size_t(mesh.nu) - 1].x) - mesh.points[0].x;
+        const double lz =
+            double(mesh.points[std::size_t(mesh.nv - 1) * std::size_t(mesh.nu)].z) -
+            mesh.points[0].z;
+        glm::dvec3 lo(std::numeric_limits<double>::max());
+        glm::dvec3 hi(-std::numeric_limits<double>::max());
+        for (const glm::vec3& p : mesh.points) {
+            lo = glm::min(lo, glm::dvec3(p));
+            hi = glm::max(hi, glm::dvec3(p));
+        }
+        const double tx = 0.5 * double(P.sw) / P.f, ty = 0.5 * double(P.sh) / P.f;
+        for (int b = -k; b <= k; ++b)
+            for (int a = -k; a <= k; ++a) {
+                const glm::dvec3 off(a * lx, 0.0, b * lz);
+                // Cull the copy's box against the near, far and side planes of the frustum.
+                bool behind = true, far = true, r = true, l = true, t = true, d = true;
+                for (int c = 0; c < 8; ++c) {
+                    const glm::dvec3 w((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y,
+                                       (c & 4) ? hi.z : lo.z);
+                    const glm::dvec3 p = viewRot * (w + off - eye);
+                    behind = behind && p.z > -P.nearZ;
+                    far = far && p.z < -P.farZ;
+                    r = r && p.x + tx * p.z > 0.0;
+                    l = l && -p.x + tx * p.z > 0.0;
+                    t = t && p.y + ty * p.z > 0.0;
+                    d = d && -p.y + ty * p.z > 0.0;
+                }
+                if (!(behind || far || r || l || t || d)) copies.push_back(viewRot * off);
+            }
+    }
+
+    // 2. Triangle set-up, copy by copy, in fixed chunks of the mesh's triangles.
+    const int binSide = kBinPixels * ss;
+    const int binsX = (P.sw + binSide - 1) / binSide, binsY = (P.sh + binSide - 1) / binSide;
+    const std::size_t nBins = std::size_t(binsX) * std::size_t(binsY);
+    const std::uint32_t trisPerCopy =
+        haveMesh ? 2u * std::uint32_t(mesh.nu - 1) * std::uint32_t(mesh.nv - 1) : 0u;
+    const std::size_t chunksPerCopy = (trisPerCopy + kChunkTriangles - 1) / kChunkTriangles;
+    const std::size_t nChunks = chunksPerCopy * copies.size();
+    std::vector<Chunk> chunks(nChunks);
+    std::vector<ProjVert> proj(nVerts);
+    for (std::size_t copy = 0; copy < copies.size(); ++copy) {
+        const glm::dvec3 off = copies[copy];
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nVerts, 4096),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                              for (std::size_t k = r.begin(); k < r.end(); ++k)
+                                  proj[k] = project(glm::dvec3(camPts[k]) + off, P);
+                          });
+        tbb::parallel_for(std::size_t(0), chunksPerCopy, [&](std::size_t c) {
+            Chunk& chunk = chunks[copy * chunksPerCopy + c];
+            const std::uint32_t t0 = std::uint32_t(c * kChunkTriangles);
+            const std::uint32_t t1 = std::min(trisPerCopy, t0 + std::uint32_t(kChunkTriangles));
+            for (std::uint32_t tri = t0; tri < t1; ++tri) {
+                std::uint32_t v[3];
+                triVertices(tri, mesh.nu, v);
+                const ProjVert pv[3] = {proj[v[0]], proj[v[1]], proj[v[2]]};
+                if (pv[0].front && pv[1].front && pv[2].front) {
+                    setupTriangle(pv, nullptr, v, P, binSide, binsX, chunk);
+                } else {
+                    const glm::dvec3 pc[3] = {glm::dvec3(camPts[v[0]]) + off,
+                                              glm::dvec3(camPts[v[1]]) + off,
+                                              glm::dvec3(camPts[v[2]]) + off};
+                    setupTriangle(pv, pc, v, P, binSide, binsX, chunk);
+                }
+            }
+        });
+    }
+
+    // 3. Per-bin lists in global triangle order: counts per (chunk, bin), offsets bin-major.
+    std::vector<std::uint32_t> counts(nChunks * nBins, 0);
+    tbb::parallel_for(std::size_t(0), nChunks, [&](std::size_t c) {
+        std::uint32_t* row = counts.data() + c * nBins;
+        for (const BinRef& ref : chunks[c].refs) ++row[ref.bin];
+    });
+    std::vector<std::size_t> binStart(nBins + 1, 0);
+    std::vector<std::size_t> offsets(nChunks * nBins, 0);
+    {
+        std::size_t total = 0;
+        for (std::size_t b = 0; b < nBins; ++b) {
+            binStart[b] = total;
+            for (std::size_t c = 0; c < nChunks; ++c) {
+                offsets[c * nBins + b] = total;
+                total += counts[c * nBins + b];
+            }
+        }
+        binStart[nBins] = total;
+    }
+    std::vector<const ScreenTri*> binList(binStart[nBins]);
+    tbb::parallel_for(std::size_t(0), nChunks, [&](std::size_t c) {
+        std::size_t* off = offsets.data() + c * nBins;
+        const Chunk& chunk = chunks[c];
+        for (const BinRef& ref : chunk.refs) binList[off[ref.bin]++] = &chunk.tris[ref.local];
+    });
+
+    // 4. Rasterise, shade and filter each bin.
+    Image img(W, H, {"R", "G", "B", "A"}, 1.0f);
+    const glm::vec3 rayX(camRot * glm::dvec3(1, 0, 0));
+    const glm::vec3 rayY(camRot * glm::dvec3(0, 1, 0));
+    const glm::vec3 rayZ(camRot * glm::dvec3(0, 0, -1));
+    const double invF = 1.0 / P.f;
+    const int perPixel = ss * ss;
+    const bool perSample = look.shadePerSample;
+    tbb::parallel_for(std::size_t(0), nBins, [&](std::size_t bin) {
+        const int bx = int(bin % std::size_t(binsX)), by = int(bin / std::size_t(binsX));
+        const int ox = bx * binSide, oy = by * binSide;
+        const std::size_t n2 = std::size_t(binSide) * std::size_t(binSide);
+        std::vector<float> depth(n2, -std::numeric_limits<float>::infinity());
+        std::vector<std::uint32_t> owner(n2, kNoOwner);
+        const ScreenTri* const* list = binList.data() + binStart[bin];
+        const std::uint32_t listSize = std::uint32_t(binStart[bin + 1] - binStart[bin]);
+        for (std::uint32_t k = 0; k < listSize; ++k)
+            rasterise(*list[k], k, ox, oy, binSide, nearIw, farIw, depth.data(), owner.data());
+
+        // Shades at sample-space point (fx, fy) for the triangle `id` of the list (or the sky).
+        auto shadeAt = [&](std::uint32_t id, double fx, double fy) -> glm::vec3 {
+            const float u = float((fx - P.cx) * invF), w = float((P.cy - fy) * invF);
+            const glm::vec3 ray = rayZ + rayX * u + rayY * w;  // camera (u, w, -1) in world
+            const float rayLen = glm::length(ray);
+            const glm::vec3 d = ray / rayLen;
+            if (id == kNoOwner) return sh.miss(d);
+            const ScreenTri& t = *list[id];
+            const double iw = t.iw[0] * fx + t.iw[1] * fy + t.iw[2];
+            const double rcp = 1.0 / iw;
+            double b0 = (t.bw[0][0] * fx + t.bw[0][1] * fy + t.bw[0][2]) * rcp;
+            double b1 = (t.bw[1][0] * fx + t.bw[1][1] * fy + t.bw[1][2]) * rcp;
+            b0 = std::min(1.0, std::max(0.0, b0));
+            b1 = std::min(1.0 - b0, std::max(0.0, b1));
+            const glm::vec3 bary(float(b0), float(b1), float(1.0 - b0 - b1));
+            return sh.surface(d, float(double(rayLen) * rcp), t.v, bary);
+        };
+
+        const int px0 = ox / ss, py0 = oy / ss;
+        const int px1 = std::min(W, px0 + kBinPixels), py1 = std::min(H, py0 + kBinPixels);
+        std::uint32_t ids[16];
+        bool done[16];
+        for (int py = py0; py < py1; ++py)
+            for (int px = px0; px < px1; ++px) {
+                for (int sy = 0; sy < ss; ++sy)
+                    for (int sx = 0; sx < ss; ++sx)
+                        ids[sy * ss + sx] = owner[std::size_t(py * ss + sy - oy) * binSide +
+                                                  std::size_t(px * ss + sx - ox)];
+                bool uniform = true;
+                for (int k = 1; k < perPixel; ++k) uniform = uniform && ids[k] == ids[0];
+                glm::vec3 acc(0.0f);
+                if (uniform && !perSample) {
+                    acc = shadeAt(ids[0], double(px * ss) + 0.5 * ss, double(py * ss) + 0.5 * ss);
+                    img.at(px, py, 0) = acc.x;
+                    img.at(px, py, 1) = acc.y;
+                    img.at(px, py, 2) = acc.z;
+                    continue;
+                }
+                if (perSample) {
+                    for (int k = 0; k < perPixel; ++k)
+                        acc += shadeAt(ids[k], double(px * ss + k % ss) + 0.5,
+                                       double(py * ss + k / ss) + 0.5);
+                } else {
+                    // Once per distinct triangle (or sky) of the pixel, at the centroid of its
+                    // samples, weighted by their count.
+                    std::fill(done, done + perPixel, false);
+                    for (int k = 0; k < perPixel; ++k) {
+                        if (done[k]) continue;
+                        int count = 0;
+                        double cx = 0.0, cy = 0.0;
+                        for (int m = k; m < perPixel; ++m) {
+                            if (done[m] || ids[m] != ids[k]) continue;
+                            done[m] = true;
+                            ++count;
+                            cx += double(m % ss);
+                            cy += double(m / ss);
+                        }
+                        const double fx = double(px * ss) + 0.5 + cx / count;
+                        const double fy = double(py * ss) + 0.5 + cy / count;
+                        acc += shadeAt(ids[k], fx, fy) * float(count);
+                    }
+                }
+                acc /= float(perPixel);
+                img.at(px, py, 0) = acc.x;
+                img.at(px, py, 1) = acc.y;
+                img.at(px, py, 2) = acc.z;
+            }
+    });
     return img;
 }
 

@@ -1,11 +1,45 @@
 // celwater — the shot renderer (the paper's "Rendering" step, Table 1): projects the displaced,
 // textured water surface of a FrameData through its camera over a sky, into a scene-linear image.
+//
+// Conventions
+// - Scene: Y up, meters. Image: row 0 is the top; pixel (x, y) has its centre at (x+0.5, y+0.5).
+// - Transforms (`Xform`) follow USD's XformCommonAPI with xformOpOrder
+//   ["xformOp:translate", "xformOp:rotateXYZ"]: for column vectors
+//       world = T(translate) · Rz(rz) · Ry(ry) · Rx(rx) · local,
+//   i.e. a point is rotated about X first, then Y, then Z, then translated. (UsdGeomXformOp: "the
+//   first axis named is the most local, so a single rotateXYZ is equivalent to the ordered ops
+//   rotateZ rotateY rotateX"; ops listed first in xformOpOrder are the outermost.) Angles are
+//   degrees, right-handed: rotateXYZ = (-90, 0, 0) turns the camera's view (-Z) to look straight
+//   down (-Y); (+10, 0, 0) tilts it 10 degrees up.
+// - Camera: looks down its local -Z, +Y up, square pixels. The horizontal aperture fits the image
+//   width (horizontal field of view 2·atan(horizontalAperture / (2·focalLength))); the vertical
+//   aperture is derived from the image aspect (Camera::verticalAperture is ignored), which is
+//   USD's "fit horizontal" behaviour. clippingRange bounds what is drawn: geometry nearer than
+//   the near plane is clipped (triangles crossing it are cut, never dropped), fragments beyond the
+//   far plane are not drawn. fStop / focus distance (depth of field) are ignored.
+// - Sun: `data.lights[0]` shines along its local -Z; the direction towards the sun is
+//   R·(0, 0, 1). Without lights a default sun is used (elevation about 33 degrees, from -Z/+X).
+//   Its colour × intensity tints the lit bands, the glint and the sun disc.
+// - Surface: `data.surface`, drawn two-sided, quads split along (i,j)-(i+1,j+1). Normals are the
+//   mesh's (or, when their count does not match the points, computed from the grid). Texture
+//   layers are sampled at the interpolated `st`, bilinear, repeat wrap, with st.y = 0 the BOTTOM
+//   row of the layer image (USD/RenderMan texture convention). Without matching `st` (size not
+//   nu·nv) layers are not applied. Layers are not mip-mapped: supersampling is the only filter.
+// - Determinism: the image depends only on (data, settings, look), never on the thread count.
+//   Triangles are binned per screen tile in mesh order, each tile rasterised by one task; a depth
+//   tie keeps the earlier triangle.
+//
+// Degenerate inputs: width or height <= 0 gives an empty RGBA image; an empty surface (nu or
+// nv < 2) gives the sky (or, underwater, the water) alone; `points.size() != nu·nv`, focal length
+// or horizontal aperture <= 0 throw std::invalid_argument; supersample is clamped to [1, 4];
+// a near plane <= 0 is taken as 1 mm.
 #ifndef CELWATER_CORE_RENDER_SHOT_H
 #define CELWATER_CORE_RENDER_SHOT_H
 
 #include <celwater/effect.h>
 #include <celwater/framedata.h>
 
+#include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
 #include <string>
@@ -21,19 +55,57 @@ struct ShotLook {
     glm::vec3 foamColor{0.95f, 0.97f, 1.0f};
     /// TextureLayer whose first channel (0..1) mixes foamColor over the water ("" = none).
     std::string foamLayer = "foam";
-    /// TextureLayer whose R,G,B,A is composited over the water colour ("" = none).
+    /// TextureLayer whose R,G,B,A is composited over the water colour ("" = none):
+    /// out = mix(water, rgb, a). Channels are found by name ("R","G","B","A"); without names the
+    /// first four are taken; a missing alpha is 1; a one-channel layer is grey.
     std::string colorLayer;
-    /// Number of light bands of the cel shading (0 = smooth).
+    /// Number of light bands of the cel shading (0 = smooth). The sun's Lambert term is cut into
+    /// this many flat levels; the Fresnel sky reflection is cut likewise.
     int celBands = 3;
     /// Draw the periodic surface patch repeated this many times around its centre on each side
-    /// (0 = the patch alone), so a wide camera sees open water to the horizon.
+    /// (0 = the patch alone), so a wide camera sees open water to the horizon. The period is read
+    /// from the mesh: Lx = points[nu-1].x - points[0].x, Lz = points[(nv-1)·nu].z - points[0].z,
+    /// which is exact when the mesh closes its period with (N+1)² vertices, last = first + L.
+    /// Copies outside the view are skipped, but each visible copy costs a full patch.
     int tileRepeat = 0;
-    /// The camera is under the surface, looking up (caustics): the sky is seen through the water.
+    /// The camera is under the surface, looking up (caustics): the surface is seen from below,
+    /// the sky through it (refracted, Snell's window; total internal reflection shows the deep),
+    /// and everything is fogged towards the water colour by distance (underwaterVisibility).
     bool underwater = false;
+
+    // Added fields (defaults keep the look above).
+    /// Samples per pixel along each axis (1..4), box-filtered down: 2 = 4 samples per pixel.
+    int supersample = 2;
+    /// false: visibility is resolved per sample, but the shader runs once per pixel for each
+    /// distinct triangle (or the sky) among its samples, at their centroid (as MSAA does):
+    /// silhouettes, the horizon and patch edges are anti-aliased, band and texture edges inside a
+    /// triangle are not. true: every sample is shaded (full supersampling, about supersample²
+    /// times the shading cost).
+    bool shadePerSample = false;
+    /// Distance haze towards skyHorizon: fraction 1 - exp(-distance / hazeDistance), meters.
+    /// 0 = no haze.
+    float hazeDistance = 3000.0f;
+    /// Underwater: distance at which the fog reaches 1 - 1/e, meters (> 0).
+    float underwaterVisibility = 40.0f;
+    /// Sun disc brightness in the sky (× light colour × intensity), scene-linear. 0 = no disc.
+    float sunDiscIntensity = 20.0f;
+    /// Brightness of the soft glow around the sun (× light colour × intensity). 0 = none.
+    float sunGlow = 0.25f;
+    /// Hard-edged sun glint on the water: drawn where the mirror direction is within glintSize
+    /// degrees of the sun, adding glintStrength × light colour × intensity. 0 = none.
+    float glintSize = 2.0f;
+    float glintStrength = 1.0f;
 };
 
+/// World-from-local rotation of an Xform's rotateXYZ (degrees), USD order: Rz · Ry · Rx.
+glm::dmat3 rotationXYZ(const glm::vec3& degrees);
+
+/// The unit direction towards the sun used for `data` (lights[0], or the default sun).
+glm::vec3 sunDirection(const FrameData& data);
+
 /// Renders `data.surface` (with its texture layers and `data.lights`) through `data.camera`.
-/// Returns an RGBA image of settings.width × settings.height. Deterministic, thread-safe.
+/// Returns an RGBA image of settings.width × settings.height, A = 1 (the sky is opaque).
+/// Deterministic, thread-safe (uses TBB inside; safe to call from many threads at once).
 Image renderShot(const FrameData& data, const RenderSettings& settings, const ShotLook& look);
 
 }  // namespace celwater

@@ -1,0 +1,404 @@
+// The shot renderer: closed-form cases (flat plane from above, horizon rows), clipping, layers,
+// determinism across thread counts.
+#include "core/render/shot.h"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/constants.hpp>
+
+#include <cmath>
+#include <vector>
+
+namespace celwater {
+namespace {
+
+class RenderTest : public ::testing::Test {
+protected:
+    /// A flat square grid on y = height, side `size` meters centred on the origin, n × n
+    /// vertices, normals up, st over [0, 1].
+    static SurfaceMesh flatPlane(int n, float size, float height = 0.0f) {
+        SurfaceMesh m;
+        m.nu = m.nv = n;
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                const float u = float(i) / float(n - 1), v = float(j) / float(n - 1);
+                m.points.push_back({(u - 0.5f) * size, height, (v - 0.5f) * size});
+                m.normals.push_back({0.0f, 1.0f, 0.0f});
+                m.st.push_back({u, v});
+            }
+        return m;
+    }
+
+    /// A wavy periodic patch (period L, n × n vertices closing the period).
+    static SurfaceMesh wavyPatch(int n, float L) {
+        SurfaceMesh m;
+        m.nu = m.nv = n;
+        const float k1 = 2.0f * glm::pi<float>() / L * 3.0f;
+        const float k2 = 2.0f * glm::pi<float>() / L * 5.0f;
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                const float x = -0.5f * L + L * float(i) / float(n - 1);
+                const float z = -0.5f * L + L * float(j) / float(n - 1);
+                const float h = 0.3f * std::sin(k1 * x) + 0.2f * std::sin(k2 * (x + z));
+                const float dx = 0.3f * k1 * std::cos(k1 * x) + 0.2f * k2 * std::cos(k2 * (x + z));
+                const float dz = 0.2f * k2 * std::cos(k2 * (x + z));
+                m.points.push_back({x, h, z});
+                m.normals.push_back(glm::normalize(glm::vec3(-dx, 1.0f, -dz)));
+                m.st.push_back({float(i) / float(n - 1), float(j) / float(n - 1)});
+            }
+        return m;
+    }
+
+    /// A look without view-dependent terms, so that closed forms hold.
+    static ShotLook plainLook() {
+        ShotLook look;
+        look.hazeDistance = 0.0f;
+        look.glintStrength = 0.0f;
+        look.sunGlow = 0.0f;
+        look.sunDiscIntensity = 0.0f;
+        return look;
+    }
+
+    static DistantLight sunFromAbove() {
+        DistantLight sun;
+        sun.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);  // shines down -Y
+        return sun;
+    }
+
+    static RenderSettings settings(int w, int h) {
+        RenderSettings s;
+        s.width = w;
+        s.height = h;
+        return s;
+    }
+
+    static glm::vec3 pixel(const Image& im, int x, int y) {
+        return {im.at(x, y, 0), im.at(x, y, 1), im.at(x, y, 2)};
+    }
+
+    static void expectColor(const Image& im, int x, int y, const glm::vec3& c, float tol) {
+        const glm::vec3 p = pixel(im, x, y);
+        EXPECT_NEAR(p.x, c.x, tol) << "at " << x << "," << y;
+        EXPECT_NEAR(p.y, c.y, tol) << "at " << x << "," << y;
+        EXPECT_NEAR(p.z, c.z, tol) << "at " << x << "," << y;
+    }
+
+    /// The sky gradient of renderShot for a view direction (no sun terms).
+    static glm::vec3 skyColor(const ShotLook& look, const glm::vec3& d) {
+        const float e = d.y > 0.0f ? std::sqrt(d.y) : 0.0f;
+        return look.skyHorizon + (look.skyZenith - look.skyHorizon) * e;
+    }
+};
+
+TEST_F(RenderTest, XformConventionMatchesUsd) {
+    // rotateXYZ applies X first, then Y, then Z: R = Rz · Ry · Rx for column vectors.
+    const glm::dmat3 r = rotationXYZ(glm::vec3(90.0f, 90.0f, 0.0f));
+    // X first: -Z -> +Y (rotation about X by +90 takes Y to Z, Z to -Y); then Y leaves +Y.
+    const glm::dvec3 view = r * glm::dvec3(0, 0, -1);
+    EXPECT_NEAR(view.x, 0.0, 1e-12);
+    EXPECT_NEAR(view.y, 1.0, 1e-12);
+    EXPECT_NEAR(view.z, 0.0, 1e-12);
+    // +Y: Rx(90) gives +Z, Ry(90) turns +Z into +X.
+    const glm::dvec3 up = r * glm::dvec3(0, 1, 0);
+    EXPECT_NEAR(up.x, 1.0, 1e-12);
+    EXPECT_NEAR(up.y, 0.0, 1e-12);
+    EXPECT_NEAR(up.z, 0.0, 1e-12);
+    // The sun of rotateXYZ (-90, 0, 0) shines straight down, so it is straight up.
+    FrameData data;
+    data.lights.push_back(sunFromAbove());
+    const glm::vec3 s = sunDirection(data);
+    EXPECT_NEAR(s.y, 1.0f, 1e-6f);
+}
+
+TEST_F(RenderTest, FlatPlaneFromAboveIsUniform) {
+    FrameData data;
+    data.surface = flatPlane(9, 400.0f);
+    data.lights.push_back(sunFromAbove());
+    data.camera.xform.translate = glm::dvec3(0.0, 10.0, 0.0);
+    data.camera.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);  // straight down
+    ShotLook look = plainLook();
+    look.foamLayer = "";
+    const Image im = renderShot(data, settings(64, 36), look);
+    ASSERT_EQ(im.width, 64);
+    ASSERT_EQ(im.height, 36);
+    ASSERT_EQ(im.channelCount(), 4);
+    // Lambert 1 -> top band -> waterShallow × sun colour; the Fresnel term (< 1/3 everywhere in
+    // this narrow view) falls into band 0.
+    for (int y = 0; y < im.height; ++y)
+        for (int x = 0; x < im.width; ++x) {
+            expectColor(im, x, y, look.waterShallow, 1e-5f);
+            EXPECT_EQ(im.at(x, y, 3), 1.0f);
+        }
+}
+
+TEST_F(RenderTest, LambertBandsAreFlat) {
+    // The sun 50 degrees from the normal: Lambert 0.643 -> band floor(1.93) = 1 of 0..2 -> 0.5.
+    FrameData data;
+    data.surface = flatPlane(5, 400.0f);
+    DistantLight sun;
+    sun.xform.rotateXYZ = glm::vec3(-40.0f, 0.0f, 0.0f);
+    data.lights.push_back(sun);
+    data.camera.xform.translate = glm::dvec3(0.0, 10.0, 0.0);
+    data.camera.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);
+    ShotLook look = plainLook();
+    const Image im = renderShot(data, settings(32, 18), look);
+    const glm::vec3 expected = look.waterDeep + (look.waterShallow - look.waterDeep) * 0.5f;
+    for (int y = 0; y < im.height; ++y)
+        for (int x = 0; x < im.width; ++x) expectColor(im, x, y, expected, 1e-5f);
+}
+
+TEST_F(RenderTest, HorizonRowMatchesProjection) {
+    // A camera 2 m over a huge plane, level or pitched: sky above the horizon row, water below.
+    const int w = 160, h = 90;
+    for (float pitch : {0.0f, 8.0f, -6.0f}) {
+        SCOPED_TRACE(pitch);
+        FrameData data;
+        data.surface = flatPlane(3, 2.0e6f);
+        data.lights.push_back(sunFromAbove());
+        data.camera.xform.translate = glm::dvec3(0.0, 2.0, 0.0);
+        data.camera.xform.rotateXYZ = glm::vec3(pitch, 0.0f, 0.0f);
+        data.camera.clippingRange = glm::vec2(0.1f, 1.0e7f);
+        const ShotLook look = plainLook();
+        const Image im = renderShot(data, settings(w, h), look);
+        // Projection: f = focal / aperture · width pixels; the ray of row centre y has elevation
+        // pitch + atan((h/2 - y) / f), so the horizon sits at y = h/2 + f·tan(pitch).
+        const double f = data.camera.focalLength / data.camera.horizontalAperture * w;
+        const double p = double(pitch) * glm::pi<double>() / 180.0;
+        const double horizon = 0.5 * h + f * std::tan(p);
+        int skyRows = 0, waterRows = 0;
+        for (int y = 0; y < h; ++y) {
+            const double centre = y + 0.5;
+            if (std::abs(centre - horizon) < 1.0) continue;  // the anti-aliased row
+            const double elev = p + std::atan((0.5 * h - centre) / f);
+            const glm::vec3 d(0.0f, float(std::sin(elev)), -float(std::cos(elev)));
+            if (centre < horizon) {
+                expectColor(im, w / 2, y, skyColor(look, d), 2e-3f);  // the sky gradient
+                ++skyRows;
+            } else {
+                // Water: waterShallow (Lambert 1), Fresnel-mixed towards the mirrored sky.
+                const float fres = 0.02f + 0.98f * std::pow(1.0f - std::abs(d.y), 5.0f);
+                const float bands = float(look.celBands);
+                if (std::abs(fres * bands - std::round(fres * bands)) < 0.02f) continue;
+                const float q = std::floor(fres * bands) / bands;
+                const glm::vec3 refl(d.x, -d.y, d.z);
+                const glm::vec3 sky = skyColor(look, refl);
+                const glm::vec3 c = look.waterShallow + (sky - look.waterShallow) * q;
+                expectColor(im, w / 2, y, c, 2e-3f);
+                ++waterRows;
+            }
+        }
+        EXPECT_GT(skyRows, 20);
+        EXPECT_GT(waterRows, 20);
+    }
+}
+
+TEST_F(RenderTest, TileRepeatReachesTheHorizon) {
+    // A 100 m patch (all foam, red) seen by a level camera 1 m up: alone it ends 50 m away, a
+    // pixel or so below the horizon; repeated 40 times each way it reaches 4 km, within half a
+    // row of the horizon (between rows 26 and 27 here).
+    FrameData data;
+    data.surface = flatPlane(5, 100.0f);
+    data.lights.push_back(sunFromAbove());
+    data.camera.xform.translate = glm::dvec3(0.0, 1.0, 0.0);
+    TextureLayer foam;
+    foam.name = "foam";
+    foam.image = Image(4, 4, {"Y"}, 1.0f);
+    data.layers.push_back(foam);
+    ShotLook look = plainLook();
+    look.foamColor = glm::vec3(1.0f, 0.0f, 0.0f);
+    look.tileRepeat = 40;
+    const Image tiled = renderShot(data, settings(96, 54), look);
+    for (int y = 27; y < 54; ++y) expectColor(tiled, 48, y, look.foamColor, 1e-4f);
+    expectColor(tiled, 48, 26, look.skyHorizon, 0.05f);
+    look.tileRepeat = 0;
+    const Image alone = renderShot(data, settings(96, 54), look);
+    expectColor(alone, 48, 27, look.skyHorizon, 1e-4f);
+    expectColor(alone, 48, 40, look.foamColor, 1e-4f);
+}
+
+TEST_F(RenderTest, GeometryBehindTheCameraDoesNotDraw) {
+    // A grid whose first two columns stand behind the camera (z = 20..25, which looks down -Z)
+    // and whose last two lie in front but far off to the left, so its bounds are not culled as a
+    // whole and every triangle goes through set-up and clipping. Nothing may show.
+    FrameData data;
+    SurfaceMesh& m = data.surface;
+    m.nu = 4;
+    m.nv = 2;
+    const float xs[4] = {5.0f, -5.0f, -1000.0f, -1000.0f};
+    const float zs[4] = {20.0f, 25.0f, -10.0f, -5.0f};
+    for (int j = 0; j < 2; ++j)
+        for (int i = 0; i < 4; ++i) {
+            m.points.push_back({xs[i], j == 0 ? -5.0f : 5.0f, zs[i]});
+            m.normals.push_back({0.0f, 0.0f, 1.0f});
+            m.st.push_back({0.0f, 0.0f});
+        }
+    FrameData empty = data;
+    empty.surface = SurfaceMesh{};
+    const ShotLook look;
+    const Image a = renderShot(data, settings(48, 27), look);
+    const Image b = renderShot(empty, settings(48, 27), look);
+    EXPECT_EQ(a.pixels, b.pixels);
+    // Moved in front of the camera, the same grid does draw (the test is not vacuous).
+    for (glm::vec3& p : m.points) p.z -= 60.0f;
+    for (int k = 0; k < 2; ++k) m.points[std::size_t(k) * 4 + 1].x = 5.0f - 10.0f;
+    const Image c = renderShot(data, settings(48, 27), look);
+    EXPECT_NE(c.pixels, b.pixels);
+}
+
+TEST_F(RenderTest, NearPlaneCrossingIsClippedNotDropped) {
+    // One quad of 200 m around a camera 1 m above it, looking level: every triangle crosses the
+    // camera plane. The lower half must be water (nothing dropped), with no NaN anywhere.
+    FrameData data;
+    data.surface = flatPlane(2, 200.0f);
+    data.lights.push_back(sunFromAbove());
+    data.camera.xform.translate = glm::dvec3(0.0, 1.0, 0.0);
+    data.camera.xform.rotateXYZ = glm::vec3(-30.0f, 15.0f, 0.0f);
+    data.camera.clippingRange = glm::vec2(0.01f, 1000.0f);
+    const ShotLook look = plainLook();
+    const Image im = renderShot(data, settings(80, 45), look);
+    for (float v : im.pixels) ASSERT_TRUE(std::isfinite(v));
+    for (int x = 0; x < im.width; ++x) expectColor(im, x, im.height - 1, look.waterShallow, 2e-3f);
+    // Seen from right at the surface (the camera plane through the mesh), still no NaN.
+    data.camera.xform.translate = glm::dvec3(0.3, 0.0, 0.2);
+    data.camera.xform.rotateXYZ = glm::vec3(-89.0f, 0.0f, 0.0f);
+    const Image flat = renderShot(data, settings(80, 45), look);
+    for (float v : flat.pixels) ASSERT_TRUE(std::isfinite(v));
+}
+
+TEST_F(RenderTest, FoamLayerColoursTheSurface) {
+    FrameData data;
+    data.surface = flatPlane(9, 400.0f);
+    data.lights.push_back(sunFromAbove());
+    data.camera.xform.translate = glm::dvec3(0.0, 10.0, 0.0);
+    data.camera.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);
+    TextureLayer foam;
+    foam.name = "foam";
+    foam.image = Image(8, 8, {"Y"}, 1.0f);
+    data.layers.push_back(foam);
+    const ShotLook look = plainLook();
+    const Image im = renderShot(data, settings(40, 24), look);
+    for (int y = 0; y < im.height; ++y)
+        for (int x = 0; x < im.width; ++x) expectColor(im, x, y, look.foamColor, 1e-5f);
+}
+
+TEST_F(RenderTest, LayersAreSampledBottomUp) {
+    // A colour layer red in its bottom half (image rows 2..3 of 4), blue in its top half, on a
+    // 20 m plane whose st.y grows with +Z, seen from 10 m above. st.y = 0 is the bottom row, so
+    // st.y in [0.125, 0.375] (z in [-7.5, -2.5]) is pure red, [0.625, 0.875] pure blue.
+    FrameData data;
+    data.surface = flatPlane(2, 20.0f);
+    data.lights.push_back(sunFromAbove());
+    data.camera.xform.translate = glm::dvec3(0.0, 10.0, 0.0);
+    data.camera.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);
+    TextureLayer layer;
+    layer.name = "paint";
+    layer.image = Image(4, 4, {"R", "G", "B", "A"}, 0.0f);
+    for (int y = 0; y < 4; ++y)
+        for (int x = 0; x < 4; ++x) {
+            layer.image.at(x, y, y >= 2 ? 0 : 2) = 1.0f;
+            layer.image.at(x, y, 3) = 1.0f;
+        }
+    data.layers.push_back(layer);
+    ShotLook look = plainLook();
+    look.colorLayer = "paint";
+    look.foamLayer = "";
+    const Image im = renderShot(data, settings(32, 32), look);
+    // Camera up = Rx(-90)·(0,1,0) = (0, 0, -1): the image top is world -Z (small st.y, red).
+    // Row 4 sees z = -10·(16 - 4.5)/f = -3.7 m, row 27 sees +3.7 m (f = 31.1 px).
+    const glm::dvec3 up = rotationXYZ(data.camera.xform.rotateXYZ) * glm::dvec3(0, 1, 0);
+    ASSERT_NEAR(up.z, -1.0, 1e-9);
+    expectColor(im, 16, 4, glm::vec3(1, 0, 0), 1e-4f);
+    expectColor(im, 16, 27, glm::vec3(0, 0, 1), 1e-4f);
+}
+
+TEST_F(RenderTest, UnderwaterSeesTheSkyThroughTheSurface) {
+    FrameData data;
+    data.surface = flatPlane(5, 400.0f);
+    data.lights.push_back(sunFromAbove());
+    data.camera.xform.translate = glm::dvec3(0.0, -3.0, 0.0);
+    data.camera.xform.rotateXYZ = glm::vec3(90.0f, 0.0f, 0.0f);  // straight up
+    ShotLook look = plainLook();
+    look.underwater = true;
+    look.underwaterVisibility = 1.0e9f;  // no fog: the closed form
+    const Image im = renderShot(data, settings(32, 18), look);
+    // The centre looks straight up through a flat surface: the zenith, times the window factor.
+    const glm::vec3 c = pixel(im, 16, 9);
+    EXPECT_NEAR(c.x, look.skyZenith.x * 0.9f, 0.02f);
+    EXPECT_NEAR(c.z, look.skyZenith.z * 0.9f, 0.02f);
+    // Fog pulls everything towards the water colours.
+    look.underwaterVisibility = 0.01f;
+    const Image fogged = renderShot(data, settings(32, 18), look);
+    const glm::vec3 f = pixel(fogged, 16, 9);
+    EXPECT_LT(glm::length(f - look.waterShallow), glm::length(c - look.waterShallow));
+    for (float v : fogged.pixels) ASSERT_TRUE(std::isfinite(v));
+}
+
+TEST_F(RenderTest, DeterministicAcrossRunsAndThreadCounts) {
+    FrameData data;
+    data.surface = wavyPatch(65, 40.0f);
+    TextureLayer foam;
+    foam.name = "foam";
+    foam.image = Image(32, 32, {"Y"}, 0.0f);
+    for (int y = 0; y < 32; ++y)
+        for (int x = 0; x < 32; ++x)
+            foam.image.at(x, y, 0) = ((x / 4 + y / 4) % 3 == 0) ? 1.0f : 0.0f;
+    data.layers.push_back(foam);
+    DistantLight sun;
+    sun.xform.rotateXYZ = glm::vec3(-25.0f, 150.0f, 0.0f);
+    data.lights.push_back(sun);
+    data.camera.xform.translate = glm::dvec3(3.0, 3.0, 25.0);
+    data.camera.xform.rotateXYZ = glm::vec3(-8.0f, 10.0f, 0.0f);
+    ShotLook look;
+    look.tileRepeat = 2;
+    const RenderSettings s = settings(320, 180);
+    Image one, two;
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+        one = renderShot(data, s, look);
+    }
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+        two = renderShot(data, s, look);
+    }
+    const Image again = renderShot(data, s, look);
+    EXPECT_EQ(one.pixels, two.pixels);
+    EXPECT_EQ(one.pixels, again.pixels);
+    look.shadePerSample = true;
+    look.supersample = 3;
+    Image a, b;
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+        a = renderShot(data, s, look);
+    }
+    b = renderShot(data, s, look);
+    EXPECT_EQ(a.pixels, b.pixels);
+    for (float v : a.pixels) ASSERT_TRUE(std::isfinite(v));
+}
+
+TEST_F(RenderTest, DegenerateInputs) {
+    FrameData data;
+    EXPECT_TRUE(renderShot(data, settings(0, 10), ShotLook{}).empty());
+    const Image sky = renderShot(data, settings(8, 4), ShotLook{});
+    EXPECT_EQ(sky.width, 8);
+    for (float v : sky.pixels) EXPECT_TRUE(std::isfinite(v));
+    data.surface = flatPlane(3, 10.0f);
+    data.surface.points.pop_back();
+    EXPECT_THROW(renderShot(data, settings(8, 4), ShotLook{}), std::invalid_argument);
+    data.surface = flatPlane(3, 10.0f);
+    data.camera.focalLength = 0.0f;
+    EXPECT_THROW(renderShot(data, settings(8, 4), ShotLook{}), std::invalid_argument);
+    // Missing normals and st: computed normals, no layers.
+    data.camera.focalLength = 35.0f;
+    data.surface.normals.clear();
+    data.surface.st.clear();
+    data.camera.xform.translate = glm::dvec3(0.0, 3.0, 0.0);
+    data.camera.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);
+    data.lights.push_back(sunFromAbove());
+    const Image im = renderShot(data, settings(16, 9), plainLook());
+    expectColor(im, 8, 4, plainLook().waterShallow, 1e-5f);
+}
+
+}  // namespace
+}  // namespace celwater
