@@ -111,10 +111,14 @@
 #include "core/caustics/underwater.h"
 #include "core/math/random.h"
 
+#include <tbb/parallel_for.h>
+
 #include <glm/geometric.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <mutex>
 #include <string>
 
 extern const char* const celwater_schema_caustics;
@@ -257,18 +261,20 @@ public:
         caustics.materialInput = "emissive";
         caustics.image = Image(mResolution, mResolution,
                                {"R", "G", "B", "A", "line", "corner", "cellid"});
-        float* px = caustics.image.pixels.data();
-        const std::size_t n = tex.line.values.size();
-        for (std::size_t i = 0; i < n; ++i, px += 7) {
-            const float a = std::max(tex.line.values[i], tex.corner.values[i]);
-            px[0] = mLineColor.r * a;
-            px[1] = mLineColor.g * a;
-            px[2] = mLineColor.b * a;
-            px[3] = a;
-            px[4] = tex.line.values[i];
-            px[5] = tex.corner.values[i];
-            px[6] = tex.cellId.values[i];
-        }
+        const std::size_t row = static_cast<std::size_t>(mResolution);
+        tbb::parallel_for(std::size_t(0), row, [&](std::size_t y) {
+            float* px = caustics.image.pixels.data() + y * row * 7;
+            for (std::size_t i = y * row; i < (y + 1) * row; ++i, px += 7) {
+                const float a = std::max(tex.line.values[i], tex.corner.values[i]);
+                px[0] = mLineColor.r * a;
+                px[1] = mLineColor.g * a;
+                px[2] = mLineColor.b * a;
+                px[3] = a;
+                px[4] = tex.line.values[i];
+                px[5] = tex.corner.values[i];
+                px[6] = tex.cellId.values[i];
+            }
+        });
         data.layers.push_back(std::move(caustics));
 
         TextureLayer scatter;
@@ -293,13 +299,23 @@ public:
                                   static_cast<float>(mLineOpacity);
         }
         const TextureMips mips(alpha);
-        const Image background = renderBackground(mSky, settings.width, settings.height);
+        const std::shared_ptr<const Image> background = backgroundOf(settings);
         const Image scatter =
             renderScatter(mScatter, mSky, mSeed, t, settings.width, settings.height);
-        data.render = renderUnderwater(data.camera, mLook, mips, background, scatter);
+        data.render = renderUnderwater(data.camera, mLook, mips, *background, scatter);
     }
 
 private:
+    /// The background image is static: drawn once per render size, shared by every frame.
+    std::shared_ptr<const Image> backgroundOf(const RenderSettings& settings) const {
+        std::lock_guard<std::mutex> lock(mBackgroundMutex);
+        if (!mBackground || mBackground->width != settings.width ||
+            mBackground->height != settings.height)
+            mBackground = std::make_shared<const Image>(
+                renderBackground(mSky, settings.width, settings.height));
+        return mBackground;
+    }
+
     double timeOf(double frame) const {
         if (mLoopFrames > 0.0) {
             frame = std::fmod(frame, mLoopFrames);
@@ -368,6 +384,8 @@ private:
     Camera mCamera;
     DistantLight mSun;
     SurfaceMesh mSurface;
+    mutable std::mutex mBackgroundMutex;
+    mutable std::shared_ptr<const Image> mBackground;
 };
 
 }  // namespace

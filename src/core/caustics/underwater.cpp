@@ -86,12 +86,15 @@ float TextureMips::bilinear(int level, double x, double y) const {
     const CoverageImage& img = mLevels[static_cast<std::size_t>(level)];
     const double sx = x * img.width / mLevels[0].width - 0.5;
     const double sy = y * img.height / mLevels[0].height - 0.5;
-    const double fx = std::floor(sx);
-    const double fy = std::floor(sy);
-    const float ux = static_cast<float>(sx - fx);
-    const float uy = static_cast<float>(sy - fy);
-    const int ix = static_cast<int>(std::fmod(fx, static_cast<double>(img.width)));
-    const int iy = static_cast<int>(std::fmod(fy, static_cast<double>(img.height)));
+    // Reduce to one period first (sx can be large far away), then split.
+    const double rx = sx - std::floor(sx / img.width) * img.width;
+    const double ry = sy - std::floor(sy / img.height) * img.height;
+    const double fx = std::floor(rx);
+    const double fy = std::floor(ry);
+    const float ux = static_cast<float>(rx - fx);
+    const float uy = static_cast<float>(ry - fy);
+    const int ix = static_cast<int>(fx);
+    const int iy = static_cast<int>(fy);
     const int x0 = wrapIndex(ix, img.width);
     const int x1 = wrapIndex(ix + 1, img.width);
     const int y0 = wrapIndex(iy, img.height);
