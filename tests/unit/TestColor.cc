@@ -144,6 +144,29 @@ TEST_F(ColorTest, DisplayViewSelectionListsAllowedNames) {
     EXPECT_EQ(cm.viewName(), "ACES 1.0 - SDR Video");  // unchanged after an error
 }
 
+TEST_F(ColorTest, WorkingSpaceCanBeChosen) {
+    ColorManager cm;
+    cm.setWorkingSpace("");  // keeps the scene_linear role
+    EXPECT_EQ(cm.workingSpace(), "ACEScg");
+    cm.setWorkingSpace("lin_srgb");  // aliases resolve to the colour space's name
+    EXPECT_EQ(cm.workingSpace(), "Linear Rec.709 (sRGB)");
+    const glm::vec3 red = cm.srgbToWorking(glm::vec3(1, 0, 0));
+    EXPECT_NEAR(red.r, 1.0f, 1e-5f);  // sRGB primaries stay pure in linear Rec.709
+    EXPECT_NEAR(red.g, 0.0f, 1e-5f);
+    Image img(1, 1, {"R", "G", "B"}, 0.18f);
+    cm.toDisplay(img);  // the display processor follows the working space
+    EXPECT_GT(img.at(0, 0, 0), 0.3f);
+
+    const std::string unknown = errorOf([&] { cm.setWorkingSpace("ACEScg2"); });
+    EXPECT_NE(unknown.find("'ACEScg2'"), std::string::npos) << unknown;
+    EXPECT_NE(unknown.find("'ACEScg'"), std::string::npos) << unknown;
+    EXPECT_NE(errorOf([&] { cm.setWorkingSpace("Raw"); }).find("data"), std::string::npos);
+    EXPECT_EQ(cm.workingSpace(), "Linear Rec.709 (sRGB)");  // unchanged after an error
+    cm.setDisplayView("", "Raw");  // empty display: the default one
+    EXPECT_EQ(cm.displayName(), "sRGB - Display");
+    EXPECT_EQ(cm.viewName(), "Raw");
+}
+
 TEST_F(ColorTest, ConfigPrecedenceAndErrors) {
     const fs::path cfg = mOut / "precedence.ocio";
     std::ofstream(cfg) << ColorManager::builtinConfigText();

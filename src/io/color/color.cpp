@@ -344,7 +344,34 @@ std::vector<std::string> ColorManager::viewNames(const std::string& display) con
     return names;
 }
 
-void ColorManager::setDisplayView(const std::string& display, const std::string& view) {
+void ColorManager::setWorkingSpace(const std::string& name) {
+    if (name.empty()) return;
+    Impl& m = *mImpl;
+    auto cs = m.config->getColorSpace(name.c_str());
+    if (!cs)
+        throw std::runtime_error(m.where() + " has no colour space '" + name + "'; it has " +
+                                 joinNames(colorSpaceNames()));
+    if (cs->isData())
+        throw std::runtime_error("'" + name + "' is a data colour space and cannot be the "
+                                 "working space");
+    if (cs->getReferenceSpaceType() == OCIO::REFERENCE_SPACE_DISPLAY)
+        throw std::runtime_error("'" + name + "' is display-referred and cannot be the working "
+                                 "space");
+    const std::string previous = m.working;
+    m.working = cs->getName();
+    try {
+        if (!m.srgbSpace.empty()) m.srgbToWorking = m.processor(m.srgbSpace, m.working);
+        m.buildDisplay(m.display, m.view);
+    } catch (...) {
+        m.working = previous;
+        if (!m.srgbSpace.empty()) m.srgbToWorking = m.processor(m.srgbSpace, m.working);
+        throw;
+    }
+}
+
+void ColorManager::setDisplayView(const std::string& displayIn, const std::string& view) {
+    const std::string display =
+        displayIn.empty() ? std::string(mImpl->config->getDefaultDisplay()) : displayIn;
     const auto displays = displayNames();
     if (std::find(displays.begin(), displays.end(), display) == displays.end())
         throw std::runtime_error(mImpl->where() + " has no display '" + display +

@@ -19,8 +19,8 @@ namespace celwater::io {
 /// built-in config — a small subset of the ACES CG config (ACES 1.3, OCIO 2.1) made of OCIO's
 /// built-in transforms, because OCIO 2.1 has no built-in configs (`ocio://` arrived in 2.2).
 ///
-/// Thread safety: all const methods may be called concurrently; setDisplayView() may not run
-/// concurrently with anything else (call it once, before the frames).
+/// Thread safety: all const methods may be called concurrently; setWorkingSpace() and
+/// setDisplayView() may not run concurrently with anything else (call them before the frames).
 class ColorManager {
 public:
     /// Empty strings count as unset. Throws std::runtime_error (config that cannot be read or
@@ -37,8 +37,13 @@ public:
     /// The config as `.ocio` text (for the built-in one, the file a user can copy and edit).
     std::string serializedConfig() const;
 
-    /// Name of the colour space the `scene_linear` role points to (ACEScg by default).
+    /// The working space: the `scene_linear` role's colour space (ACEScg in the built-in config)
+    /// unless setWorkingSpace() chose another.
     const std::string& workingSpace() const;
+    /// Makes `name` (a colour space, alias or role of the config) the working space instead of
+    /// the `scene_linear` role; empty keeps the current one. Rebuilds the cached processors.
+    /// Throws std::runtime_error (unknown name, listing the colour spaces; a data space).
+    void setWorkingSpace(const std::string& name);
     /// Name of the `data` role's colour space, or "Raw" when the config has no such role.
     const std::string& dataSpace() const;
     /// Active colour spaces, in config order.
@@ -55,7 +60,8 @@ public:
     const std::string& viewName() const;
     std::vector<std::string> displayNames() const;
     std::vector<std::string> viewNames(const std::string& display) const;
-    /// Selects the display and view for toDisplay(); an empty view means the display's default.
+    /// Selects the display and view for toDisplay(); an empty display means the config's default
+    /// display, an empty view the display's default view.
     /// Throws std::runtime_error listing the allowed names.
     void setDisplayView(const std::string& display, const std::string& view = "");
 
