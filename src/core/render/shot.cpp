@@ -8,13 +8,14 @@
 //      fixed-size chunks. Each chunk clips its triangles against the near plane, projects them
 //      and records screen-space planes (barycentrics, 1/w, perspective-correct barycentrics of
 //      the source triangle) plus the screen tiles ("bins") each result touches.
-//   3. The (bin, triangle) pairs are scattered into per-bin lists, chunk by chunk, which keeps
-//      the global order inside every bin.
+//   3. The (bin, triangle) pairs are counting-sorted into per-bin lists, chunk by chunk, which
+//      keeps the global order inside every bin.
 //   4. One task per bin rasterises its list in order into a small local z-buffer (ties keep the
 //      earlier triangle), shades every sample and box-filters the samples into output pixels.
 #include "core/render/shot.h"
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <glm/geometric.hpp>
@@ -627,31 +628,19 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
         });
     }
 
-    // 3. Per-bin lists in global triangle order: counts per (chunk, bin), offsets bin-major.
-    std::vector<std::uint32_t> counts(nChunks * nBins, 0);
-    tbb::parallel_for(std::size_t(0), nChunks, [&](std::size_t c) {
-        std::uint32_t* row = counts.data() + c * nBins;
-        for (const BinRef& ref : chunks[c].refs) ++row[ref.bin];
-    });
+    // 3. Per-bin lists in global triangle order: a stable counting sort of the (bin, triangle)
+    //    pairs, chunk by chunk (serial: linear in the pairs, a small part of the frame).
     std::vector<std::size_t> binStart(nBins + 1, 0);
-    std::vector<std::size_t> offsets(nChunks * nBins, 0);
-    {
-        std::size_t total = 0;
-        for (std::size_t b = 0; b < nBins; ++b) {
-            binStart[b] = total;
-            for (std::size_t c = 0; c < nChunks; ++c) {
-                offsets[c * nBins + b] = total;
-                total += counts[c * nBins + b];
-            }
-        }
-        binStart[nBins] = total;
-    }
+    for (const Chunk& chunk : chunks)
+        for (const BinRef& ref : chunk.refs) ++binStart[ref.bin + 1];
+    for (std::size_t bin = 0; bin < nBins; ++bin) binStart[bin + 1] += binStart[bin];
     std::vector<const ScreenTri*> binList(binStart[nBins]);
-    tbb::parallel_for(std::size_t(0), nChunks, [&](std::size_t c) {
-        std::size_t* off = offsets.data() + c * nBins;
-        const Chunk& chunk = chunks[c];
-        for (const BinRef& ref : chunk.refs) binList[off[ref.bin]++] = &chunk.tris[ref.local];
-    });
+    {
+        std::vector<std::size_t> cursor(binStart.begin(), binStart.end() - 1);
+        for (const Chunk& chunk : chunks)
+            for (const BinRef& ref : chunk.refs)
+                binList[cursor[ref.bin]++] = &chunk.tris[ref.local];
+    }
 
     // 4. Rasterise, shade and filter each bin.
     Image img(W, H, {"R", "G", "B", "A"}, 1.0f);
@@ -661,12 +650,22 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
     const double invF = 1.0 / P.f;
     const int perPixel = ss * ss;
     const bool perSample = look.shadePerSample;
+    const std::size_t n2 = std::size_t(binSide) * std::size_t(binSide);
+    // Scratch z-buffers, one per worker thread, cleared for every bin (so results do not depend
+    // on which thread ran which bin).
+    struct BinBuffers {
+        std::vector<float> depth;
+        std::vector<std::uint32_t> owner;
+    };
+    tbb::enumerable_thread_specific<BinBuffers> scratch;
     tbb::parallel_for(std::size_t(0), nBins, [&](std::size_t bin) {
         const int bx = int(bin % std::size_t(binsX)), by = int(bin / std::size_t(binsX));
         const int ox = bx * binSide, oy = by * binSide;
-        const std::size_t n2 = std::size_t(binSide) * std::size_t(binSide);
-        std::vector<float> depth(n2, -std::numeric_limits<float>::infinity());
-        std::vector<std::uint32_t> owner(n2, kNoOwner);
+        BinBuffers& buffers = scratch.local();
+        std::vector<float>& depth = buffers.depth;
+        std::vector<std::uint32_t>& owner = buffers.owner;
+        depth.assign(n2, -std::numeric_limits<float>::infinity());
+        owner.assign(n2, kNoOwner);
         const ScreenTri* const* list = binList.data() + binStart[bin];
         const std::uint32_t listSize = std::uint32_t(binStart[bin + 1] - binStart[bin]);
         for (std::uint32_t k = 0; k < listSize; ++k)
