@@ -224,8 +224,8 @@ struct Shader {
                       const glm::vec3& b) const {
         const ShotLook& L = *look;
         glm::vec3 n = normals[v[0]] * b.x + normals[v[1]] * b.y + normals[v[2]] * b.z;
-        const float len = glm::length(n);
-        n = len > 0.0f ? n / len : glm::vec3(0.0f, 1.0f, 0.0f);
+        const float len2 = glm::dot(n, n);
+        n = len2 > 0.0f ? n * (1.0f / std::sqrt(len2)) : glm::vec3(0.0f, 1.0f, 0.0f);
         if (glm::dot(n, d) > 0.0f) n = -n;  // two-sided: face the camera
         const glm::vec3 view = -d;
         const float facing = std::min(1.0f, std::max(0.0f, glm::dot(n, view)));
@@ -676,7 +676,7 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
             const float u = float((fx - P.cx) * invF), w = float((P.cy - fy) * invF);
             const glm::vec3 ray = rayZ + rayX * u + rayY * w;  // camera (u, w, -1) in world
             const float rayLen = glm::length(ray);
-            const glm::vec3 d = ray / rayLen;
+            const glm::vec3 d = ray * (1.0f / rayLen);
             if (id == kNoOwner) return sh.miss(d);
             const ScreenTri& t = *list[id];
             const double iw = t.iw[0] * fx + t.iw[1] * fy + t.iw[2];
