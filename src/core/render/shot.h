@@ -29,6 +29,11 @@
 //   Triangles are binned per screen tile in mesh order, each tile rasterised by one task; a depth
 //   tie keeps the earlier triangle.
 //
+// - Cost: set-up is linear in the triangles of the visible patch copies, rasterisation in the
+//   covered samples, shading (the largest part) in pixels (shadePerSample: in samples). At
+//   1280×720, supersample 2, a 257² mesh costs about 65–95 ms of CPU per frame, split evenly
+//   over the cores (set-up ~10, raster ~16, shading the rest).
+//
 // Degenerate inputs: width or height <= 0 gives an empty RGBA image; an empty surface (nu or
 // nv < 2) gives the sky (or, underwater, the water) alone; `points.size() != nu·nv`, focal length
 // or horizontal aperture <= 0 throw std::invalid_argument; supersample is clamped to [1, 4];
@@ -66,7 +71,9 @@ struct ShotLook {
     /// (0 = the patch alone), so a wide camera sees open water to the horizon. The period is read
     /// from the mesh: Lx = points[nu-1].x - points[0].x, Lz = points[(nv-1)·nu].z - points[0].z,
     /// which is exact when the mesh closes its period with (N+1)² vertices, last = first + L.
-    /// Copies outside the view are skipped, but each visible copy costs a full patch.
+    /// Copies meet without cracks only if the mesh really is periodic (the last row and column
+    /// equal the first plus L). Copies outside the view are skipped, but each visible copy costs
+    /// a full patch.
     int tileRepeat = 0;
     /// The camera is under the surface, looking up (caustics): the surface is seen from below,
     /// the sky through it (refracted, Snell's window; total internal reflection shows the deep),
