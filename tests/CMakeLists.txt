@@ -4,7 +4,10 @@ if(_unit_sources)
   add_executable(celwater_unit_tests ${_unit_sources})
   target_link_libraries(celwater_unit_tests PRIVATE celwater::core GTest::gtest_main)
   if(CELWATER_BUILD_CLI)
-    target_link_libraries(celwater_unit_tests PRIVATE celwater_job celwater_io celwater::usd_runtime)
+    # The writer tests read back with the writers' own libraries.
+    target_link_libraries(celwater_unit_tests PRIVATE celwater_job celwater_io celwater::usd_runtime
+      OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath OpenColorIO::OpenColorIO OpenVDB::openvdb
+      TBB::tbb)
     celwater_use_usd_rpath(celwater_unit_tests)
   endif()
   target_compile_definitions(celwater_unit_tests PRIVATE

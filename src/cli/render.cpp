@@ -5,12 +5,12 @@
 
 #include "core/framespec/framespec.h"
 #include "io/atomic_file.h"
-#include "io/exr/exr.h"
+#include "io/exr/exr_writer.h"
 #include "io/manifest/manifest.h"
 #include "io/paths.h"
-#include "io/preview/preview.h"
+#include "io/preview/preview_writer.h"
 #include "io/usd/usd_writer.h"
-#include "io/vdb/vdb.h"
+#include "io/vdb/vdb_writer.h"
 
 #include <fmt/format.h>
 
@@ -144,37 +144,49 @@ int runRender(const RenderOptions& o) {
     std::atomic<bool> failed{false};
     std::atomic<int> rendered{0}, skipped{0};
 
+    // The stage covers every frame of the job: frames this run does not write (another task's
+    // chunk, or complete by --resume) still give their samples, without files.
+    const std::set<int> selected(frames.begin(), frames.end());
+    const bool clips = usdMode == "clips";
+    auto recordSamplesOnly = [&](const FrameData& data) {
+        if (clips)
+            usd->addTransforms(data);
+        else
+            usd->addFrame(data);
+    };
+
     progress.start(frames.size(), job.name);
-    tbb::parallel_for(std::size_t(0), frames.size(), [&](std::size_t i) {
+    tbb::parallel_for(std::size_t(0), jobFrames.size(), [&](std::size_t i) {
         if (failed.load() || gInterrupted.load()) return;
-        const int frame = frames[i];
+        const int frame = jobFrames[i];
         const auto t0 = std::chrono::steady_clock::now();
         try {
-            const bool complete = o.resume && manifest.frameComplete(frame);
-            if (complete && !usd) {
+            if (!selected.count(frame)) {
+                if (usd) recordSamplesOnly(evaluate(frame));
+                return;
+            }
+            if (o.resume && manifest.frameComplete(frame)) {
+                if (usd) recordSamplesOnly(evaluate(frame));
                 ++skipped;
                 progress.frameDone(frame, 0, 0, true, 0.0);
                 return;
             }
             FrameData data = evaluate(frame);
             if (gInterrupted.load()) return;
-            if (complete) {
-                // Files are on disk; the stage still needs this frame's samples.
-                usd->addFrame(data, /*writeFiles=*/false);
-                ++skipped;
-                progress.frameDone(frame, 0, 0, true, 0.0);
-                return;
-            }
             std::vector<std::string> files;
             if (job.output.writeTextures)
                 for (const TextureLayer& layer : data.layers) {
                     const std::string rel = paths.texture(layer.name, frame);
-                    io::writeLayerExr(paths.absolute(rel), layer, p.color->workingSpace(), exrOptions, frame);
+                    io::ExrOptions lo = exrOptions;
+                    lo.frame = frame;
+                    io::writeLayerExr(paths.absolute(rel), layer, p.color->workingSpace(), lo);
                     files.push_back(rel);
                 }
             if (job.output.writeVdb && !data.fields.empty()) {
                 const std::string rel = paths.vdb(frame);
-                io::writeHeightVdb(paths.absolute(rel), data.fields, frame);
+                io::VdbOptions vo;
+                vo.frame = frame;
+                io::writeHeightVdb(paths.absolute(rel), data.fields, vo);
                 files.push_back(rel);
             }
             if (needRender) {
@@ -187,7 +199,9 @@ int runRender(const RenderOptions& o) {
                 if (job.output.writeRender) {
                     const std::string rel = paths.render(frame);
                     io::ExrOptions ro = exrOptions;
-                    ro.colorspace = p.color->workingSpace();
+                    ro.colorSpace = p.color->workingSpace();
+                    ro.layerName = "render";
+                    ro.frame = frame;
                     io::writeExr(paths.absolute(rel), data.render, ro);
                     files.push_back(rel);
                 }
@@ -198,7 +212,7 @@ int runRender(const RenderOptions& o) {
                 }
             }
             if (usd)
-                for (auto& f : usd->addFrame(data, /*writeFiles=*/true)) files.push_back(f);
+                for (auto& f : usd->addFrame(data)) files.push_back(f);
             manifest.addFrame(frame, files);
             std::uint64_t bytes = 0;
             for (const auto& f : files) bytes += fs::file_size(paths.absolute(f));

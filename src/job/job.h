@@ -30,7 +30,7 @@ struct OutputSettings {
     int renderWidth = 1280;
     int renderHeight = 720;
     std::string compression = "piz";
-    std::string colorspace = "ACEScg";
+    std::string colorspace;  ///< "" = the config's scene_linear role
     std::string display;
     std::string view;
     bool writeUsd = true, writeTextures = true, writeVdb = true, writeRender = true, writePreview = true;
