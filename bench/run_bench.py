@@ -59,9 +59,13 @@ def run_effects(build_dir, frames, reps, results):
            f"--benchmark_out={out}", "--benchmark_out_format=json"]
     log("celwater_bench: " + " ".join(cmd[1:]))
     proc = subprocess.run(cmd, stderr=subprocess.PIPE, text=True)
-    notes = [line.strip() for line in proc.stderr.splitlines() if line.strip()]
-    for line in notes:
-        log(line)
+    # Keep the bench's own messages (skipped cases, bad jobs), not Google Benchmark's header.
+    notes, keep = [], False
+    for line in proc.stderr.splitlines():
+        keep = line.startswith("celwater_bench:") or (keep and line.startswith("  "))
+        if keep:
+            notes.append(line.strip())
+            log(line)
     if proc.returncode != 0:
         notes.append(f"celwater_bench exited with {proc.returncode}")
     if not os.path.exists(out):
@@ -131,7 +135,8 @@ def celwater_case(celwater, job, sets, frames, label, write=None):
         return {"wall_s": wall, "cpu_s": cpu, **info}
 
     return {"label": label, "kind": "celwater", "frames": frames,
-            "command": "celwater " + " ".join(args + ["--out", "<tmp>"]), "run": run}
+            "command": "celwater " + " ".join(args + ["--out", "<tmp>"]).replace(
+                job, os.path.relpath(job, ROOT)), "run": run}
 
 
 def blender_bake_case(blender, resolution, frames, params):
@@ -261,6 +266,11 @@ def comparisons(effects, process, peers):
             "peer_ms": get(peers, bake, "inner_ms_per_frame"), "ours_ms": ours_tex,
             "goal": GOAL_OCEAN})
         rows.append({
+            "what": f"ocean {grid}² displacement + foam EXRs, both whole process (Blender "
+                    f"start-up and scene set-up included)",
+            "peer_ms": get(peers, bake, "wall_ms_per_frame"), "ours_ms": ours_tex,
+            "goal": None})
+        rows.append({
             "what": f"ocean {grid}²: Blender bake / celwater with all outputs (USD, EXR, VDB, "
                     f"render, preview)",
             "peer_ms": get(peers, bake, "inner_ms_per_frame"), "ours_ms": ours_all,
@@ -371,9 +381,9 @@ def git_commit():
 def main():
     args = parse_args()
     reps = max(3, args.repetitions)
-    frames = 6 if args.quick else 24      # whole-process frames (the example range is 24)
-    bench_frames = 6 if args.quick else 24
-    cycles_frames = 3 if args.quick else 5
+    frames = 3 if args.quick else 24        # whole-process frames (the example range is 24)
+    bench_frames = 3 if args.quick else 12  # in-process frames per repetition
+    cycles_frames = 3 if args.quick else 5  # Cycles renders per resolution (median of them)
     os.makedirs(args.results, exist_ok=True)
     report = {"date": datetime.datetime.now().isoformat(timespec="seconds"),
               "commit": git_commit(), "machine": machine(), "quick": args.quick,
