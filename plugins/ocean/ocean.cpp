@@ -104,6 +104,8 @@
 #include "core/render/shot.h"
 
 #include <glm/geometric.hpp>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/task_arena.h>
 
 #include <cmath>
 #include <memory>
@@ -243,13 +245,18 @@ public:
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
-        const ocean::OceanFrame f = mOcean->evaluate(frame / mFps, ocean::kAllOutputs, interrupt);
         FrameData data;
         data.frame = frame;
-        data.surface = ocean::buildSurfaceMesh(f, mMeshGrid);
-        data.layers.push_back(ocean::displacementLayer(f, mResolution));
-        data.layers.push_back(ocean::foamLayer(f, mResolution));
-        data.fields = ocean::worldHeightFields(f);
+        // The FFT fields are scratch, kept per thread; isolated so that this thread cannot
+        // start another frame (and reuse them) while it waits for its own parallel loops.
+        tbb::this_task_arena::isolate([&] {
+            ocean::OceanFrame& f = mScratch.local();
+            mOcean->evaluateInto(frame / mFps, f, ocean::kAllOutputs, interrupt);
+            data.surface = ocean::buildSurfaceMesh(f, mMeshGrid);
+            data.layers.push_back(ocean::displacementLayer(f, mResolution));
+            data.layers.push_back(ocean::foamLayer(f, mResolution));
+            data.fields = ocean::worldHeightFields(f);
+        });
         data.camera = mCamera;
         data.lights.push_back(mSun);
         return data;
@@ -267,6 +274,7 @@ private:
     DistantLight mSun;
     ShotLook mLook;
     std::unique_ptr<ocean::Ocean> mOcean;
+    mutable tbb::enumerable_thread_specific<ocean::OceanFrame> mScratch;
 };
 
 }  // namespace celwater

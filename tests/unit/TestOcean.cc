@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstring>
 #include <fstream>
 #include <thread>
@@ -139,6 +140,42 @@ TEST_F(TestOcean, JonswapPeakFrequency) {
     EXPECT_NEAR(bestK, wp * wp / g, 2e-3 * bestK);
 }
 
+TEST_F(TestOcean, MatchesDirectSum) {
+    // h(x) = Σ [h̃0(k) e^{iωt} + conj(h̃0(−k)) e^{−iωt}] e^{ik·x} over |n|, |m| < N/2, and
+    // λD = Σ i λ k̂ h̃ e^{ik·x}, summed naively at a few samples x = (−L/2 + i L/N, ...).
+    OceanSettings s = smallSettings(16);
+    s.patchSize = 60.0;
+    s.depth = 12.0;
+    const Ocean ocean(s);
+    const double t = 7.25;
+    const OceanFrame f = ocean.evaluate(t);
+    const double dk = 2.0 * kPi / s.patchSize;
+    for (int sample : {0, 5, 77, 255}) {
+        const int i = sample % 16, j = sample / 16;
+        const double x = -0.5 * s.patchSize + i * s.patchSize / 16;
+        const double z = -0.5 * s.patchSize + j * s.patchSize / 16;
+        std::complex<double> h(0.0), dx(0.0), vy(0.0);
+        for (int m = -7; m <= 7; ++m)
+            for (int n = -7; n <= 7; ++n) {
+                if (n == 0 && m == 0) continue;
+                const double w = ocean.omega(n, m);
+                const std::complex<double> a = waveAmplitude(n, m, s) * std::polar(1.0, w * t);
+                const std::complex<double> b =
+                    std::conj(waveAmplitude(-n, -m, s)) * std::polar(1.0, -w * t);
+                const std::complex<double> e = std::polar(1.0, dk * (n * x + m * z));
+                const double k = dk * std::sqrt(static_cast<double>(n * n + m * m));
+                h += (a + b) * e;
+                dx += std::complex<double>(0.0, s.choppiness * dk * n / k) * (a + b) * e;
+                vy += std::complex<double>(0.0, w) * (a - b) * e;
+            }
+        const float scale = maxAbs(f.height);
+        EXPECT_NEAR(h.imag(), 0.0, 1e-9);
+        EXPECT_NEAR(f.height[sample], h.real(), 1e-5 * scale) << sample;
+        EXPECT_NEAR(f.dispX[sample], dx.real(), 1e-5 * scale) << sample;
+        EXPECT_NEAR(f.velY[sample], vy.real(), 1e-5 * maxAbs(f.velY)) << sample;
+    }
+}
+
 TEST_F(TestOcean, LoopPeriodRepeats) {
     OceanSettings s = smallSettings();
     s.loopPeriod = 8.0;
@@ -163,7 +200,8 @@ TEST_F(TestOcean, LoopPeriodRepeats) {
     }
     // And it does move in between.
     const OceanFrame mid = ocean.evaluate(1.3 + 4.0);
-    EXPECT_GT(std::fabs(mid.height[100] - a.height[100]) + std::fabs(mid.height[900] - a.height[900]),
+    EXPECT_GT(std::fabs(mid.height[100] - a.height[100]) +
+                  std::fabs(mid.height[900] - a.height[900]),
               1e-3f);
 }
 
@@ -282,8 +320,8 @@ TEST_F(TestOcean, FoamInRangeOnCompressedCrests) {
     for (std::size_t q = 0; q < f.size(); ++q) {
         ASSERT_GE(f.foam[q], 0.0f);
         ASSERT_LE(f.foam[q], 1.0f);
-        const float expected = std::min(
-            1.0f, std::max(0.0f, static_cast<float>((s.foamThreshold - f.jacobian[q]) * s.foamGain)));
+        const float raw = static_cast<float>((s.foamThreshold - f.jacobian[q]) * s.foamGain);
+        const float expected = std::min(1.0f, std::max(0.0f, raw));
         ASSERT_NEAR(f.foam[q], expected, 1e-6f);
         hAll += f.height[q];
         if (f.foam[q] > 0.0f) ++foamy, hFoam += f.height[q];
@@ -385,8 +423,8 @@ TEST_F(TestOcean, WorldHeightFields) {
         }
         const double x = u + samplePeriodic(f.dispX, 64, u, v) * toSamples;
         ASSERT_NEAR(x, i, 1e-3);
-        worst = std::max(
-            worst, static_cast<double>(std::fabs(hf[0].values[q] - samplePeriodic(f.height, 64, u, v))));
+        const float want = samplePeriodic(f.height, 64, u, v);
+        worst = std::max(worst, static_cast<double>(std::fabs(hf[0].values[q] - want)));
     }
     EXPECT_LT(worst, 2e-2);
 }
@@ -401,7 +439,8 @@ TEST_F(TestOcean, LookAtRotation) {
     EXPECT_NEAR(r.x, std::atan2(-10.0, 120.0) * 180.0 / kPi, 1e-4);
     EXPECT_NEAR(r.y, 0.0, 1e-6);
     EXPECT_EQ(r.z, 0.0f);
-    for (const glm::dvec3& d : {glm::dvec3(1, 0, 0), glm::dvec3(-2, -1, 3), glm::dvec3(0.3, 2, -1)}) {
+    for (const glm::dvec3& d :
+         {glm::dvec3(1, 0, 0), glm::dvec3(-2, -1, 3), glm::dvec3(0.3, 2, -1)}) {
         const glm::dvec3 got = forward(rotateXYZLookingAlong(d));
         const glm::dvec3 want = glm::normalize(d);
         EXPECT_NEAR(got.x, want.x, 1e-6);

@@ -5,7 +5,9 @@
 
 #include <fftw3.h>
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cmath>
@@ -33,6 +35,28 @@ double directionalCos2(const glm::dvec2& k, double k1, double windDirectionDeg) 
 }
 
 bool isPowerOfTwo(int n) { return n > 0 && (n & (n - 1)) == 0; }
+
+// sin and cos of a phase in radians, to ~1 float ulp: reduction to the nearest quarter turn
+// in double, then Cephes' sinf/cosf minimax polynomials on [−π/4, π/4] in float. Plain
+// arithmetic (no libm), so the bytes do not depend on the C library and the loop stays cheap.
+inline void phaseSinCos(double phase, float& sinOut, float& cosOut) {
+    constexpr double kTwoOverPi = 0.63661977236758134308;
+    constexpr double kHalfPi = 1.57079632679489661923;
+    const double x = phase * kTwoOverPi;
+    const long long k = static_cast<long long>(x < 0.0 ? x - 0.5 : x + 0.5);
+    const float r = static_cast<float>(phase - static_cast<double>(k) * kHalfPi);
+    const float z = r * r;
+    const float sr =
+        ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * r + r;
+    const float cr = ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z +
+                      4.166664568298827e-2f) * z * z - 0.5f * z + 1.0f;
+    switch (k & 3) {
+        case 0: sinOut = sr; cosOut = cr; break;
+        case 1: sinOut = cr; cosOut = -sr; break;
+        case 2: sinOut = -sr; cosOut = -cr; break;
+        default: sinOut = -cr; cosOut = sr; break;
+    }
+}
 
 // What each inverse FFT is made of: coefficient = factor(mode) · (i if `timesI`) · source.
 enum FieldKind {
@@ -158,21 +182,58 @@ float samplePeriodic(const Field& f, int n, double u, double v) {
     return static_cast<float>(a + (b - a) * av);
 }
 
-// Spectrum layout: FFTW's half-complex N × (N/2 + 1), row j (m = j or j − N along Z), column i
-// (n = i along X). Every coefficient carries the factor (−1)^(n+m), which moves the samples'
-// origin from the patch corner to its centre (sample i sits at −L/2 + i L/N).
+// Spectrum layout: column-major over FFTW's half-complex N × (N/2 + 1) grid. Mode q = i·N + j
+// has n = i (along X, 0..N/2) and m = j or j − N (along Z). Every coefficient carries the factor
+// (−1)^(n+m), which moves the samples' origin from the patch corner to its centre (sample i sits
+// at −L/2 + i L/N).
+//
+// The inverse 2-D transform runs as two passes of 1-D FFTW plans on a per-thread buffer that
+// holds the half spectrum transposed (column i at i·(N + 8), the padding keeps columns off one
+// cache set): each field's coefficients stream into it column by column, blocks of columns are
+// transformed along Z (c2c, in place, while still in cache), then one batched c2r along X reads
+// the rows with stride N + 8 and writes the real rows. Same sums as fftwf_plan_dft_c2r_2d, ~2×
+// faster under FFTW_ESTIMATE at 1024², fixed plans, hence deterministic. The Nyquist column
+// (n = N/2) is empty and only zeroed.
 struct Ocean::Impl {
     int n = 0;
     int half = 0;
+    int block = 0;               // columns per column-pass block, divides N/2
+    int stride = 0;              // complex values between columns of the buffer: N + 8
     float lambda = 0.0f;
-    fftwf_plan plan = nullptr;
+    fftwf_plan columnPlan = nullptr;  // `block` contiguous c2c of length N, in place
+    fftwf_plan rowPlan = nullptr;     // N c2r of length N reading with stride `stride`
     std::vector<float> a0, b0;   // interleaved complex: s·h̃0(k), s·conj(h̃0(−k))
     std::vector<double> omega;   // ω per mode (quantised), rad/s
     std::vector<float> omega2;   // ω² per mode
     std::vector<float> invK;     // 1/|k| per mode (0 for the empty modes)
-    std::vector<float> kx, kz;   // per column, per row, rad/m
+    std::vector<float> kx, kz;   // per column i, per row j, rad/m
+
+    // Per-thread FFT buffers, made on first use and kept: no allocation or page fault per
+    // frame. A field task never waits inside, so a thread never re-enters its own scratch.
+    struct Scratch {
+        fftwf_complex* spectrum = nullptr;  // (N/2 + 1) columns of `stride`
+        explicit Scratch(std::size_t size) : spectrum(fftwf_alloc_complex(size)) {
+            if (!spectrum) throw std::bad_alloc();
+        }
+        ~Scratch() { fftwf_free(spectrum); }
+        Scratch(const Scratch&) = delete;
+        Scratch& operator=(const Scratch&) = delete;
+    };
+    mutable tbb::enumerable_thread_specific<std::unique_ptr<Scratch>> scratch;
+    // h̃ and ∂h̃/∂t of one call, kept per calling thread (evaluateInto runs isolated, so the
+    // thread cannot start another evaluation while it waits for its own tasks).
+    struct Spectrum {
+        std::vector<float> h, ht;
+    };
+    mutable tbb::enumerable_thread_specific<Spectrum> spectra;
 
     std::size_t modes() const { return static_cast<std::size_t>(n) * half; }
+    std::size_t bufferSize() const { return static_cast<std::size_t>(stride) * half; }
+    Scratch& localScratch() const {
+        std::unique_ptr<Scratch>& s = scratch.local();
+        if (!s) s = std::make_unique<Scratch>(bufferSize());
+        return *s;
+    }
 };
 
 Ocean::Ocean(const OceanSettings& settings) : mSettings(settings), mImpl(new Impl) {
@@ -191,6 +252,8 @@ Ocean::Ocean(const OceanSettings& settings) : mSettings(settings), mImpl(new Imp
     const int n = s.grid;
     m.n = n;
     m.half = n / 2 + 1;
+    m.block = std::min(16, n / 2);
+    m.stride = n + 8;
     m.lambda = static_cast<float>(s.choppiness);
     const std::size_t count = m.modes();
     m.a0.assign(2 * count, 0.0f);
@@ -204,13 +267,14 @@ Ocean::Ocean(const OceanSettings& settings) : mSettings(settings), mImpl(new Imp
     for (int i = 0; i < m.half; ++i) m.kx[i] = static_cast<float>(dk * i);
     for (int j = 0; j < n; ++j) m.kz[j] = static_cast<float>(dk * (j < n / 2 ? j : j - n));
 
-    tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
-        for (int j = r.begin(); j != r.end(); ++j) {
-            const int mz = j < n / 2 ? j : j - n;
-            for (int i = 0; i < m.half; ++i) {
-                const int nx = i;
+    tbb::parallel_for(tbb::blocked_range<int>(0, m.half),
+                      [&](const tbb::blocked_range<int>& r) {
+        for (int i = r.begin(); i != r.end(); ++i) {
+            const int nx = i;
+            for (int j = 0; j < n; ++j) {
+                const int mz = j < n / 2 ? j : j - n;
                 if (i == n / 2 || j == n / 2 || (nx == 0 && mz == 0)) continue;
-                const std::size_t q = static_cast<std::size_t>(j) * m.half + i;
+                const std::size_t q = static_cast<std::size_t>(i) * n + j;
                 const double sign = ((nx + mz) & 1) ? -1.0 : 1.0;
                 const std::complex<double> hp = waveAmplitude(nx, mz, s);
                 const std::complex<double> hm = waveAmplitude(-nx, -mz, s);
@@ -229,22 +293,32 @@ Ocean::Ocean(const OceanSettings& settings) : mSettings(settings), mImpl(new Imp
         }
     });
 
-    // One plan, made up front on FFTW-allocated arrays; evaluate() passes its own buffers of
-    // the same alignment to fftwf_execute_dft_c2r.
+    // Plans made once, up front, on FFTW-allocated arrays; evaluate() passes per-thread
+    // buffers of the same alignment to the new-array execute functions.
     std::lock_guard<std::mutex> lock(plannerMutex());
-    fftwf_complex* in = fftwf_alloc_complex(count);
+    fftwf_complex* buf = fftwf_alloc_complex(m.bufferSize());
     float* out = fftwf_alloc_real(static_cast<std::size_t>(n) * n);
-    m.plan = fftwf_plan_dft_c2r_2d(n, n, in, out, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
-    fftwf_free(in);
-    fftwf_free(out);
-    if (!m.plan) throw std::runtime_error("ocean: FFTW could not plan a c2r transform");
+    const int len[1] = {n};
+    if (buf && out) {
+        m.columnPlan = fftwf_plan_many_dft(1, len, m.block, buf, nullptr, 1, m.stride, buf,
+                                           nullptr, 1, m.stride, FFTW_BACKWARD, FFTW_ESTIMATE);
+        m.rowPlan = fftwf_plan_many_dft_c2r(1, len, n, buf, nullptr, m.stride, 1, out, nullptr, 1,
+                                            n, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+    }
+    if (buf) fftwf_free(buf);
+    if (out) fftwf_free(out);
+    if (!m.columnPlan || !m.rowPlan) {
+        if (m.columnPlan) fftwf_destroy_plan(m.columnPlan);
+        if (m.rowPlan) fftwf_destroy_plan(m.rowPlan);
+        throw std::runtime_error("ocean: FFTW could not plan the inverse transforms");
+    }
 }
 
 Ocean::~Ocean() {
-    if (mImpl && mImpl->plan) {
-        std::lock_guard<std::mutex> lock(plannerMutex());
-        fftwf_destroy_plan(mImpl->plan);
-    }
+    if (!mImpl) return;
+    std::lock_guard<std::mutex> lock(plannerMutex());
+    if (mImpl->columnPlan) fftwf_destroy_plan(mImpl->columnPlan);
+    if (mImpl->rowPlan) fftwf_destroy_plan(mImpl->rowPlan);
 }
 
 double Ocean::omega(int n, int m) const {
@@ -257,60 +331,70 @@ double Ocean::omega(int n, int m) const {
 
 namespace {
 
-// Fills one row of a field's spectrum from the time-evolved h̃ (src = H) or ∂h̃/∂t (src = Ht).
+// The spectrum of one field for columns [c0, c0 + nb): column i goes to dst[i * stride ..), N
+// values, from the time-evolved h̃ (H) or ∂h̃/∂t (Ht), both column-major like every mode array.
 template <FieldKind K>
-void fillRow(float* dst, const float* h, const float* ht, const float* invK, const float* omega2,
-             const float* kx, float kz, float lambda, int half) {
-    for (int i = 0; i < half; ++i) {
-        const bool fromHt = K == kKindVelX || K == kKindVelY || K == kKindVelZ;
-        const float sr = fromHt ? ht[2 * i] : h[2 * i];
-        const float si = fromHt ? ht[2 * i + 1] : h[2 * i + 1];
-        float f = 1.0f;
-        bool timesI = false;
-        switch (K) {
-            case kKindHeight: case kKindVelY: break;
-            case kKindDispX: case kKindVelX: f = lambda * kx[i] * invK[i]; timesI = true; break;
-            case kKindDispZ: case kKindVelZ: f = lambda * kz * invK[i]; timesI = true; break;
-            case kKindSlopeX: f = kx[i]; timesI = true; break;
-            case kKindSlopeZ: f = kz; timesI = true; break;
-            case kKindDxx: f = -lambda * kx[i] * kx[i] * invK[i]; break;
-            case kKindDzz: f = -lambda * kz * kz * invK[i]; break;
-            case kKindDxz: f = -lambda * kx[i] * kz * invK[i]; break;
-            case kKindAccY: f = -omega2[i]; break;
-            case kKindAccX: f = -omega2[i] * lambda * kx[i] * invK[i]; timesI = true; break;
-            case kKindAccZ: f = -omega2[i] * lambda * kz * invK[i]; timesI = true; break;
-        }
-        if (timesI) {
-            dst[2 * i] = -f * si;
-            dst[2 * i + 1] = f * sr;
-        } else {
-            dst[2 * i] = f * sr;
-            dst[2 * i + 1] = f * si;
+void fillColumns(float* dst, int c0, int nb, int n, int stride, const float* h, const float* ht,
+                 const float* invK, const float* omega2, const float* kxs, const float* kzs,
+                 float lambda) {
+    constexpr bool kFromHt = K == kKindVelX || K == kKindVelY || K == kKindVelZ;
+    const float* src = kFromHt ? ht : h;
+    for (int i = c0; i < c0 + nb; ++i) {
+        const float kx = kxs[i];
+        const std::size_t col = static_cast<std::size_t>(i) * n;
+        float* d = dst + 2 * static_cast<std::size_t>(i) * stride;
+        for (int j = 0; j < n; ++j) {
+            const std::size_t q = col + j;
+            const float sr = src[2 * q];
+            const float si = src[2 * q + 1];
+            const float kz = kzs[j];
+            float f = 1.0f;
+            bool timesI = false;
+            switch (K) {
+                case kKindHeight: case kKindVelY: break;
+                case kKindDispX: case kKindVelX: f = lambda * kx * invK[q]; timesI = true; break;
+                case kKindDispZ: case kKindVelZ: f = lambda * kz * invK[q]; timesI = true; break;
+                case kKindSlopeX: f = kx; timesI = true; break;
+                case kKindSlopeZ: f = kz; timesI = true; break;
+                case kKindDxx: f = -lambda * kx * kx * invK[q]; break;
+                case kKindDzz: f = -lambda * kz * kz * invK[q]; break;
+                case kKindDxz: f = -lambda * kx * kz * invK[q]; break;
+                case kKindAccY: f = -omega2[q]; break;
+                case kKindAccX: f = -omega2[q] * lambda * kx * invK[q]; timesI = true; break;
+                case kKindAccZ: f = -omega2[q] * lambda * kz * invK[q]; timesI = true; break;
+            }
+            if (timesI) {
+                d[2 * j] = -f * si;
+                d[2 * j + 1] = f * sr;
+            } else {
+                d[2 * j] = f * sr;
+                d[2 * j + 1] = f * si;
+            }
         }
     }
 }
 
-using FillFn = void (*)(float*, const float*, const float*, const float*, const float*,
-                        const float*, float, float, int);
+using FillFn = void (*)(float*, int, int, int, int, const float*, const float*, const float*,
+                        const float*, const float*, const float*, float);
 
 FillFn fillFunction(FieldKind k) {
     switch (k) {
-        case kKindHeight: return fillRow<kKindHeight>;
-        case kKindDispX: return fillRow<kKindDispX>;
-        case kKindDispZ: return fillRow<kKindDispZ>;
-        case kKindSlopeX: return fillRow<kKindSlopeX>;
-        case kKindSlopeZ: return fillRow<kKindSlopeZ>;
-        case kKindDxx: return fillRow<kKindDxx>;
-        case kKindDzz: return fillRow<kKindDzz>;
-        case kKindDxz: return fillRow<kKindDxz>;
-        case kKindVelY: return fillRow<kKindVelY>;
-        case kKindVelX: return fillRow<kKindVelX>;
-        case kKindVelZ: return fillRow<kKindVelZ>;
-        case kKindAccY: return fillRow<kKindAccY>;
-        case kKindAccX: return fillRow<kKindAccX>;
-        case kKindAccZ: return fillRow<kKindAccZ>;
+        case kKindHeight: return fillColumns<kKindHeight>;
+        case kKindDispX: return fillColumns<kKindDispX>;
+        case kKindDispZ: return fillColumns<kKindDispZ>;
+        case kKindSlopeX: return fillColumns<kKindSlopeX>;
+        case kKindSlopeZ: return fillColumns<kKindSlopeZ>;
+        case kKindDxx: return fillColumns<kKindDxx>;
+        case kKindDzz: return fillColumns<kKindDzz>;
+        case kKindDxz: return fillColumns<kKindDxz>;
+        case kKindVelY: return fillColumns<kKindVelY>;
+        case kKindVelX: return fillColumns<kKindVelX>;
+        case kKindVelZ: return fillColumns<kKindVelZ>;
+        case kKindAccY: return fillColumns<kKindAccY>;
+        case kKindAccX: return fillColumns<kKindAccX>;
+        case kKindAccZ: return fillColumns<kKindAccZ>;
     }
-    return fillRow<kKindHeight>;
+    return fillColumns<kKindHeight>;
 }
 
 void checkInterrupt(const Interrupter* interrupt) {
@@ -320,15 +404,25 @@ void checkInterrupt(const Interrupter* interrupt) {
 }  // namespace
 
 OceanFrame Ocean::evaluate(double time, unsigned outputs, const Interrupter* interrupt) const {
+    OceanFrame frame;
+    evaluateInto(time, frame, outputs, interrupt);
+    return frame;
+}
+
+void Ocean::evaluateInto(double time, OceanFrame& frame, unsigned outputs,
+                         const Interrupter* interrupt) const {
+    tbb::this_task_arena::isolate([&] { evaluateIsolated(time, frame, outputs, interrupt); });
+}
+
+void Ocean::evaluateIsolated(double time, OceanFrame& frame, unsigned outputs,
+                             const Interrupter* interrupt) const {
     const Impl& m = *mImpl;
     const int n = m.n;
-    const int half = m.half;
     const std::size_t count = m.modes();
     const std::size_t samples = static_cast<std::size_t>(n) * n;
     const bool wantVel = (outputs & kVelocity) != 0;
     checkInterrupt(interrupt);
 
-    OceanFrame frame;
     frame.n = n;
     frame.patchSize = mSettings.patchSize;
     frame.time = time;
@@ -342,82 +436,81 @@ OceanFrame Ocean::evaluate(double time, unsigned outputs, const Interrupter* int
     }
 
     // h̃(k, t) and ∂h̃/∂t for every stored mode.
-    std::vector<float> h(2 * count), ht(wantVel ? 2 * count : 0);
-    tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
-        for (int j = r.begin(); j != r.end(); ++j) {
-            for (int i = 0; i < half; ++i) {
-                const std::size_t q = static_cast<std::size_t>(j) * half + i;
-                const double w = m.omega[q];
-                double ph = w * tau;
-                ph -= kTwoPi * std::floor(ph / kTwoPi);
-                const float c = std::cos(static_cast<float>(ph));
-                const float sn = std::sin(static_cast<float>(ph));
-                const float ar = m.a0[2 * q], ai = m.a0[2 * q + 1];
-                const float br = m.b0[2 * q], bi = m.b0[2 * q + 1];
-                // A = a0 e^{iωt}, B = b0 e^{−iωt}
-                const float xr = ar * c - ai * sn, xi = ar * sn + ai * c;
-                const float yr = br * c + bi * sn, yi = bi * c - br * sn;
-                h[2 * q] = xr + yr;
-                h[2 * q + 1] = xi + yi;
-                if (wantVel) {
-                    // ∂h̃/∂t = iω (A − B)
-                    const float wf = static_cast<float>(w);
-                    ht[2 * q] = -wf * (xi - yi);
-                    ht[2 * q + 1] = wf * (xr - yr);
-                }
+    Impl::Spectrum& spectrum = m.spectra.local();
+    std::vector<float>& h = spectrum.h;
+    std::vector<float>& ht = spectrum.ht;
+    h.resize(2 * count);
+    if (wantVel) ht.resize(2 * count);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 4096),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t q = r.begin(); q != r.end(); ++q) {
+            const double w = m.omega[q];
+            float sn, c;
+            phaseSinCos(w * tau, sn, c);
+            const float ar = m.a0[2 * q], ai = m.a0[2 * q + 1];
+            const float br = m.b0[2 * q], bi = m.b0[2 * q + 1];
+            // A = a0 e^{iωt}, B = b0 e^{−iωt}
+            const float xr = ar * c - ai * sn, xi = ar * sn + ai * c;
+            const float yr = br * c + bi * sn, yi = bi * c - br * sn;
+            h[2 * q] = xr + yr;
+            h[2 * q + 1] = xi + yi;
+            if (wantVel) {
+                // ∂h̃/∂t = iω (A − B)
+                const float wf = static_cast<float>(w);
+                ht[2 * q] = -wf * (xi - yi);
+                ht[2 * q + 1] = wf * (xr - yr);
             }
         }
     });
     checkInterrupt(interrupt);
 
     std::vector<FieldJob> jobs;
-    auto add = [&](FieldKind kind, Field& f) {
+    auto use = [&](bool wanted, FieldKind kind, Field& f) {
+        if (!wanted) {
+            f.clear();
+            return;
+        }
         f.resize(samples);
         jobs.push_back({kind, &f});
     };
-    if (outputs & kDisplacement) {
-        add(kKindHeight, frame.height);
-        add(kKindDispX, frame.dispX);
-        add(kKindDispZ, frame.dispZ);
-    }
-    if (outputs & kNormals) {
-        add(kKindSlopeX, frame.slopeX);
-        add(kKindSlopeZ, frame.slopeZ);
-    }
-    if (outputs & (kNormals | kFoam)) {
-        add(kKindDxx, frame.dDxdx);
-        add(kKindDzz, frame.dDzdz);
-        add(kKindDxz, frame.dDxdz);
-    }
-    if (wantVel) {
-        add(kKindVelY, frame.velY);
-        add(kKindVelX, frame.velX);
-        add(kKindVelZ, frame.velZ);
-    }
-    if (outputs & kAcceleration) {
-        add(kKindAccY, frame.accY);
-        add(kKindAccX, frame.accX);
-        add(kKindAccZ, frame.accZ);
-    }
+    const bool disp = (outputs & kDisplacement) != 0;
+    const bool nrm = (outputs & kNormals) != 0;
+    const bool derivs = (outputs & (kNormals | kFoam)) != 0;
+    const bool acc = (outputs & kAcceleration) != 0;
+    use(disp, kKindHeight, frame.height);
+    use(disp, kKindDispX, frame.dispX);
+    use(disp, kKindDispZ, frame.dispZ);
+    use(nrm, kKindSlopeX, frame.slopeX);
+    use(nrm, kKindSlopeZ, frame.slopeZ);
+    use(derivs, kKindDxx, frame.dDxdx);
+    use(derivs, kKindDzz, frame.dDzdz);
+    use(derivs, kKindDxz, frame.dDxdz);
+    use(wantVel, kKindVelY, frame.velY);
+    use(wantVel, kKindVelX, frame.velX);
+    use(wantVel, kKindVelZ, frame.velZ);
+    use(acc, kKindAccY, frame.accY);
+    use(acc, kKindAccX, frame.accX);
+    use(acc, kKindAccZ, frame.accZ);
 
-    // One task per field: fill its spectrum, inverse FFT into the frame (deterministic: each
-    // output is written by exactly one task, with FFTW's one fixed plan).
+    // One task per field: each output is written by exactly one task with fixed plans, so the
+    // bytes do not depend on scheduling.
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, jobs.size(), 1),
                       [&](const tbb::blocked_range<std::size_t>& r) {
+        Impl::Scratch& scratch = m.localScratch();
+        float* buf = reinterpret_cast<float*>(scratch.spectrum);
         for (std::size_t t = r.begin(); t != r.end(); ++t) {
             const FieldJob& job = jobs[t];
-            fftwf_complex* buf = fftwf_alloc_complex(count);
-            if (!buf) throw std::bad_alloc();
-            float* dst = reinterpret_cast<float*>(buf);
             const FillFn fill = fillFunction(job.kind);
-            for (int j = 0; j < n; ++j) {
-                const std::size_t q = static_cast<std::size_t>(j) * half;
-                fill(dst + 2 * q, h.data() + 2 * q, wantVel ? ht.data() + 2 * q : nullptr,
-                     m.invK.data() + q, m.omega2.data() + q, m.kx.data(), m.kz[j], m.lambda,
-                     half);
+            for (int c0 = 0; c0 < n / 2; c0 += m.block) {
+                fill(buf, c0, m.block, n, m.stride, h.data(), wantVel ? ht.data() : nullptr,
+                     m.invK.data(), m.omega2.data(), m.kx.data(), m.kz.data(), m.lambda);
+                fftwf_complex* cols = scratch.spectrum + static_cast<std::size_t>(c0) * m.stride;
+                fftwf_execute_dft(m.columnPlan, cols, cols);
             }
-            fftwf_execute_dft_c2r(m.plan, buf, job.out->data());
-            fftwf_free(buf);
+            // The empty Nyquist column (the c2r may have overwritten it last time).
+            std::fill(buf + 2 * static_cast<std::size_t>(n / 2) * m.stride,
+                      buf + 2 * (static_cast<std::size_t>(n / 2) * m.stride + n), 0.0f);
+            fftwf_execute_dft_c2r(m.rowPlan, scratch.spectrum, job.out->data());
         }
     });
     checkInterrupt(interrupt);
@@ -436,8 +529,10 @@ OceanFrame Ocean::evaluate(double time, unsigned outputs, const Interrupter* int
                 frame.foam[q] = std::min(1.0f, std::max(0.0f, (thr - jac) * gain));
             }
         });
+    } else {
+        frame.jacobian.clear();
+        frame.foam.clear();
     }
-    return frame;
 }
 
 }  // namespace ocean

@@ -20,7 +20,7 @@
 // Details — the patch samples x = (−L/2 + i L/N, −L/2 + j L/N), i, j in [0, N); every field of
 // an OceanFrame is row-major `[j * N + i]` (j along +Z). FFTW (float) plans are made once in
 // the constructor under a process-wide lock; `evaluate` uses the new-array execute functions
-// with per-call buffers, so one Ocean serves any number of threads at once. The per-mode work
+// with per-thread buffers, so one Ocean serves any number of threads at once. The per-mode work
 // runs in tbb::parallel_for over rows and the inverse FFTs one field per task: no reduction
 // depends on scheduling, results are bit-identical for any thread count.
 #ifndef CELWATER_CORE_OCEAN_OCEAN_H
@@ -167,12 +167,19 @@ public:
     /// Polls `interrupt` between stages and throws std::runtime_error when it says stop.
     OceanFrame evaluate(double time, unsigned outputs = kAllOutputs,
                         const Interrupter* interrupt = nullptr) const;
+    /// The same into `frame`, reusing its memory (a per-thread frame saves ~15 page-faulting
+    /// allocations per call at 1024²). Fields not requested are cleared.
+    void evaluateInto(double time, OceanFrame& frame, unsigned outputs = kAllOutputs,
+                      const Interrupter* interrupt = nullptr) const;
 
     const OceanSettings& settings() const { return mSettings; }
     /// The angular frequency used for wave vector (n, m) (after loop quantisation), rad/s.
     double omega(int n, int m) const;
 
 private:
+    void evaluateIsolated(double time, OceanFrame& frame, unsigned outputs,
+                          const Interrupter* interrupt) const;
+
     struct Impl;
     OceanSettings mSettings;
     std::unique_ptr<Impl> mImpl;

@@ -53,7 +53,8 @@ TextureLayer textureLayer(const OceanFrame& frame, int resolution, const char* n
     const int n = frame.n;
     const int nc = static_cast<int>(fields.size());
     Image& img = layer.image;
-    tbb::parallel_for(tbb::blocked_range<int>(0, resolution), [&](const tbb::blocked_range<int>& r) {
+    tbb::parallel_for(tbb::blocked_range<int>(0, resolution),
+                      [&](const tbb::blocked_range<int>& r) {
         for (int py = r.begin(); py != r.end(); ++py) {
             const double t = 1.0 - (py + 0.5) / resolution;
             for (int px = 0; px < resolution; ++px) {
