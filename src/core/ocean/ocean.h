@@ -18,11 +18,14 @@
 // period T, ω is rounded to a non-zero multiple of 2π/T, so the animation repeats exactly.
 //
 // Details — the patch samples x = (−L/2 + i L/N, −L/2 + j L/N), i, j in [0, N); every field of
-// an OceanFrame is row-major `[j * N + i]` (j along +Z). FFTW (float) plans are made once in
-// the constructor under a process-wide lock; `evaluate` uses the new-array execute functions
-// with per-thread buffers, so one Ocean serves any number of threads at once. The per-mode work
-// runs in tbb::parallel_for over rows and the inverse FFTs one field per task: no reduction
-// depends on scheduling, results are bit-identical for any thread count.
+// an OceanFrame is row-major `[j * N + i]` (j along +Z). h̃0 and ω are computed once in the
+// constructor, as are the FFTW (float, FFTW_ESTIMATE) plans, under a process-wide lock. Each
+// inverse FFT is two passes of 1-D plans (columns c2c, then rows c2r) run with the new-array
+// execute functions on per-thread buffers, so one Ocean serves any number of threads at once.
+// The per-mode time evolution runs in tbb::parallel_for over modes and the inverse FFTs one
+// field per task: every value is written by one task in a fixed order, so the results are
+// bit-identical for any thread count and evaluation order. sin/cos of the phases use a fixed
+// polynomial, not libm.
 #ifndef CELWATER_CORE_OCEAN_OCEAN_H
 #define CELWATER_CORE_OCEAN_OCEAN_H
 
