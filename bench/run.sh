@@ -21,6 +21,12 @@ for arg in "$@"; do
 done
 
 BUILD_DIR="$build" bash "$here/scripts/build.sh"
+# A build folder configured with CELWATER_BUILD_BENCH=OFF has no celwater_bench: turn it on.
+if [ ! -x "$build/bin/celwater_bench" ]; then
+  echo "bench: configuring $build with CELWATER_BUILD_BENCH=ON"
+  cmake -S "$here" -B "$build" -DCELWATER_BUILD_BENCH=ON >/dev/null
+  cmake --build "$build" -j "$(nproc)" --target celwater_bench
+fi
 
 if [ "$with_blender" -eq 1 ] && ! command -v blender >/dev/null 2>&1; then
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
