@@ -8,7 +8,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 apt_packages=(
   build-essential cmake ninja-build pkg-config git
   python3-venv python3-dev
-  libopenvdb-dev libopenvdb-tools libboost-iostreams-dev
+  libopenvdb-dev libopenvdb-tools libboost-iostreams-dev python3-openvdb
   libopenimageio-dev openimageio-tools
   libopenexr-dev openexr libimath-dev
   libopencolorio-dev opencolorio-tools

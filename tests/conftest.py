@@ -7,7 +7,7 @@ import subprocess
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-BUILD = pathlib.Path(os.environ.get("CELWATER_BUILD_DIR", ROOT / "build"))
+BUILD = (ROOT / os.environ.get("CELWATER_BUILD_DIR", "build")).resolve()
 CELWATER = BUILD / "bin" / "celwater"
 EXAMPLES = ROOT / "examples"
 BROKEN_PLUGINS = BUILD / "tests" / "broken_plugins"

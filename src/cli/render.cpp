@@ -220,6 +220,7 @@ int runRender(const RenderOptions& o) {
             progress.frameDone(frame, files.size(), bytes, false,
                                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         } catch (const std::exception& e) {
+            if (gInterrupted.load()) return;  // the effect stopped because we asked it to
             std::lock_guard<std::mutex> lock(errorMutex);
             if (!failed.exchange(true)) firstError = e.what();
         }

@@ -60,11 +60,12 @@ BAD_JOBS = [
     ("missing_required", {"frames": {"start": 1}}, ["frames.end: expected an integer", "required"]),
     ("end_before_start", {"frames": {"start": 10, "end": 2}}, ["frames.end: expected an integer >= frames.start"]),
     ("range", {"output": {"resolution": 3}}, ["output.resolution: expected an integer >= 16", "found 3"]),
-    ("enum", {"output": {"compression": "zipp"}}, ["output.compression: expected one of", "did you mean 'zip'"]),
+    ("enum", {"output": {"compression": "pizz"}}, ["output.compression: expected one of", "did you mean 'piz'"]),
     ("bad_name", {"name": "my shot/1"}, ["name: expected a string"]),
     ("unknown_effect", {"effect": "oceann"}, ["effect: expected one of the installed effects", "did you mean 'ocean'"]),
     ("param_typo", {"params": {"wind_sped": 3}}, ["params.wind_sped: unknown key", "did you mean 'wind_speed'"]),
-    ("param_type", {"params": {"grid": "big"}}, ["params.grid: expected an integer"]),
+    ("param_type", {"params": {"wind_speed": "big"}}, ["params.wind_speed: expected a number", '"big"']),
+    ("param_enum", {"params": {"grid": 100}}, ["params.grid: expected one of 64, 128, 256", "found 100"]),
     ("colorspace", {"output": {"colorspace": "NotASpace"}}, ["output.colorspace"]),
 ]
 
@@ -90,7 +91,7 @@ def test_bad_job_exits_2_and_writes_nothing(tmp_path, case, change, expected):
 BAD_ARGS = [
     ("missing_file", ["render", "nope.json"], ["nope.json: cannot read the job file"]),
     ("set_without_equals", ["render", OCEAN, "--set", "params.grid"], ["expected KEY=VALUE"]),
-    ("set_bad_value", ["render", OCEAN, "--set", "params.grid=huge"], ["params.grid: expected an integer", '"huge"']),
+    ("set_bad_value", ["render", OCEAN, "--set", "params.choppiness=huge"], ["params.choppiness: expected a number", '"huge"']),
     ("set_unknown_key", ["render", OCEAN, "--set", "output.resoluton=64"], ["did you mean 'resolution'"]),
     ("frames_grammar", ["render", OCEAN, "--frames", "1001-x"], ["--frames:"]),
     ("frames_outside", ["render", OCEAN, "--frames", "1-3"], ["--frames: expected frames of the job"]),

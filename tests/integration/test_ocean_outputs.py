@@ -1,8 +1,8 @@
 """Renders examples/ocean.json (both USD modes) and reads every output with its own library's
 reader: usd-core for the stage, vdb_print for the height fields, OpenEXR for the maps, PyPI's
 OpenColorIO for colour, and the manifest's hashes against the files."""
-import hashlib
 import json
+import re
 import pathlib
 import shutil
 import subprocess
@@ -46,7 +46,8 @@ def test_stage_metadata(out):
 
 
 def test_mesh_samples(out):
-    mesh = water_mesh(stage_of(out))
+    stage = stage_of(out)  # the stage must outlive its prims
+    mesh = water_mesh(stage)
     points = mesh.GetPointsAttr()
     times = points.GetTimeSamples()
     assert times == [float(f) for f in FRAMES], "one points sample per frame"
@@ -116,8 +117,8 @@ def test_usd_validation_reports_no_errors(out):
 
 
 def test_both_modes_compose_to_the_same_samples(ocean_single, ocean_clips):
-    a = water_mesh(stage_of(ocean_single))
-    b = water_mesh(stage_of(ocean_clips))
+    stages = stage_of(ocean_single), stage_of(ocean_clips)  # kept alive while their prims are used
+    a, b = water_mesh(stages[0]), water_mesh(stages[1])
     for f in FRAMES:
         assert a.GetPointsAttr().Get(f) == b.GetPointsAttr().Get(f)
         assert a.GetNormalsAttr().Get(f) == b.GetNormalsAttr().Get(f)
@@ -137,12 +138,30 @@ def vdb_print(path):
 
 def test_vdb_grids_and_voxel_size(ocean_single):
     grid = JOB["params"].get("grid", 256)
-    patch = JOB["params"].get("patch_size", 200.0)
-    voxel = patch / grid
+    voxel = JOB["params"].get("patch_size", 200.0) / grid
     for f in (FRAMES[0], FRAMES[-1]):
         text = vdb_print(ocean_single / "vdb" / f"height.{f}.vdb")
-        assert "height" in text and "mask" in text
-        assert f"{voxel:g}" in text or f"{voxel:.6g}" in text or f"{voxel}" in text, text
+        names = re.findall(r"^Name: (\S+)", text, re.M)
+        assert sorted(names) == ["height", "mask"]
+        sizes = [float(v) for v in re.findall(r"voxel size: ([0-9.e+-]+)", text)]
+        assert len(sizes) == 2 and all(abs(s - voxel) < 1e-3 for s in sizes), sizes  # printed to 3 digits
+        assert f"{grid} x 1 x {grid}" in text, "a one-voxel slab of grid x grid"
+
+
+def test_vdb_read_by_openvdb(ocean_single):
+    """OpenVDB's own reader (Debian's python3-openvdb, for Debian's python3) lists the grids."""
+    script = ("import sys, pyopenvdb as vdb\n"
+              "grids, meta = vdb.readAll(sys.argv[1])\n"
+              "print(sorted((g.name, g.transform.voxelSize()[0], g.activeVoxelCount()) for g in grids))")
+    out = subprocess.run(["/usr/bin/python3", "-c", script, str(ocean_single / "vdb" / f"height.{FRAMES[0]}.vdb")],
+                         capture_output=True, text=True, check=True).stdout
+    grids = eval(out)  # a list of tuples printed by the reader above
+    grid = JOB["params"].get("grid", 256)
+    voxel = JOB["params"].get("patch_size", 200.0) / grid
+    assert [g[0] for g in grids] == ["height", "mask"]
+    for _, size, active in grids:
+        assert size == pytest.approx(voxel, rel=1e-9)
+        assert active == grid * grid
 
 
 def test_exr_channels_and_header(ocean_single):
@@ -166,7 +185,7 @@ def test_preview_png_is_an_image_with_content(ocean_single):
     w, h = JOB["output"].get("render_resolution", [1280, 720])
     text = subprocess.run(["iinfo", "-v", "--stats", str(ocean_single / "preview" / f"{NAME}.{FRAMES[0]}.png")],
                           capture_output=True, text=True, check=True).stdout
-    assert f"{w} x {h}" in text
+    assert f"{w} x {h:4}" in text or f"{w} x {h}" in text
     mins = next(l for l in text.splitlines() if "Stats Min" in l).split(":")[1].split()
     maxs = next(l for l in text.splitlines() if "Stats Max" in l).split(":")[1].split()
     assert any(float(a) < float(b) for a, b in zip(mins, maxs)), "a preview of one flat colour shows nothing"

@@ -84,7 +84,8 @@ def test_exrheader_colour_layer(samples):
 def test_exrheader_data_layer(samples):
     text = _tool("exrheader", samples / EXR_DATA)
     assert 'colorspace (type string): "Raw"' in text
-    assert "chromaticities" not in text  # data is not a colour: no primaries claimed
+    # The working space's primaries, as the output contract promises; the data is not converted.
+    assert "red   (0.713 0.293)" in text
     assert "    mask, 16-bit floating-point" in text
     assert 'celwater/dataChannels (type string): "mask"' in text
 
@@ -125,7 +126,8 @@ def test_openexr_module_channels_header_pixels(samples):
         assert abs(float(channels["R"].pixels[0, 0]) - 3.0) < 1e-3  # row 0 is the top scanline
     with OpenEXR.File(str(samples / EXR_DATA), separate_channels=True) as f:
         assert f.header()["colorspace"] == "Raw"
-        assert "chromaticities" not in f.header()
+        assert np.allclose(f.header()["chromaticities"],
+                           (0.713, 0.293, 0.165, 0.830, 0.128, 0.044, 0.32168, 0.33767))
         assert list(f.channels()) == ["mask"]
 
 

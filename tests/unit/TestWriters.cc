@@ -222,7 +222,10 @@ TEST_F(WritersTest, LayerExrTagsColourAndData) {
     auto data = OIIO::ImageInput::open((mDir / "mask.exr").string());
     ASSERT_TRUE(data);
     EXPECT_EQ(data->spec().get_string_attribute("colorspace"), "Raw");
-    EXPECT_EQ(data->spec().find_attribute("chromaticities"), nullptr);  // data: not a colour
+    // The working space's primaries (the contract), though the channels are data, not colour.
+    const OIIO::ParamValue* dataChroma = data->spec().find_attribute("chromaticities");
+    ASSERT_NE(dataChroma, nullptr);
+    EXPECT_FLOAT_EQ(static_cast<const float*>(dataChroma->data())[0], 0.713f);
     EXPECT_EQ(data->spec().get_string_attribute("celwater/dataChannels"), "mask");
 }
 

@@ -85,7 +85,8 @@ void writeExr(const fs::path& finalPath, const Image& img, const ExrOptions& opt
     spec.attribute("compression", options.compression);
     // OIIO does not write oiio:ColorSpace into EXR; a plain string attribute is what readers see.
     spec.attribute("colorspace", options.colorSpace.empty() ? "Raw" : options.colorSpace);
-    if (auto chroma = exrChromaticities(options.colorSpace))
+    if (auto chroma = exrChromaticities(options.chromaticitiesOf.empty() ? options.colorSpace
+                                                                         : options.chromaticitiesOf))
         spec.attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), chroma->data());
     if (!options.layerName.empty()) spec.attribute("celwater/layer", options.layerName);
     if (options.frame) spec.attribute("celwater/frame", *options.frame);
@@ -118,6 +119,7 @@ void writeLayerExr(const fs::path& finalPath, const TextureLayer& layer,
     ExrOptions o = options;
     o.layerName = layer.name;
     o.colorSpace = layer.hasColor ? workingSpace : std::string("Raw");
+    o.chromaticitiesOf = workingSpace;
     o.dataChannels.clear();
     for (const auto& c : layer.image.channels)
         if (!layer.hasColor || (c != "R" && c != "G" && c != "B")) o.dataChannels.push_back(c);

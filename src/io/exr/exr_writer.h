@@ -20,6 +20,10 @@ struct ExrOptions {
     std::string compression = "piz";
     /// Header `colorspace`: the working-space name for colour layers, "Raw" for data-only ones.
     std::string colorSpace = "Raw";
+    /// Colour space whose primaries go into `chromaticities`; "" = `colorSpace`. Data layers
+    /// carry the working space's, as the output contract promises a compositor (the data
+    /// channels themselves are never converted).
+    std::string chromaticitiesOf;
     std::string layerName;                  ///< `celwater/layer`, omitted if empty
     std::optional<int> frame;               ///< `celwater/frame`, omitted if unset
     std::vector<std::string> dataChannels;  ///< `celwater/dataChannels` (comma-separated)
