@@ -19,5 +19,8 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/schemas DESTINATION ${CMAKE_INSTALL_DATA
 if(CELWATER_BUILD_CLI)
   install(TARGETS celwater RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(DIRECTORY ${CELWATER_USD_PLUGINFO_DIR} DESTINATION ${CMAKE_INSTALL_DATADIR}/celwater)
-  install(FILES ${CELWATER_TBB_SHIM_DIR}/libtbb.so.12 DESTINATION ${CMAKE_INSTALL_LIBDIR}/celwater/tbb)
+  # A symlink, not a copy: a copy would be a second TBB runtime in the process.
+  install(CODE "file(MAKE_DIRECTORY \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}/celwater/tbb\")
+    file(CREATE_LINK \"${CELWATER_SITE_PACKAGES}/TBB/lib/libtbb.so\"
+         \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}/celwater/tbb/libtbb.so.12\" SYMBOLIC)")
 endif()
