@@ -3,7 +3,7 @@
 Run inside Blender in background mode:
 
     blender -b --factory-startup -noaudio --python-exit-code 1 \
-        -P bench/blender_ocean_bake.py -- --resolution 16 --out /tmp/bake
+        -P bench/blender_ocean_bake.py -- --resolution 16 --out out/bake
 
 The modifier's FFT grid is resolution² per side (resolution 16 bakes 256 x 256 maps, 32 bakes
 1024 x 1024; run_bench.py checks the size of the baked EXRs). `bpy.ops.object.ocean_bake`

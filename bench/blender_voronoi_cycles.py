@@ -6,7 +6,7 @@ whose scale gives about `--cells` cells over the image, rendered with Cycles on 
 1 sample, no denoising, written as a half-float EXR. Run inside Blender in background mode:
 
     blender -b --factory-startup -noaudio --python-exit-code 1 \
-        -P bench/blender_voronoi_cycles.py -- --width 2048 --height 2048 --cells 100 --out /tmp/v
+        -P bench/blender_voronoi_cycles.py -- --width 2048 --height 2048 --cells 100 --out out/v
 
 Each frame is a full Cycles render of the scene (sync, render, EXR write), timed with
 perf_counter around `bpy.ops.render.render(write_still=True)`; prints one line
