@@ -52,7 +52,10 @@ public:
                 h.values.push_back(static_cast<float>(y));
             }
         d.fields.push_back(std::move(h));
-        celwater::TextureLayer crest{"crest", false, "diffuse", celwater::Image(mResolution, mResolution, {"crest"})};
+        celwater::TextureLayer crest;
+        crest.name = "crest";
+        crest.materialInput = "diffuse";
+        crest.image = celwater::Image(mResolution, mResolution, {"crest"});
         for (int y = 0; y < mResolution; ++y)
             for (int x = 0; x < mResolution; ++x) {
                 double px = ((x + 0.5) / mResolution - 0.5) * mSize, pz = (0.5 - (y + 0.5) / mResolution) * mSize;

@@ -36,6 +36,9 @@ struct TextureLayer {
     bool hasColor = false;
     /// Material input the layer drives in USD: "diffuse", "emissive", "displacement" or "" (none).
     std::string materialInput;
+    /// Channels stored as 32-bit float (exact integers such as cell ids above 2048); every
+    /// other channel is half float.
+    std::vector<std::string> floatChannels;
     Image image;
 };
 

@@ -378,3 +378,24 @@ TEST_F(WritersTest, DISABLED_Timing) {
     time("PNG preview 2048^2 (OCIO + PNG)",
          [&] { cio::writePreviewPng(mDir / "p.png", rgba, cm); });
 }
+
+TEST_F(WritersTest, FloatChannelsKeepExactIntegers) {
+    celwater::TextureLayer layer;
+    layer.name = "ids";
+    layer.floatChannels = {"cellid"};
+    layer.image = celwater::Image(4, 2, {"line", "cellid"});
+    for (int x = 0; x < 4; ++x) layer.image.at(x, 0, 1) = 4097.0f + static_cast<float>(x);  // > 2048: not a half
+    cio::writeLayerExr(mDir / "ids.exr", layer, "ACEScg");
+    auto in = OIIO::ImageInput::open((mDir / "ids.exr").string());
+    ASSERT_TRUE(in);
+    const OIIO::ImageSpec& spec = in->spec();
+    ASSERT_EQ(spec.channelformats.size(), 2u);
+    const int id = spec.channelindex("cellid");  // EXR keeps channels sorted by name
+    const int line = spec.channelindex("line");
+    ASSERT_TRUE(id >= 0 && line >= 0);
+    EXPECT_EQ(spec.channelformats[id], OIIO::TypeDesc::FLOAT);
+    EXPECT_EQ(spec.channelformats[line], OIIO::TypeDesc::HALF);
+    std::vector<float> px(4 * 2 * 2);
+    ASSERT_TRUE(in->read_image(0, 0, 0, 2, OIIO::TypeDesc::FLOAT, px.data()));
+    for (int x = 0; x < 4; ++x) EXPECT_EQ(px[x * 2 + id], 4097.0f + static_cast<float>(x));
+}

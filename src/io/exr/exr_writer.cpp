@@ -80,6 +80,13 @@ void writeExr(const fs::path& finalPath, const Image& img, const ExrOptions& opt
 
     OIIO::ImageSpec spec(img.width, img.height, img.channelCount(), OIIO::TypeDesc::HALF);
     spec.channelnames = img.channels;
+    if (!options.floatChannels.empty()) {
+        for (const auto& name : img.channels) {
+            const bool full = std::find(options.floatChannels.begin(), options.floatChannels.end(),
+                                        name) != options.floatChannels.end();
+            spec.channelformats.push_back(full ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::HALF);
+        }
+    }
     spec.alpha_channel = img.channelIndex("A");
     spec.z_channel = -1;
     spec.attribute("compression", options.compression);
@@ -120,6 +127,7 @@ void writeLayerExr(const fs::path& finalPath, const TextureLayer& layer,
     o.layerName = layer.name;
     o.colorSpace = layer.hasColor ? workingSpace : std::string("Raw");
     o.chromaticitiesOf = workingSpace;
+    o.floatChannels = layer.floatChannels;
     o.dataChannels.clear();
     for (const auto& c : layer.image.channels)
         if (!layer.hasColor || (c != "R" && c != "G" && c != "B")) o.dataChannels.push_back(c);

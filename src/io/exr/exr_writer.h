@@ -27,6 +27,7 @@ struct ExrOptions {
     std::string layerName;                  ///< `celwater/layer`, omitted if empty
     std::optional<int> frame;               ///< `celwater/frame`, omitted if unset
     std::vector<std::string> dataChannels;  ///< `celwater/dataChannels` (comma-separated)
+    std::vector<std::string> floatChannels;  ///< written as 32-bit float; the rest as half
     /// `capDate` ("YYYY:MM:DD hh:mm:ss"). Empty by default: OIIO would otherwise write the
     /// wall clock, and the same Image must give the same bytes. Give a reproducible date only.
     std::string captureDate;
