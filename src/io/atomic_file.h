@@ -10,7 +10,7 @@
 namespace celwater::io {
 
 /// A temporary sibling of `finalPath`, keeping its extension (libraries pick formats by it):
-/// `dir/.name.tmp-<pid>-<n>.ext`. The destructor removes the temporary unless commit() ran.
+/// `dir/.name.tmp-<host>-<pid>-<n>.ext`. The destructor removes the temporary unless commit() ran.
 class AtomicPath {
 public:
     explicit AtomicPath(std::filesystem::path finalPath);
@@ -33,7 +33,9 @@ private:
 /// Writes `bytes` to `path` atomically (creating parent folders). Throws std::runtime_error.
 void writeFileAtomic(const std::filesystem::path& path, std::string_view bytes);
 
-/// Removes stale temporaries (`.*.tmp-*`) left in `dir` by a killed run. Not recursive.
+/// Removes stale temporaries (`.*.tmp-*`) left in `dir` by a killed run: those of this host whose
+/// process is gone. Another live process's (a farm task beside this one) are left alone, and so
+/// are other hosts'. Not recursive.
 void removeStaleTemporaries(const std::filesystem::path& dir);
 
 }  // namespace celwater::io

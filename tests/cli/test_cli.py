@@ -177,10 +177,24 @@ def test_frame_order_and_chunking_give_identical_bytes(tmp_path):
     render(job, chunked, "--usd-mode", "clips", "--frames", "1003")
     render(job, chunked, "--usd-mode", "clips", "--frames", "1001-1002", "--resume")
     parts = all_files(chunked)
+    assert parts.keys() == whole.keys()
     for name, data in whole.items():
-        if name == "manifest.json":
-            continue
-        assert parts.get(name) == data, f"{name} differs when rendered in chunks"
+        assert parts[name] == data, f"{name} differs when rendered in chunks"
+
+
+def test_concurrent_farm_tasks_share_one_manifest(tmp_path):
+    """Two processes render different frames into one folder at once (farm tasks): the manifest
+    ends up with every frame, the same bytes as one process."""
+    job = small_ocean(tmp_path)
+    whole = all_files(render(job, tmp_path / "whole", "--usd-mode", "clips"))
+    out = tmp_path / "farm"
+    procs = [subprocess.Popen([str(CELWATER), "render", str(job), "--out", str(out), "--usd-mode", "clips",
+                               "--frames", spec, "-q"], env=clean_env())
+             for spec in ("1001", "1002", "1003")]
+    assert [p.wait(timeout=300) for p in procs] == [0, 0, 0]
+    farm = all_files(out)
+    assert farm.keys() == whole.keys()
+    assert [k for k in whole if farm[k] != whole[k]] == []
 
 
 def test_sigkill_then_resume_gives_the_same_bytes(tmp_path):

@@ -197,7 +197,7 @@ def test_manifest_matches_files(out):
     for rel in manifest["files"]:
         assert (out / rel).is_file(), rel
     # every file on disk (but the manifest itself) is recorded with its size
-    on_disk = {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()} - {"manifest.json"}
+    on_disk = {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()} - {"manifest.json", ".manifest.lock"}
     assert on_disk == set(manifest["files"])
     for rel, rec in manifest["files"].items():
         assert (out / rel).stat().st_size == rec["size"]

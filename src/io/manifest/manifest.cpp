@@ -13,6 +13,10 @@
 #include <stdexcept>
 #include <vector>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 namespace celwater::io {
 
 namespace fs = std::filesystem;
@@ -43,25 +47,61 @@ Manifest::Manifest(fs::path outDir, std::string jobName, std::string effect, std
     : mOut(std::move(outDir)), mJobName(std::move(jobName)), mEffect(std::move(effect)),
       mJobHash(std::move(jobHash)), mVersion(std::move(version)) {}
 
-bool Manifest::loadExisting() {
-    std::ifstream in(mOut / "manifest.json");
-    if (!in) return false;
-    json doc;
+namespace {
+
+struct OnDisk {
+    std::map<int, std::vector<std::string>> frameFiles;
+    std::vector<std::string> jobFiles;
+    std::map<std::string, FileRecord> files;
+};
+
+/// Reads OUT/manifest.json if it belongs to the job `hash`; a damaged one counts as none.
+std::optional<OnDisk> readManifest(const fs::path& file, const std::string& hash) {
+    std::ifstream in(file);
+    if (!in) return std::nullopt;
     try {
-        doc = json::parse(in);
-        if (doc.at("job").at("hash").get<std::string>() != mJobHash) return false;
-        std::lock_guard<std::mutex> lock(mMutex);
+        json doc = json::parse(in);
+        if (doc.at("job").at("hash").get<std::string>() != hash) return std::nullopt;
+        OnDisk d;
         for (auto& [path, rec] : doc.at("files").items())
-            mFiles[path] = FileRecord{rec.at("size").get<std::uint64_t>(), rec.at("xxh3").get<std::string>()};
+            d.files[path] = FileRecord{rec.at("size").get<std::uint64_t>(), rec.at("xxh3").get<std::string>()};
         for (auto& [frame, files] : doc.at("frame_files").items())
-            mFrameFiles[std::stoi(frame)] = files.get<std::vector<std::string>>();
+            d.frameFiles[std::stoi(frame)] = files.get<std::vector<std::string>>();
+        d.jobFiles = doc.value("job_files", std::vector<std::string>{});
+        return d;
     } catch (const std::exception&) {
-        // A damaged manifest is as good as none: every frame is rendered again.
-        std::lock_guard<std::mutex> lock(mMutex);
-        mFiles.clear();
-        mFrameFiles.clear();
-        return false;
+        return std::nullopt;
     }
+}
+
+/// An exclusive advisory lock on OUT/.manifest.lock: farm tasks rendering chunks of one job into
+/// one folder each merge their frames into the same manifest.
+class ManifestLock {
+public:
+    explicit ManifestLock(const fs::path& dir) {
+        mFd = ::open((dir / ".manifest.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        if (mFd >= 0) ::flock(mFd, LOCK_EX);
+    }
+    ~ManifestLock() {
+        if (mFd >= 0) {
+            ::flock(mFd, LOCK_UN);
+            ::close(mFd);
+        }
+    }
+
+private:
+    int mFd = -1;
+};
+
+}  // namespace
+
+bool Manifest::loadExisting() {
+    std::lock_guard<std::mutex> lock(mMutex);
+    auto disk = readManifest(mOut / "manifest.json", mJobHash);
+    if (!disk) return false;
+    mFiles = std::move(disk->files);
+    mFrameFiles = std::move(disk->frameFiles);
+    mJobFiles = std::move(disk->jobFiles);
     return true;
 }
 
@@ -131,21 +171,40 @@ void Manifest::save() const {
 }
 
 void Manifest::saveLocked() const {
+    // Merge what other processes recorded meanwhile (other frames of the same job), then write.
+    ManifestLock fileLock(mOut);
+    auto frameFiles = mFrameFiles;
+    auto files = mFiles;
+    auto jobFiles = mJobFiles;
+    if (auto disk = readManifest(mOut / "manifest.json", mJobHash)) {
+        for (auto& [frame, list] : disk->frameFiles)
+            if (!frameFiles.count(frame)) {
+                for (const auto& f : list)
+                    if (disk->files.count(f) && !files.count(f)) files[f] = disk->files[f];
+                frameFiles[frame] = list;
+            }
+        for (const auto& f : disk->jobFiles)
+            if (std::find(jobFiles.begin(), jobFiles.end(), f) == jobFiles.end() && disk->files.count(f)) {
+                jobFiles.push_back(f);
+                if (!files.count(f)) files[f] = disk->files[f];
+            }
+        std::sort(jobFiles.begin(), jobFiles.end());
+    }
     json doc;
     doc["celwater_version"] = mVersion;
     doc["job"] = {{"name", mJobName}, {"effect", mEffect}, {"hash", mJobHash}};
     json frames = json::array();
-    json frameFiles = json::object();
-    for (const auto& [frame, files] : mFrameFiles) {
+    json frameMap = json::object();
+    for (const auto& [frame, list] : frameFiles) {
         frames.push_back(frame);
-        frameFiles[std::to_string(frame)] = files;
+        frameMap[std::to_string(frame)] = list;
     }
     doc["frames"] = frames;
-    doc["frame_files"] = frameFiles;
-    doc["job_files"] = mJobFiles;
-    json files = json::object();
-    for (const auto& [path, rec] : mFiles) files[path] = {{"size", rec.size}, {"xxh3", rec.hash}};
-    doc["files"] = files;
+    doc["frame_files"] = frameMap;
+    doc["job_files"] = jobFiles;
+    json fileMap = json::object();
+    for (const auto& [path, rec] : files) fileMap[path] = {{"size", rec.size}, {"xxh3", rec.hash}};
+    doc["files"] = fileMap;
     writeFileAtomic(mOut / "manifest.json", doc.dump(2) + "\n");
 }
 
