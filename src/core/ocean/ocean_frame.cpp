@@ -3,6 +3,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <glm/geometric.hpp>
 
@@ -16,21 +17,54 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Reads a field at vertex (i, j) of an M-grid: the sample itself when M == N, else bilinear.
-struct GridSampler {
-    int n;
-    int m;
-    double scale;  // samples per mesh step, N / M
+bool isPowerOfTwo(int n) { return n > 0 && (n & (n - 1)) == 0; }
 
-    float operator()(const Field& f, int i, int j) const {
-        if (m == n) {
-            const int ii = i == n ? 0 : i;
-            const int jj = j == n ? 0 : j;
-            return f[static_cast<std::size_t>(jj) * n + ii];
-        }
-        return samplePeriodic(f, n, i * scale, j * scale);
-    }
+// The four taps and weights of samplePeriodic at (u, v) on a power-of-two N grid, so several
+// fields sampled at one point share them. Same arithmetic as samplePeriodic (double lerps of
+// the float samples), inlined; floor by truncation, exact for |u|, |v| < 2^52.
+struct Taps {
+    std::size_t r0, r1;  // row offsets j0·N, j1·N
+    std::size_t c0, c1;  // columns i0, i1
+    double au, av;
 };
+
+inline long long floorToInt(double x) {
+    const long long t = static_cast<long long>(x);
+    return static_cast<double>(t) > x ? t - 1 : t;
+}
+
+inline Taps tapsAt(int n, double u, double v) {
+    const long long mask = n - 1;
+    const long long fu = floorToInt(u);
+    const long long fv = floorToInt(v);
+    Taps t;
+    t.au = u - static_cast<double>(fu);
+    t.av = v - static_cast<double>(fv);
+    // Two's complement: the mask wraps negative indices too.
+    const long long i0 = fu & mask, j0 = fv & mask;
+    t.c0 = static_cast<std::size_t>(i0);
+    t.c1 = static_cast<std::size_t>((i0 + 1) & mask);
+    t.r0 = static_cast<std::size_t>(j0 * n);
+    t.r1 = static_cast<std::size_t>(((j0 + 1) & mask) * n);
+    return t;
+}
+
+inline float lerpTaps(const float* f, const Taps& t) {
+    const double f00 = f[t.r0 + t.c0];
+    const double f10 = f[t.r0 + t.c1];
+    const double f01 = f[t.r1 + t.c0];
+    const double f11 = f[t.r1 + t.c1];
+    const double a = f00 + (f10 - f00) * t.au;
+    const double b = f01 + (f11 - f01) * t.au;
+    return static_cast<float>(a + (b - a) * t.av);
+}
+
+// The same lerp with both weights ½ (texel centres when the texture matches the grid).
+inline float lerpHalf(double f00, double f10, double f01, double f11) {
+    const double a = f00 + (f10 - f00) * 0.5;
+    const double b = f01 + (f11 - f01) * 0.5;
+    return static_cast<float>(a + (b - a) * 0.5);
+}
 
 glm::vec3 surfaceNormal(float hx, float hz, float dxx, float dzz, float dxz) {
     // Tangents of the displaced surface P(x0) = x0 + (λDx, h, λDz) along rest x and z.
@@ -39,6 +73,46 @@ glm::vec3 surfaceNormal(float hx, float hz, float dxx, float dzz, float dxz) {
     const glm::vec3 nrm = glm::cross(tz, tx);
     const float len = glm::length(nrm);
     return len > 0.0f ? nrm / len : glm::vec3(0.0f, 1.0f, 0.0f);
+}
+
+// Texture layer texels: texel (px, py) samples st = ((px + 0.5) / R, 1 − (py + 0.5) / R), i.e.
+// sample coordinates (s N, t N). With R = N those are exactly (px + ½, N − py − ½): every texel
+// is the lerp of four samples with weights ½, computed here without the general sampler.
+void fillTextureRows(Image& img, int py0, int py1, int n, const std::vector<const Field*>& fields) {
+    const int resolution = img.width;
+    const int nc = static_cast<int>(fields.size());
+    const std::size_t stride = static_cast<std::size_t>(nc);
+    const bool powerOfTwo = isPowerOfTwo(n);
+    for (int py = py0; py != py1; ++py) {
+        float* row = &img.pixels[static_cast<std::size_t>(py) * resolution * stride];
+        if (resolution == n && powerOfTwo) {
+            const std::size_t r0 = static_cast<std::size_t>(n - 1 - py) * n;
+            const std::size_t r1 = static_cast<std::size_t>((n - py) & (n - 1)) * n;
+            for (int c = 0; c < nc; ++c) {
+                if (fields[c]->empty()) continue;  // the image is zero-filled
+                const float* a = fields[c]->data() + r0;
+                const float* b = fields[c]->data() + r1;
+                float* out = row + c;
+                for (int px = 0; px + 1 < n; ++px)
+                    out[px * stride] = lerpHalf(a[px], a[px + 1], b[px], b[px + 1]);
+                out[(n - 1) * stride] = lerpHalf(a[n - 1], a[0], b[n - 1], b[0]);
+            }
+            continue;
+        }
+        const double t = 1.0 - (py + 0.5) / resolution;
+        for (int px = 0; px < resolution; ++px) {
+            const double s = (px + 0.5) / resolution;
+            if (powerOfTwo) {
+                const Taps taps = tapsAt(n, s * n, t * n);
+                for (int c = 0; c < nc; ++c)
+                    if (!fields[c]->empty()) row[px * stride + c] = lerpTaps(fields[c]->data(), taps);
+            } else {
+                for (int c = 0; c < nc; ++c)
+                    if (!fields[c]->empty())
+                        row[px * stride + c] = samplePeriodic(*fields[c], n, s * n, t * n);
+            }
+        }
+    }
 }
 
 TextureLayer textureLayer(const OceanFrame& frame, int resolution, const char* name,
@@ -50,20 +124,10 @@ TextureLayer textureLayer(const OceanFrame& frame, int resolution, const char* n
     layer.hasColor = false;
     layer.materialInput = input;
     layer.image = Image(resolution, resolution, std::move(channels), 0.0f);
-    const int n = frame.n;
-    const int nc = static_cast<int>(fields.size());
     Image& img = layer.image;
-    tbb::parallel_for(tbb::blocked_range<int>(0, resolution),
+    tbb::parallel_for(tbb::blocked_range<int>(0, resolution, 16),
                       [&](const tbb::blocked_range<int>& r) {
-        for (int py = r.begin(); py != r.end(); ++py) {
-            const double t = 1.0 - (py + 0.5) / resolution;
-            for (int px = 0; px < resolution; ++px) {
-                const double s = (px + 0.5) / resolution;
-                for (int c = 0; c < nc; ++c)
-                    img.at(px, py, c) =
-                        fields[c]->empty() ? 0.0f : samplePeriodic(*fields[c], n, s * n, t * n);
-            }
-        }
+        fillTextureRows(img, r.begin(), r.end(), frame.n, fields);
     });
     return layer;
 }
@@ -74,48 +138,64 @@ SurfaceMesh buildSurfaceMesh(const OceanFrame& frame, int meshGrid) {
     const int n = frame.n;
     const int m = meshGrid > 0 ? meshGrid : n;
     const double lp = frame.patchSize;
-    const GridSampler at{n, m, static_cast<double>(n) / m};
     const bool hasDisp = !frame.height.empty();
     const bool hasNormals = !frame.slopeX.empty() && !frame.dDxdx.empty();
     const bool hasVel = !frame.velY.empty();
     const bool hasAcc = !frame.accY.empty();
+    const bool direct = m == n;  // vertex (i, j) reads sample (i mod N, j mod N)
+    const bool powerOfTwo = isPowerOfTwo(n);
+    const double scale = static_cast<double>(n) / m;
 
     SurfaceMesh mesh;
     mesh.nu = m + 1;
     mesh.nv = m + 1;
     const std::size_t count = static_cast<std::size_t>(m + 1) * (m + 1);
-    mesh.points.resize(count);
-    mesh.normals.resize(count);
-    mesh.st.resize(count);
-    if (hasVel) mesh.velocities.resize(count);
-    if (hasAcc) mesh.accelerations.resize(count);
+    // The zero-filling allocations run side by side (first touch is most of their cost).
+    tbb::parallel_invoke([&] { mesh.points.resize(count); },
+                         [&] { mesh.normals.resize(count); },
+                         [&] { mesh.st.resize(count); },
+                         [&] { if (hasVel) mesh.velocities.resize(count); },
+                         [&] { if (hasAcc) mesh.accelerations.resize(count); });
 
-    tbb::parallel_for(tbb::blocked_range<int>(0, m + 1), [&](const tbb::blocked_range<int>& r) {
+    tbb::parallel_for(tbb::blocked_range<int>(0, m + 1, 8), [&](const tbb::blocked_range<int>& r) {
         for (int j = r.begin(); j != r.end(); ++j) {
             const double z = -0.5 * lp + lp * j / m;
+            const std::size_t rowSample = static_cast<std::size_t>(j == n ? 0 : j) * n;
+            const float tv = static_cast<float>(static_cast<double>(j) / m);
             for (int i = 0; i <= m; ++i) {
                 const std::size_t q = static_cast<std::size_t>(j) * (m + 1) + i;
                 const double x = -0.5 * lp + lp * i / m;
+                // Fields at this vertex: the sample itself when M == N, else bilinear.
+                std::size_t s = 0;
+                Taps taps{};
+                if (direct) {
+                    s = rowSample + static_cast<std::size_t>(i == n ? 0 : i);
+                } else if (powerOfTwo) {
+                    taps = tapsAt(n, i * scale, j * scale);
+                }
+                auto at = [&](const Field& f) {
+                    if (direct) return f[s];
+                    if (powerOfTwo) return lerpTaps(f.data(), taps);
+                    return samplePeriodic(f, n, i * scale, j * scale);
+                };
                 if (hasDisp) {
-                    mesh.points[q] = glm::vec3(static_cast<float>(x + at(frame.dispX, i, j)),
-                                               at(frame.height, i, j),
-                                               static_cast<float>(z + at(frame.dispZ, i, j)));
+                    mesh.points[q] = glm::vec3(static_cast<float>(x + at(frame.dispX)),
+                                               at(frame.height),
+                                               static_cast<float>(z + at(frame.dispZ)));
                 } else {
                     mesh.points[q] = glm::vec3(static_cast<float>(x), 0.0f, static_cast<float>(z));
                 }
-                mesh.normals[q] =
-                    hasNormals ? surfaceNormal(at(frame.slopeX, i, j), at(frame.slopeZ, i, j),
-                                               at(frame.dDxdx, i, j), at(frame.dDzdz, i, j),
-                                               at(frame.dDxdz, i, j))
-                               : glm::vec3(0.0f, 1.0f, 0.0f);
-                mesh.st[q] = glm::vec2(static_cast<float>(static_cast<double>(i) / m),
-                                       static_cast<float>(static_cast<double>(j) / m));
+                mesh.normals[q] = hasNormals ? surfaceNormal(at(frame.slopeX), at(frame.slopeZ),
+                                                             at(frame.dDxdx), at(frame.dDzdz),
+                                                             at(frame.dDxdz))
+                                             : glm::vec3(0.0f, 1.0f, 0.0f);
+                mesh.st[q] = glm::vec2(static_cast<float>(static_cast<double>(i) / m), tv);
                 if (hasVel)
-                    mesh.velocities[q] = glm::vec3(at(frame.velX, i, j), at(frame.velY, i, j),
-                                                   at(frame.velZ, i, j));
+                    mesh.velocities[q] =
+                        glm::vec3(at(frame.velX), at(frame.velY), at(frame.velZ));
                 if (hasAcc)
-                    mesh.accelerations[q] = glm::vec3(at(frame.accX, i, j), at(frame.accY, i, j),
-                                                      at(frame.accZ, i, j));
+                    mesh.accelerations[q] =
+                        glm::vec3(at(frame.accX), at(frame.accY), at(frame.accZ));
             }
         }
     });
@@ -143,29 +223,74 @@ std::vector<HeightField> worldHeightFields(const OceanFrame& frame, int fixedPoi
         hf.nz = n;
         hf.voxelSize = frame.spacing();
         hf.origin = glm::dvec2(-0.5 * frame.patchSize);
-        hf.values.assign(static_cast<std::size_t>(n) * n, 0.0f);
         return hf;
     };
     out.push_back(makeField("height"));
     if (withMask) out.push_back(makeField("mask"));
+    const std::size_t size = static_cast<std::size_t>(n) * n;
+    tbb::parallel_invoke([&] { out[0].values.assign(size, 0.0f); },
+                         [&] { if (withMask) out[1].values.assign(size, 0.0f); });
     const bool displaced = !frame.dispX.empty() && !frame.dispZ.empty();
+    const bool powerOfTwo = isPowerOfTwo(n);
     const double toSamples = n / frame.patchSize;
-    tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
-        for (int k = r.begin(); k != r.end(); ++k) {
-            for (int i = 0; i < n; ++i) {
-                // In sample units world sample (i, k) sits over rest sample (i, k).
-                double u = i, v = k;
-                if (displaced) {
-                    for (int s = 0; s < fixedPointSteps; ++s) {
+    const float* dispX = frame.dispX.data();
+    const float* dispZ = frame.dispZ.data();
+    const float* height = frame.height.data();
+    const float* foam = frame.foam.data();
+    float* outHeight = out[0].values.data();
+    float* outMask = withMask ? out[1].values.data() : nullptr;
+    if (!powerOfTwo) {
+        tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& r) {
+            for (int k = r.begin(); k != r.end(); ++k) {
+                for (int i = 0; i < n; ++i) {
+                    double u = i, v = k;
+                    for (int s = 0; displaced && s < fixedPointSteps; ++s) {
                         const double du = samplePeriodic(frame.dispX, n, u, v) * toSamples;
                         const double dv = samplePeriodic(frame.dispZ, n, u, v) * toSamples;
                         u = i - du;
                         v = k - dv;
                     }
+                    const std::size_t q = static_cast<std::size_t>(k) * n + i;
+                    outHeight[q] = samplePeriodic(frame.height, n, u, v);
+                    if (withMask) outMask[q] = samplePeriodic(frame.foam, n, u, v);
                 }
-                const std::size_t q = static_cast<std::size_t>(k) * n + i;
-                out[0].values[q] = samplePeriodic(frame.height, n, u, v);
-                if (withMask) out[1].values[q] = samplePeriodic(frame.foam, n, u, v);
+            }
+        });
+        return out;
+    }
+    // A row at a time, one step for the whole row before the next: the rows' samples are
+    // independent, so their dependent chains (taps → loads → lerp → next taps) overlap.
+    tbb::parallel_for(tbb::blocked_range<int>(0, n, 4), [&](const tbb::blocked_range<int>& r) {
+        std::vector<double> us(n), vs(n);
+        for (int k = r.begin(); k != r.end(); ++k) {
+            const std::size_t row = static_cast<std::size_t>(k) * n;
+            // In sample units world sample (i, k) sits over rest sample (i, k). The first step
+            // reads that sample directly (a lerp at integer coordinates is the sample); both
+            // fields of a step are read at the same point, so they share the taps.
+            if (displaced && fixedPointSteps > 0) {
+                for (int i = 0; i < n; ++i) {
+                    us[i] = i - static_cast<double>(dispX[row + i]) * toSamples;
+                    vs[i] = k - static_cast<double>(dispZ[row + i]) * toSamples;
+                }
+            } else {
+                for (int i = 0; i < n; ++i) {
+                    us[i] = i;
+                    vs[i] = k;
+                }
+            }
+            for (int s = 1; displaced && s < fixedPointSteps; ++s) {
+                for (int i = 0; i < n; ++i) {
+                    const Taps t = tapsAt(n, us[i], vs[i]);
+                    const double du = lerpTaps(dispX, t) * toSamples;
+                    const double dv = lerpTaps(dispZ, t) * toSamples;
+                    us[i] = i - du;
+                    vs[i] = k - dv;
+                }
+            }
+            for (int i = 0; i < n; ++i) {
+                const Taps t = tapsAt(n, us[i], vs[i]);
+                outHeight[row + i] = lerpTaps(height, t);
+                if (withMask) outMask[row + i] = lerpTaps(foam, t);
             }
         }
     });
