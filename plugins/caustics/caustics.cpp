@@ -254,25 +254,29 @@ public:
         data.camera = mCamera;
         data.lights.push_back(mSun);
 
-        const CausticTexture tex = mNetwork.render(t, mResolution);
         TextureLayer caustics;
         caustics.name = "caustics";
         caustics.hasColor = true;
         caustics.materialInput = "emissive";
         caustics.image = Image(mResolution, mResolution,
                                {"R", "G", "B", "A", "line", "corner", "cellid"});
-        const std::size_t row = static_cast<std::size_t>(mResolution);
-        tbb::parallel_for(std::size_t(0), row, [&](std::size_t y) {
-            float* px = caustics.image.pixels.data() + y * row * 7;
-            for (std::size_t i = y * row; i < (y + 1) * row; ++i, px += 7) {
-                const float a = std::max(tex.line.values[i], tex.corner.values[i]);
+        // The masks come band by band (cache-sized) and are interleaved straight into the layer.
+        const std::size_t row = static_cast<std::size_t>(std::max(mResolution, 0));
+        float* const out = caustics.image.pixels.data();
+        mNetwork.renderBands(t, mResolution,
+                             [&](int row0, int row1, const float* line, const float* corner,
+                                 const float* cellId) {
+            float* px = out + static_cast<std::size_t>(row0) * row * 7;
+            const std::size_t n = static_cast<std::size_t>(row1 - row0) * row;
+            for (std::size_t i = 0; i < n; ++i, px += 7) {
+                const float a = std::max(line[i], corner[i]);
                 px[0] = mLineColor.r * a;
                 px[1] = mLineColor.g * a;
                 px[2] = mLineColor.b * a;
                 px[3] = a;
-                px[4] = tex.line.values[i];
-                px[5] = tex.corner.values[i];
-                px[6] = tex.cellId.values[i];
+                px[4] = line[i];
+                px[5] = corner[i];
+                px[6] = cellId[i];
             }
         });
         data.layers.push_back(std::move(caustics));
@@ -287,22 +291,22 @@ public:
 
     void render(FrameData& data, const RenderSettings& settings) const override {
         const double t = timeOf(data.frame);
-        CoverageImage alpha;
+        // The mips read A from the layer in place (times the line opacity), no copy.
+        std::unique_ptr<TextureMips> mips;
         for (const TextureLayer& layer : data.layers) {
             if (layer.name != "caustics") continue;
             const int a = layer.image.channelIndex("A");
             if (a < 0) break;
-            alpha = CoverageImage(layer.image.width, layer.image.height);
-            const int nc = layer.image.channelCount();
-            for (std::size_t i = 0; i < alpha.values.size(); ++i)
-                alpha.values[i] = layer.image.pixels[i * nc + static_cast<std::size_t>(a)] *
-                                  static_cast<float>(mLineOpacity);
+            mips = std::make_unique<TextureMips>(
+                layer.image.pixels.data() + a, layer.image.width, layer.image.height,
+                static_cast<std::size_t>(layer.image.channelCount()),
+                static_cast<float>(mLineOpacity));
         }
-        const TextureMips mips(alpha);
+        if (!mips) mips = std::make_unique<TextureMips>();
         const std::shared_ptr<const Image> background = backgroundOf(settings);
         const Image scatter =
             renderScatter(mScatter, mSky, mSeed, t, settings.width, settings.height);
-        data.render = renderUnderwater(data.camera, mLook, mips, *background, scatter);
+        data.render = renderUnderwater(data.camera, mLook, *mips, *background, scatter);
     }
 
 private:

@@ -3,8 +3,8 @@
 #include "core/geometry/spline.h"
 #include "core/math/random.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_invoke.h>
 
 #include <glm/geometric.hpp>
 
@@ -176,11 +176,38 @@ CausticTexture CausticNetwork::render(double time, int resolution) const {
     tex.line = CoverageImage(resolution, resolution, 0.0f);
     tex.corner = CoverageImage(resolution, resolution, 0.0f);
     tex.cellId = CoverageImage(resolution, resolution, -1.0f);
-    if (resolution <= 0 || mDiagram.edges.empty()) return tex;
+    renderBands(time, resolution,
+                [&](int row0, int row1, const float* line, const float* corner,
+                    const float* cellId) {
+                    const std::size_t at = static_cast<std::size_t>(row0) * resolution;
+                    const std::size_t n = static_cast<std::size_t>(row1 - row0) * resolution;
+                    std::copy(line, line + n, tex.line.values.begin() + at);
+                    std::copy(corner, corner + n, tex.corner.values.begin() + at);
+                    std::copy(cellId, cellId + n, tex.cellId.values.begin() + at);
+                });
+    return tex;
+}
 
-    const std::vector<Stroke> all = strokes(time, resolution);
+void CausticNetwork::renderBands(double time, int resolution, const BandSink& emit) const {
+    if (resolution <= 0) return;
     RasterOptions opt;
     opt.wrapX = opt.wrapY = mDiagram.periodic;
+    opt.bandHeight = 16;
+    const int bandHeight = opt.bandHeight;
+    const int bandCount = (resolution + bandHeight - 1) / bandHeight;
+    const std::size_t bandSize = static_cast<std::size_t>(bandHeight) * resolution;
+    if (mDiagram.edges.empty()) {  // blank masks, no cells
+        tbb::parallel_for(0, bandCount, [&](int b) {
+            const int row0 = b * bandHeight;
+            const int row1 = std::min(resolution, row0 + bandHeight);
+            const std::vector<float> zero(bandSize, 0.0f);
+            const std::vector<float> none(bandSize, -1.0f);
+            emit(row0, row1, zero.data(), zero.data(), none.data());
+        });
+        return;
+    }
+
+    const std::vector<Stroke> all = strokes(time, resolution);
     Rasterizer lines(resolution, resolution, opt);
     Rasterizer corners(resolution, resolution, opt);
     Rasterizer labels(resolution, resolution, opt);
@@ -244,25 +271,43 @@ CausticTexture CausticNetwork::render(double time, int resolution) const {
             corners.addPolygon(ring, FillRule::NonZero);
         }
     }
-    tbb::parallel_invoke([&] { lines.render(tex.line); }, [&] { corners.render(tex.corner); },
-                         [&] { labels.renderLabels(tex.cellId, -1.0f); });
-    // Pixel centres that fell exactly between two outlines (rounding): take a neighbour's id.
-    if (!mDiagram.cells.empty()) {
-        for (int y = 0; y < resolution; ++y) {
-            float* row = &tex.cellId.values[static_cast<std::size_t>(y) * resolution];
-            float last = -1.0f;
-            for (int x = 0; x < resolution; ++x) {
-                if (row[x] >= 0.0f) {
-                    last = row[x];
-                    continue;
+    const Rasterizer::BandBins lineBins = lines.binBands(false);
+    const Rasterizer::BandBins cornerBins = corners.binBands(false);
+    const Rasterizer::BandBins labelBins = labels.binBands(true);
+    const bool fillGaps = !mDiagram.cells.empty();
+    tbb::parallel_for(tbb::blocked_range<int>(0, bandCount, 1),
+                      [&](const tbb::blocked_range<int>& r) {
+        std::vector<float> line(bandSize);
+        std::vector<float> corner(bandSize);
+        std::vector<float> cellId(bandSize);
+        for (int b = r.begin(); b != r.end(); ++b) {
+            const int row0 = b * bandHeight;
+            const int row1 = std::min(resolution, row0 + bandHeight);
+            const std::size_t n = static_cast<std::size_t>(row1 - row0) * resolution;
+            std::fill(line.begin(), line.begin() + n, 0.0f);
+            std::fill(corner.begin(), corner.begin() + n, 0.0f);
+            std::fill(cellId.begin(), cellId.begin() + n, -1.0f);
+            lines.renderBand(lineBins, b, line.data(), false);
+            corners.renderBand(cornerBins, b, corner.data(), false);
+            labels.renderBand(labelBins, b, cellId.data(), true);
+            // Pixel centres that fell exactly between two outlines (rounding): take a
+            // neighbour's id.
+            for (int y = row0; fillGaps && y < row1; ++y) {
+                float* row = &cellId[static_cast<std::size_t>(y - row0) * resolution];
+                float last = -1.0f;
+                for (int x = 0; x < resolution; ++x) {
+                    if (row[x] >= 0.0f) {
+                        last = row[x];
+                        continue;
+                    }
+                    if (last < 0.0f)
+                        for (int k = x + 1; k < resolution && last < 0.0f; ++k) last = row[k];
+                    row[x] = last;
                 }
-                if (last < 0.0f)
-                    for (int k = x + 1; k < resolution && last < 0.0f; ++k) last = row[k];
-                row[x] = last;
             }
+            emit(row0, row1, line.data(), corner.data(), cellId.data());
         }
-    }
-    return tex;
+    });
 }
 
 }  // namespace celwater

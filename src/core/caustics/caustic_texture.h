@@ -34,6 +34,7 @@
 #include "core/voronoi/voronoi.h"
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace celwater {
@@ -109,6 +110,13 @@ public:
     std::vector<Stroke> strokes(double time, int resolution) const;
     /// Draws the texture at time t.
     CausticTexture render(double time, int resolution) const;
+    /// The same texture band by band, without full-size masks: `emit(row0, row1, line, corner,
+    /// cellId)` gets rows [row0, row1) of the three masks (row-major, resolution wide, valid
+    /// during the call). Called once per band, bands in parallel (disjoint rows), so a sink
+    /// that writes only those rows of its output is deterministic.
+    using BandSink = std::function<void(int row0, int row1, const float* line,
+                                        const float* corner, const float* cellId)>;
+    void renderBands(double time, int resolution, const BandSink& emit) const;
 
 private:
     struct EdgeRandom {

@@ -23,6 +23,24 @@ int wrapIndex(int i, int n) {
     return r < 0 ? r + n : r;
 }
 
+/// log2(max(hypot(ax, ay), hypot(bx, by), 1e-9)), clamped to [0, top]: the same value as
+/// computing all of it, with one hypot when the two footprints clearly differ and no log2
+/// when the clamp decides.
+double footprintLod(double ax, double ay, double bx, double by, double top) {
+    const double sa = ax * ax + ay * ay;
+    const double sb = bx * bx + by * by;
+    double m;
+    if (sa > sb * (1.0 + 1e-9))
+        m = std::hypot(ax, ay);
+    else if (sb > sa * (1.0 + 1e-9))
+        m = std::hypot(bx, by);
+    else
+        m = std::max(std::hypot(ax, ay), std::hypot(bx, by));
+    if (m <= 1.0) return 0.0;  // log2 <= 0 (also covers the 1e-9 floor)
+    if (m >= std::exp2(top)) return top;
+    return std::min(std::log2(m), top);
+}
+
 }  // namespace
 
 glm::dmat3 underwaterRotation(const glm::vec3& degrees) {
@@ -60,45 +78,103 @@ glm::dvec3 cameraRay(const Camera& camera, double px, double py, int width, int 
     return glm::normalize(underwaterRotation(camera.xform.rotateXYZ) * local);
 }
 
-TextureMips::TextureMips(const CoverageImage& base) {
-    if (base.width <= 0 || base.height <= 0) return;
-    mLevels.push_back(base);
-    while (mLevels.back().width > 1 || mLevels.back().height > 1) {
-        const CoverageImage& prev = mLevels.back();
-        CoverageImage next(std::max(1, prev.width / 2), std::max(1, prev.height / 2));
-        tbb::parallel_for(tbb::blocked_range<int>(0, next.height),
+TextureMips::TextureMips(const CoverageImage& base) : mOwnBase(base) {
+    build(mOwnBase.values.data(), mOwnBase.width, mOwnBase.height, 1, 1.0f);
+}
+
+TextureMips::TextureMips(const float* data, int width, int height, std::size_t stride,
+                         float scale) {
+    build(data, width, height, stride, scale);
+}
+
+namespace {
+
+bool isPow2(int n) { return n > 0 && (n & (n - 1)) == 0; }
+
+}  // namespace
+
+void TextureMips::build(const float* data, int width, int height, std::size_t stride,
+                        float scale) {
+    if (width <= 0 || height <= 0 || data == nullptr) return;
+    std::vector<Level> levels;
+    Level base;
+    base.data = data;
+    base.stride = stride;
+    base.scale = scale;
+    base.width = width;
+    base.height = height;
+    levels.push_back(base);
+    // The level sizes first, so that the storage never moves under a level's pointer.
+    std::vector<std::pair<int, int>> sizes;
+    for (int w = width, h = height; w > 1 || h > 1;) {
+        w = std::max(1, w / 2);
+        h = std::max(1, h / 2);
+        sizes.emplace_back(w, h);
+    }
+    mStorage.reserve(sizes.size());
+    for (const auto& wh : sizes) {
+        const Level& prev = levels.back();
+        mStorage.emplace_back(wh.first, wh.second);
+        CoverageImage& next = mStorage.back();
+        tbb::parallel_for(tbb::blocked_range<int>(0, next.height, 8),
                           [&](const tbb::blocked_range<int>& r) {
-                              for (int y = r.begin(); y != r.end(); ++y)
+                              for (int y = r.begin(); y != r.end(); ++y) {
+                                  const int y0 = wrapIndex(2 * y, prev.height);
+                                  const int y1 = wrapIndex(2 * y + 1, prev.height);
+                                  float* row = &next.values[static_cast<std::size_t>(y) *
+                                                            next.width];
                                   for (int x = 0; x < next.width; ++x) {
                                       const int x0 = wrapIndex(2 * x, prev.width);
                                       const int x1 = wrapIndex(2 * x + 1, prev.width);
-                                      const int y0 = wrapIndex(2 * y, prev.height);
-                                      const int y1 = wrapIndex(2 * y + 1, prev.height);
-                                      next.at(x, y) = 0.25f * (prev.at(x0, y0) + prev.at(x1, y0) +
-                                                               prev.at(x0, y1) + prev.at(x1, y1));
+                                      row[x] = 0.25f * (prev.at(x0, y0) + prev.at(x1, y0) +
+                                                        prev.at(x0, y1) + prev.at(x1, y1));
                                   }
+                              }
                           });
-        mLevels.push_back(std::move(next));
+        Level l;
+        l.data = next.values.data();
+        l.width = next.width;
+        l.height = next.height;
+        levels.push_back(l);
     }
+    const bool pow2 = isPow2(width) && isPow2(height);
+    for (Level& l : levels) {
+        l.pow2 = pow2 && isPow2(l.width) && isPow2(l.height);
+        l.ratioX = static_cast<double>(l.width) / width;
+        l.ratioY = static_cast<double>(l.height) / height;
+        l.invWidth = 1.0 / l.width;
+        l.invHeight = 1.0 / l.height;
+    }
+    mLevels = std::move(levels);
 }
 
-float TextureMips::bilinear(int level, double x, double y) const {
-    const CoverageImage& img = mLevels[static_cast<std::size_t>(level)];
-    const double sx = x * img.width / mLevels[0].width - 0.5;
-    const double sy = y * img.height / mLevels[0].height - 0.5;
-    // Reduce to one period first (sx can be large far away), then split.
-    const double rx = sx - std::floor(sx / img.width) * img.width;
-    const double ry = sy - std::floor(sy / img.height) * img.height;
+inline float TextureMips::bilinear(int level, double x, double y) const {
+    const Level& img = mLevels[static_cast<std::size_t>(level)];
+    double sx, sy, rx, ry;
+    if (img.pow2) {
+        // Powers of two: x · w / W = x · (w / W) and a / w = a · (1 / w) exactly.
+        sx = x * img.ratioX - 0.5;
+        sy = y * img.ratioY - 0.5;
+        rx = sx - std::floor(sx * img.invWidth) * img.width;
+        ry = sy - std::floor(sy * img.invHeight) * img.height;
+    } else {
+        sx = x * img.width / mLevels[0].width - 0.5;
+        sy = y * img.height / mLevels[0].height - 0.5;
+        // Reduce to one period first (sx can be large far away), then split.
+        rx = sx - std::floor(sx / img.width) * img.width;
+        ry = sy - std::floor(sy / img.height) * img.height;
+    }
     const double fx = std::floor(rx);
     const double fy = std::floor(ry);
     const float ux = static_cast<float>(rx - fx);
     const float uy = static_cast<float>(ry - fy);
-    const int ix = static_cast<int>(fx);
-    const int iy = static_cast<int>(fy);
-    const int x0 = wrapIndex(ix, img.width);
-    const int x1 = wrapIndex(ix + 1, img.width);
-    const int y0 = wrapIndex(iy, img.height);
-    const int y1 = wrapIndex(iy + 1, img.height);
+    // rx, ry lie in [0, size] up to rounding: wrap without a division.
+    int x0 = static_cast<int>(fx);
+    int y0 = static_cast<int>(fy);
+    if (x0 >= img.width || x0 < 0) x0 = wrapIndex(x0, img.width);
+    if (y0 >= img.height || y0 < 0) y0 = wrapIndex(y0, img.height);
+    const int x1 = x0 + 1 < img.width ? x0 + 1 : 0;
+    const int y1 = y0 + 1 < img.height ? y0 + 1 : 0;
     const float top = img.at(x0, y0) * (1.0f - ux) + img.at(x1, y0) * ux;
     const float bottom = img.at(x0, y1) * (1.0f - ux) + img.at(x1, y1) * ux;
     return top * (1.0f - uy) + bottom * uy;
@@ -140,6 +216,7 @@ Image renderUnderwater(const Camera& camera, const UnderwaterLook& look,
     const double tileScale = look.tiles / look.size;
     const double resX = texture.width();
     const double resY = texture.height();
+    const double maxLod = texture.empty() ? 0.0 : texture.levels() - 1;
     tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& r) {
         for (int y = r.begin(); y != r.end(); ++y) {
             const float* bg = &background.pixels[static_cast<std::size_t>(y) * w * bgc];
@@ -177,9 +254,10 @@ Image renderUnderwater(const Camera& camera, const UnderwaterLook& look,
                             u1 = u0, v1 = v0, u2 = u0, v2 = v0;
                             if (ddx.y > 1e-12) texel(ddx, u1, v1);
                             if (ddy.y > 1e-12) texel(ddy, u2, v2);
-                            const double fx = std::hypot((u1 - u0) * resX, (v1 - v0) * resY);
-                            const double fy = std::hypot((u2 - u0) * resX, (v2 - v0) * resY);
-                            const double lod = std::log2(std::max({fx, fy, 1e-9}));
+                            const double lod = footprintLod((u1 - u0) * resX,
+                                                            (v1 - v0) * resY,
+                                                            (u2 - u0) * resX,
+                                                            (v2 - v0) * resY, maxLod);
                             const float al = texture.sample(u0 * resX, v0 * resY, lod) *
                                              static_cast<float>(f);
                             c = c * (1.0f - al) + look.lineColor * al;

@@ -29,6 +29,7 @@
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
+#include <cstddef>
 #include <vector>
 
 namespace celwater {
@@ -58,6 +59,12 @@ class TextureMips {
 public:
     TextureMips() = default;
     explicit TextureMips(const CoverageImage& base);
+    /// Level 0 read in place: texel (x, y) is data[(y · width + x) · stride] · scale (one
+    /// channel of an interleaved image, scaled as it is read). `data` must outlive the mips;
+    /// the same bytes as the CoverageImage constructor given those products.
+    TextureMips(const float* data, int width, int height, std::size_t stride, float scale);
+    TextureMips(const TextureMips&) = delete;
+    TextureMips& operator=(const TextureMips&) = delete;
     bool empty() const { return mLevels.empty(); }
     int levels() const { return static_cast<int>(mLevels.size()); }
     int width() const { return mLevels.empty() ? 0 : mLevels[0].width; }
@@ -66,8 +73,27 @@ public:
     float sample(double x, double y, double lod) const;
 
 private:
+    struct Level {
+        const float* data = nullptr;
+        std::size_t stride = 1;
+        float scale = 1.0f;
+        int width = 0;
+        int height = 0;
+        bool pow2 = false;   ///< both sizes and level 0's are powers of two: exact fast path
+        double ratioX = 1.0;  ///< width / level-0 width
+        double ratioY = 1.0;
+        double invWidth = 1.0;
+        double invHeight = 1.0;
+        float at(int x, int y) const {
+            return data[(static_cast<std::size_t>(y) * static_cast<std::size_t>(width) +
+                         static_cast<std::size_t>(x)) * stride] * scale;
+        }
+    };
+    void build(const float* data, int width, int height, std::size_t stride, float scale);
     float bilinear(int level, double x, double y) const;
-    std::vector<CoverageImage> mLevels;
+    CoverageImage mOwnBase;               ///< level 0 when copied
+    std::vector<CoverageImage> mStorage;  ///< levels 1, 2, ...
+    std::vector<Level> mLevels;
 };
 
 /// The final underwater frame, RGBA (A = 1), background.width × background.height; `scatter`

@@ -128,64 +128,99 @@ void Rasterizer::renderLabels(CoverageImage& out, float background) const {
     draw(out, true, background);
 }
 
-void Rasterizer::draw(CoverageImage& target, bool labels, float background) const {
-    (void)background;
-    if (mWidth == 0 || mHeight == 0) return;
+int Rasterizer::bandCount() const {
+    return mHeight > 0 ? (mHeight + mOptions.bandHeight - 1) / mOptions.bandHeight : 0;
+}
+
+Rasterizer::BandBins Rasterizer::binBands(bool labels) const {
     const int band = mOptions.bandHeight;
-    const int bands = (mHeight + band - 1) / band;
-    std::vector<std::vector<std::size_t>> bins(static_cast<std::size_t>(bands));
+    const int bands = bandCount();
+    BandBins bins(static_cast<std::size_t>(bands));
     for (std::size_t i = 0; i < mInstances.size(); ++i) {
         const Instance& in = mInstances[i];
         if (labels && !mShapes[in.shape].polygon) continue;
         for (int b = in.y0 / band; b <= (in.y1 - 1) / band && b < bands; ++b)
             bins[static_cast<std::size_t>(b)].push_back(i);
     }
-    tbb::parallel_for(tbb::blocked_range<int>(0, bands), [&](const tbb::blocked_range<int>& r) {
-        std::vector<float> acc;
-        std::vector<std::pair<double, int>> xs;
-        for (int b = r.begin(); b != r.end(); ++b) {
-            const int row0 = b * band;
-            const int row1 = std::min(mHeight, row0 + band);
-            for (std::size_t i : bins[static_cast<std::size_t>(b)]) {
-                const Instance& in = mInstances[i];
-                const int y0 = std::max(row0, in.y0);
-                const int y1 = std::min(row1, in.y1);
-                if (y0 >= y1) continue;
-                if (mShapes[in.shape].polygon)
-                    drawPolygon(target, in, y0, y1, labels, acc, xs);
-                else
-                    drawStroke(target, in, y0, y1);
-            }
-        }
-    });
+    return bins;
 }
 
-void Rasterizer::drawStroke(CoverageImage& t, const Instance& in, int row0, int row1) const {
+void Rasterizer::renderBand(const BandBins& bins, int band, float* rows, bool labels) const {
+    if (mWidth == 0 || band < 0 || band >= bandCount()) return;
+    thread_local Scratch scratch;
+    const int row0 = band * mOptions.bandHeight;
+    const int row1 = std::min(mHeight, row0 + mOptions.bandHeight);
+    for (std::size_t i : bins[static_cast<std::size_t>(band)]) {
+        const Instance& in = mInstances[i];
+        const int y0 = std::max(row0, in.y0);
+        const int y1 = std::min(row1, in.y1);
+        if (y0 >= y1) continue;
+        if (mShapes[in.shape].polygon)
+            drawPolygon(rows, row0, in, y0, y1, labels, scratch);
+        else if (!labels)
+            drawStroke(rows, row0, in, y0, y1);
+    }
+}
+
+void Rasterizer::draw(CoverageImage& target, bool labels, float background) const {
+    (void)background;
+    if (mWidth == 0 || mHeight == 0) return;
+    const BandBins bins = binBands(labels);
+    const int band = mOptions.bandHeight;
+    tbb::parallel_for(tbb::blocked_range<int>(0, bandCount()),
+                      [&](const tbb::blocked_range<int>& r) {
+                          for (int b = r.begin(); b != r.end(); ++b)
+                              renderBand(bins, b,
+                                         &target.values[static_cast<std::size_t>(b) * band *
+                                                        static_cast<std::size_t>(mWidth)],
+                                         labels);
+                      });
+}
+
+void Rasterizer::drawStroke(float* rows, int rowBase, const Instance& in, int row0,
+                            int row1) const {
     const Shape& shape = mShapes[in.shape];
+    // A pixel centre farther than max(ra, rb) + 0.5 from a segment gets no coverage from it,
+    // and a pixel already at the shape's value cannot rise: both are skipped (same bytes).
+    const bool saturates = shape.value > 0.0f;
     for (std::size_t k = shape.first; k < shape.first + shape.count; ++k) {
         const Segment& s = mSegments[k];
         const glm::dvec2 a = s.a + in.offset;
         const glm::dvec2 b = s.b + in.offset;
-        const double r = std::max(s.ra, s.rb) + 1.0;
-        const int y0 = std::max(row0, static_cast<int>(std::floor(std::min(a.y, b.y) - r)));
-        const int y1 = std::min(row1, static_cast<int>(std::ceil(std::max(a.y, b.y) + r)));
-        const int x0 = std::max(0, static_cast<int>(std::floor(std::min(a.x, b.x) - r)));
-        const int x1 = std::min(mWidth, static_cast<int>(std::ceil(std::max(a.x, b.x) + r)));
-        if (y0 >= y1 || x0 >= x1) continue;
+        const double reach = std::max(s.ra, s.rb) + 0.5 + 1e-6;
+        const double ylo = std::min(a.y, b.y);
+        const double yhi = std::max(a.y, b.y);
+        const double xlo = std::min(a.x, b.x);
+        const double xhi = std::max(a.x, b.x);
+        const int y0 = std::max(row0, static_cast<int>(std::floor(ylo - reach - 0.5)));
+        const int y1 = std::min(row1, static_cast<int>(std::ceil(yhi + reach - 0.5)) + 1);
+        if (y0 >= y1) continue;
         const glm::dvec2 ab = b - a;
         const double l2 = glm::dot(ab, ab);
         const double inv = l2 > 0.0 ? 1.0 / l2 : 0.0;
         const double dr = s.rb - s.ra;
         for (int y = y0; y < y1; ++y) {
-            float* row = &t.values[static_cast<std::size_t>(y) * mWidth];
             const double py = y + 0.5;
+            // Row span: within `reach` of the segment, |dx| <= sqrt(reach² - dy²) with dy at
+            // least the distance from the row to the segment's y extent.
+            const double dy = std::max({0.0, ylo - py, py - yhi});
+            if (dy >= reach) continue;
+            const double half = std::sqrt(reach * reach - dy * dy);
+            const int x0 = std::max(0, static_cast<int>(std::floor(xlo - half - 0.5)));
+            const int x1 =
+                std::min(mWidth, static_cast<int>(std::ceil(xhi + half - 0.5)) + 1);
+            float* row = rows + static_cast<std::size_t>(y - rowBase) * mWidth;
             for (int x = x0; x < x1; ++x) {
+                if (saturates && row[x] >= shape.value) continue;
                 const glm::dvec2 p(x + 0.5, py);
                 const glm::dvec2 ap = p - a;
                 const double u = std::clamp(glm::dot(ap, ab) * inv, 0.0, 1.0);
                 const double rad = s.ra + dr * u;
                 const glm::dvec2 q = ap - ab * u;
-                const double d = std::sqrt(q.x * q.x + q.y * q.y);
+                const double d2 = q.x * q.x + q.y * q.y;
+                const double far = (rad + 0.5) * (1.0 + 1e-9);
+                if (d2 > far * far) continue;  // then d - 0.5 >= rad: no coverage
+                const double d = std::sqrt(d2);
                 const double cov = std::min(d + 0.5, rad) - std::max(d - 0.5, -rad);
                 if (cov <= 0.0) continue;
                 const float c = static_cast<float>(std::min(cov, 1.0)) * shape.value;
@@ -195,22 +230,34 @@ void Rasterizer::drawStroke(CoverageImage& t, const Instance& in, int row0, int 
     }
 }
 
-void Rasterizer::drawPolygon(CoverageImage& t, const Instance& in, int row0, int row1,
-                             bool labels, std::vector<float>& acc,
-                             std::vector<std::pair<double, int>>& xs) const {
+void Rasterizer::drawPolygon(float* rows, int rowBase, const Instance& in, int row0, int row1,
+                             bool labels, Scratch& scratch) const {
     const Shape& shape = mShapes[in.shape];
     const int x0 = std::max(0, static_cast<int>(std::floor(shape.lo.x + in.offset.x)));
     const int x1 = std::min(mWidth, static_cast<int>(std::ceil(shape.hi.x + in.offset.x)) + 1);
     if (x0 >= x1) return;
     const int samples = labels ? 1 : mOptions.samples;
     const double weight = 1.0 / samples;
+    std::vector<float>& acc = scratch.acc;
+    std::vector<std::pair<double, int>>& xs = scratch.xs;
+    // Only the edges reaching these rows (sub-scanlines lie in [row0, row1)).
+    std::vector<std::size_t>& edges = scratch.edges;
+    edges.clear();
+    const double ya = row0 - in.offset.y;
+    const double yb = row1 - in.offset.y;
+    for (std::size_t k = shape.first; k < shape.first + shape.count; ++k) {
+        const Edge& e = mEdges[k];
+        if (e.y1 > ya && e.y0 <= yb) edges.push_back(k);
+    }
+    if (edges.size() < 2) return;
     acc.assign(static_cast<std::size_t>(x1 - x0), 0.0f);
     for (int y = row0; y < row1; ++y) {
         bool any = false;
+        float* row = rows + static_cast<std::size_t>(y - rowBase) * mWidth;
         for (int sub = 0; sub < samples; ++sub) {
             const double sy = y + (sub + 0.5) / samples - in.offset.y;
             xs.clear();
-            for (std::size_t k = shape.first; k < shape.first + shape.count; ++k) {
+            for (std::size_t k : edges) {
                 const Edge& e = mEdges[k];
                 if (sy < e.y0 || sy >= e.y1) continue;
                 const double x = e.x0 + (sy - e.y0) * (e.x1 - e.x0) / (e.y1 - e.y0);
@@ -231,7 +278,6 @@ void Rasterizer::drawPolygon(CoverageImage& t, const Instance& in, int row0, int
                 if (labels) {
                     const int ia = std::max(x0, static_cast<int>(std::ceil(xa - 0.5)));
                     const int ib = std::min(x1, static_cast<int>(std::ceil(xb - 0.5)));
-                    float* row = &t.values[static_cast<std::size_t>(y) * mWidth];
                     for (int x = ia; x < ib; ++x) row[x] = std::max(row[x], shape.value);
                     continue;
                 }
@@ -249,7 +295,6 @@ void Rasterizer::drawPolygon(CoverageImage& t, const Instance& in, int row0, int
             }
         }
         if (labels || !any) continue;
-        float* row = &t.values[static_cast<std::size_t>(y) * mWidth];
         for (int x = x0; x < x1; ++x) {
             float& a = acc[static_cast<std::size_t>(x - x0)];
             if (a > 0.0f) {

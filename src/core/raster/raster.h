@@ -83,6 +83,17 @@ public:
     /// centre, or `background`. Strokes are ignored. For cell-id maps of a partition.
     void renderLabels(CoverageImage& out, float background) const;
 
+    /// Band-by-band drawing, for callers that consume the image in row bands without a
+    /// full-size buffer (same bytes as render / renderLabels). Band b holds rows
+    /// [b · bandHeight, min(height, (b + 1) · bandHeight)).
+    using BandBins = std::vector<std::vector<std::size_t>>;
+    int bandCount() const;
+    /// The shapes touching each band (labels: polygons only); build once, then read-only.
+    BandBins binBands(bool labels) const;
+    /// Draws band `band` into `rows` (that band's rows, row-major, width() wide), combining by
+    /// maximum with what is there (coverage) or point-sampled (labels). Thread-safe.
+    void renderBand(const BandBins& bins, int band, float* rows, bool labels) const;
+
 private:
     struct Segment {
         glm::dvec2 a;
@@ -112,9 +123,15 @@ private:
 
     void addShape(Shape shape);
     void draw(CoverageImage& target, bool labels, float background) const;
-    void drawStroke(CoverageImage& t, const Instance& in, int row0, int row1) const;
-    void drawPolygon(CoverageImage& t, const Instance& in, int row0, int row1, bool labels,
-                     std::vector<float>& acc, std::vector<std::pair<double, int>>& xs) const;
+    struct Scratch {
+        std::vector<float> acc;
+        std::vector<std::pair<double, int>> xs;
+        std::vector<std::size_t> edges;
+    };
+    /// `rows` holds image rows from `rowBase` on.
+    void drawStroke(float* rows, int rowBase, const Instance& in, int row0, int row1) const;
+    void drawPolygon(float* rows, int rowBase, const Instance& in, int row0, int row1,
+                     bool labels, Scratch& scratch) const;
 
     int mWidth;
     int mHeight;
