@@ -28,6 +28,7 @@
  * | foam_threshold | number | – (Jacobian) | 0.75 | −2 – 2 | no |
  * | foam_gain | number | – | 3 | 0 – 1000 | no |
  * | mesh_grid | integer | quads per side (0 = grid) | 0 | 0, 2 – 4096 | no |
+ * | accelerations | boolean | – | false | – | no |
  * | camera.position | number[3] | m | [0, 10, 0] | any | no |
  * | camera.target | number[3] | m | [0, 0, −120] | ≠ position | no |
  * | camera.focal_length | number | mm | 35 | 1 – 2000 | no |
@@ -62,7 +63,8 @@
  * Outputs per frame:
  * - `surface`: (M+1)² vertices, M = mesh_grid or grid, rest positions covering
  *   [−L/2, L/2]² in X and Z (Y up); the last row and column repeat the first shifted by L so
- *   patches tile. Normals analytic; velocities and accelerations analytic (m/s, m/s²).
+ *   patches tile. Normals and velocities analytic (m/s); with `accelerations` on, also
+ *   analytic accelerations (m/s²).
  *   st = rest position / L + ½, in [0, 1].
  * - `layers`: "displacement" (dx, dy, dz in m, data, material input displacement) and "foam"
  *   (foam, data, material input diffuse), resolution² texels sampled at texel centres in st
@@ -75,7 +77,8 @@
  * - `render`: the core shot renderer over a sky, the patch repeated look.tile_repeat times on
  *   each side, foam from the "foam" layer.
  *
- * Cost (FFT evaluation, one core): about 2 ms a frame at grid 256, about 60 ms at grid 1024.
+ * Cost (FFT evaluation, one core): about 2 ms a frame at grid 256, about 50 ms at grid 1024
+ * (11 FFTs; `accelerations` adds 3 more).
  *
  * Example job (examples/ocean.json):
  *
@@ -105,6 +108,7 @@
 
 #include <glm/geometric.hpp>
 #include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/task_arena.h>
 
 #include <cmath>
@@ -142,6 +146,10 @@ int integer(const Params& p, const std::string& key, int def, int lo, int hi) {
                          std::to_string(lo) + ", " + std::to_string(hi) + "], found " +
                          std::to_string(v));
     return v;
+}
+
+bool boolean(const Params& p, const std::string& key, bool def) {
+    return p.has(key) ? p.get<bool>(key) : def;
 }
 
 glm::dvec3 vec3(const Params& p, const std::string& key, const glm::dvec3& def) {
@@ -204,6 +212,8 @@ public:
         s.seed = context.seed;
         mMeshGrid = integer(p, "mesh_grid", 0, 0, 4096);
         if (mMeshGrid == 1) throw ParamError(p.path() + ".mesh_grid: expected 0 or >= 2, found 1");
+        mOutputs = ocean::kDisplacement | ocean::kNormals | ocean::kFoam | ocean::kVelocity;
+        if (boolean(p, "accelerations", false)) mOutputs |= ocean::kAcceleration;
         mResolution = context.resolution;
         if (mResolution <= 0) throw ParamError("output.resolution: expected an integer > 0");
 
@@ -249,13 +259,16 @@ public:
         data.frame = frame;
         // The FFT fields are scratch, kept per thread; isolated so that this thread cannot
         // start another frame (and reuse them) while it waits for its own parallel loops.
+        // The four pieces only read the fields and each writes its own output, side by side.
+        data.layers.resize(2);
         tbb::this_task_arena::isolate([&] {
             ocean::OceanFrame& f = mScratch.local();
-            mOcean->evaluateInto(frame / mFps, f, ocean::kAllOutputs, interrupt);
-            data.surface = ocean::buildSurfaceMesh(f, mMeshGrid);
-            data.layers.push_back(ocean::displacementLayer(f, mResolution));
-            data.layers.push_back(ocean::foamLayer(f, mResolution));
-            data.fields = ocean::worldHeightFields(f);
+            mOcean->evaluateInto(frame / mFps, f, mOutputs, interrupt);
+            tbb::parallel_invoke(
+                [&] { data.surface = ocean::buildSurfaceMesh(f, mMeshGrid); },
+                [&] { data.layers[0] = ocean::displacementLayer(f, mResolution); },
+                [&] { data.layers[1] = ocean::foamLayer(f, mResolution); },
+                [&] { data.fields = ocean::worldHeightFields(f); });
         });
         data.camera = mCamera;
         data.lights.push_back(mSun);
@@ -269,6 +282,7 @@ public:
 private:
     double mFps;
     int mMeshGrid = 0;
+    unsigned mOutputs = ocean::kAllOutputs;
     int mResolution = 512;
     Camera mCamera;
     DistantLight mSun;

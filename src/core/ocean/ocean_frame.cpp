@@ -78,7 +78,8 @@ glm::vec3 surfaceNormal(float hx, float hz, float dxx, float dzz, float dxz) {
 // Texture layer texels: texel (px, py) samples st = ((px + 0.5) / R, 1 − (py + 0.5) / R), i.e.
 // sample coordinates (s N, t N). With R = N those are exactly (px + ½, N − py − ½): every texel
 // is the lerp of four samples with weights ½, computed here without the general sampler.
-void fillTextureRows(Image& img, int py0, int py1, int n, const std::vector<const Field*>& fields) {
+void fillTextureRows(Image& img, int py0, int py1, int n,
+                     const std::vector<const Field*>& fields) {
     const int resolution = img.width;
     const int nc = static_cast<int>(fields.size());
     const std::size_t stride = static_cast<std::size_t>(nc);
@@ -105,7 +106,8 @@ void fillTextureRows(Image& img, int py0, int py1, int n, const std::vector<cons
             if (powerOfTwo) {
                 const Taps taps = tapsAt(n, s * n, t * n);
                 for (int c = 0; c < nc; ++c)
-                    if (!fields[c]->empty()) row[px * stride + c] = lerpTaps(fields[c]->data(), taps);
+                    if (!fields[c]->empty())
+                        row[px * stride + c] = lerpTaps(fields[c]->data(), taps);
             } else {
                 for (int c = 0; c < nc; ++c)
                     if (!fields[c]->empty())
