@@ -40,6 +40,24 @@ std::atomic<bool> gInterrupted{false};
 
 extern "C" void onSignal(int) { gInterrupted.store(true); }
 
+/// Per-frame stage times for -v: where a frame's seconds go (evaluate, textures, vdb, ...).
+class StageClock {
+public:
+    void lap(const char* stage) {
+        const auto now = std::chrono::steady_clock::now();
+        mText += fmt::format("{}{} {:.0f} ms", mText.empty() ? "" : ", ", stage,
+                             std::chrono::duration<double, std::milli>(now - mLast).count());
+        mLast = now;
+    }
+    double total() const { return std::chrono::duration<double>(mLast - mStart).count(); }
+    const std::string& text() const { return mText; }
+
+private:
+    std::chrono::steady_clock::time_point mStart = std::chrono::steady_clock::now();
+    std::chrono::steady_clock::time_point mLast = mStart;
+    std::string mText;
+};
+
 class SignalInterrupter : public Interrupter {
 public:
     bool wasInterrupted() const override { return gInterrupted.load(); }
@@ -159,7 +177,7 @@ int runRender(const RenderOptions& o) {
     tbb::parallel_for(std::size_t(0), jobFrames.size(), [&](std::size_t i) {
         if (failed.load() || gInterrupted.load()) return;
         const int frame = jobFrames[i];
-        const auto t0 = std::chrono::steady_clock::now();
+        StageClock clock;
         try {
             if (!selected.count(frame)) {
                 if (usd) recordSamplesOnly(evaluate(frame));
@@ -172,6 +190,7 @@ int runRender(const RenderOptions& o) {
                 return;
             }
             FrameData data = evaluate(frame);
+            clock.lap("evaluate");
             if (gInterrupted.load()) return;
             std::vector<std::string> files;
             if (job.output.writeTextures)
@@ -182,12 +201,14 @@ int runRender(const RenderOptions& o) {
                     io::writeLayerExr(paths.absolute(rel), layer, p.color->workingSpace(), lo);
                     files.push_back(rel);
                 }
+            if (job.output.writeTextures) clock.lap("textures");
             if (job.output.writeVdb && !data.fields.empty()) {
                 const std::string rel = paths.vdb(frame);
                 io::VdbOptions vo;
                 vo.frame = frame;
                 io::writeHeightVdb(paths.absolute(rel), data.fields, vo);
                 files.push_back(rel);
+                clock.lap("vdb");
             }
             if (needRender) {
                 try {
@@ -196,6 +217,7 @@ int runRender(const RenderOptions& o) {
                     throw std::runtime_error(fmt::format("effect '{}' failed to render frame {}: {}",
                                                          effectName, frame, e.what()));
                 }
+                clock.lap("render");
                 if (job.output.writeRender) {
                     const std::string rel = paths.render(frame);
                     io::ExrOptions ro = exrOptions;
@@ -204,21 +226,26 @@ int runRender(const RenderOptions& o) {
                     ro.frame = frame;
                     io::writeExr(paths.absolute(rel), data.render, ro);
                     files.push_back(rel);
+                    clock.lap("render exr");
                 }
                 if (job.output.writePreview) {
                     const std::string rel = paths.preview(frame);
                     io::writePreviewPng(paths.absolute(rel), data.render, *p.color);
                     files.push_back(rel);
+                    clock.lap("preview");
                 }
             }
-            if (usd)
+            if (usd) {
                 for (auto& f : usd->addFrame(data)) files.push_back(f);
+                clock.lap("usd");
+            }
             manifest.addFrame(frame, files);
+            clock.lap("manifest");
             std::uint64_t bytes = 0;
             for (const auto& f : files) bytes += fs::file_size(paths.absolute(f));
             ++rendered;
-            progress.frameDone(frame, files.size(), bytes, false,
-                               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+            progress.frameDone(frame, files.size(), bytes, false, clock.total());
+            progress.note(fmt::format("frame {}: {}", frame, clock.text()));
         } catch (const std::exception& e) {
             if (gInterrupted.load()) return;  // the effect stopped because we asked it to
             std::lock_guard<std::mutex> lock(errorMutex);
