@@ -26,6 +26,20 @@ def small_ocean(tmp_path, **params):
     return path
 
 
+def full_ocean(tmp_path, frames):
+    """The example ocean over frames 1..frames: long enough to be stopped half way."""
+    job = json.loads(OCEAN.read_text())
+    job["frames"] = {"start": 1, "end": frames, "fps": 24}
+    path = tmp_path / "job.json"
+    path.write_text(json.dumps(job))
+    return path
+
+
+def start_render(path, out, **kw):
+    return subprocess.Popen([str(CELWATER), "render", str(path), "--out", str(out), "--threads", "1"],
+                            env=clean_env(), **kw)
+
+
 def test_help_and_version():
     h = run(["--help"])
     assert h.returncode == 0 and "render" in h.stdout and "validate" in h.stdout and "effects" in h.stdout
@@ -198,15 +212,11 @@ def test_concurrent_farm_tasks_share_one_manifest(tmp_path):
 
 
 def test_sigkill_then_resume_gives_the_same_bytes(tmp_path):
-    job = json.loads(OCEAN.read_text())
-    job["frames"] = {"start": 1, "end": 16, "fps": 24}
-    path = tmp_path / "job.json"
-    path.write_text(json.dumps(job))
+    path = full_ocean(tmp_path, 16)
     reference = all_files(render(path, tmp_path / "reference", "--threads", "1"))
 
     out = tmp_path / "killed"
-    proc = subprocess.Popen([str(CELWATER), "render", str(path), "--out", str(out), "--threads", "1", "-q"],
-                            env=clean_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = start_render(path, out, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     manifest = out / "manifest.json"
     deadline = time.time() + 120
     done_frames = 0
@@ -235,13 +245,9 @@ def test_sigkill_then_resume_gives_the_same_bytes(tmp_path):
 
 
 def test_sigterm_stops_cleanly_and_says_resume(tmp_path):
-    job = json.loads(OCEAN.read_text())
-    job["frames"] = {"start": 1, "end": 48, "fps": 24}
-    path = tmp_path / "job.json"
-    path.write_text(json.dumps(job))
+    path = full_ocean(tmp_path, 48)
     out = tmp_path / "o"
-    proc = subprocess.Popen([str(CELWATER), "render", str(path), "--out", str(out), "--threads", "1"],
-                            env=clean_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = start_render(path, out, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None and not (out / "manifest.json").exists():
         time.sleep(0.01)
