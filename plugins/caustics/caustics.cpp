@@ -107,6 +107,7 @@
 #include <celwater/effect.h>
 
 #include "core/caustics/caustic_texture.h"
+#include "core/caustics/large_image.h"
 #include "core/caustics/scatter.h"
 #include "core/caustics/underwater.h"
 #include "core/math/random.h"
@@ -258,8 +259,8 @@ public:
         caustics.name = "caustics";
         caustics.hasColor = true;
         caustics.materialInput = "emissive";
-        caustics.image = Image(mResolution, mResolution,
-                               {"R", "G", "B", "A", "line", "corner", "cellid"});
+        caustics.image = makeLargeImage(mResolution, mResolution,
+                                        {"R", "G", "B", "A", "line", "corner", "cellid"});
         // The masks come band by band (cache-sized) and are interleaved straight into the layer.
         const std::size_t row = static_cast<std::size_t>(std::max(mResolution, 0));
         float* const out = caustics.image.pixels.data();
@@ -306,7 +307,9 @@ public:
         const std::shared_ptr<const Image> background = backgroundOf(settings);
         const Image scatter =
             renderScatter(mScatter, mSky, mSeed, t, settings.width, settings.height);
-        data.render = renderUnderwater(data.camera, mLook, *mips, *background, scatter);
+        const std::shared_ptr<const UnderwaterView> view =
+            viewOf(data.camera, mips->width(), mips->height(), background);
+        data.render = view->render(*mips, scatter);
     }
 
 private:
@@ -318,6 +321,18 @@ private:
             mBackground = std::make_shared<const Image>(
                 renderBackground(mSky, settings.width, settings.height));
         return mBackground;
+    }
+
+    /// The projection of the plane (per pixel: tinted background, fog, texture lookup) depends
+    /// on the camera and sizes only: built once, shared by every frame.
+    std::shared_ptr<const UnderwaterView> viewOf(const Camera& camera, int textureWidth,
+                                                 int textureHeight,
+                                                 const std::shared_ptr<const Image>& bg) const {
+        std::lock_guard<std::mutex> lock(mViewMutex);
+        if (!mView || !mView->matches(camera, textureWidth, textureHeight, *bg))
+            mView = std::make_shared<const UnderwaterView>(camera, mLook, textureWidth,
+                                                           textureHeight, bg);
+        return mView;
     }
 
     double timeOf(double frame) const {
@@ -390,6 +405,8 @@ private:
     SurfaceMesh mSurface;
     mutable std::mutex mBackgroundMutex;
     mutable std::shared_ptr<const Image> mBackground;
+    mutable std::mutex mViewMutex;
+    mutable std::shared_ptr<const UnderwaterView> mView;
 };
 
 }  // namespace

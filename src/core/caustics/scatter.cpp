@@ -1,6 +1,7 @@
 #include "core/caustics/scatter.h"
 
 #include "core/caustics/caustic_texture.h"
+#include "core/caustics/large_image.h"
 #include "core/math/random.h"
 #include "core/raster/raster.h"
 
@@ -91,7 +92,7 @@ Image renderBackground(const SkyParams& sky, int width, int height) {
 
 Image renderScatter(const ScatterParams& params, const SkyParams& sky, std::uint64_t seed,
                     double time, int width, int height) {
-    Image img(width, height, {"R", "G", "B", "A"}, 0.0f);
+    Image img = makeLargeImage(width, height, {"R", "G", "B", "A"}, 0.0f);
     const std::vector<double> angles = beamAngles(params, seed, time);
     if (angles.empty() || width <= 0 || height <= 0) return img;
     const double sx = sky.sun.x * width;

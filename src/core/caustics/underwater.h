@@ -30,6 +30,8 @@
 #include <glm/vec3.hpp>
 
 #include <cstddef>
+#include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace celwater {
@@ -70,7 +72,25 @@ public:
     int width() const { return mLevels.empty() ? 0 : mLevels[0].width; }
     int height() const { return mLevels.empty() ? 0 : mLevels[0].height; }
     /// Trilinear sample at texel coordinates (x, y) of level 0 (wrapped), level of detail lod.
-    float sample(double x, double y, double lod) const;
+    float sample(double x, double y, double lod) const { return fetch(lookup(x, y, lod)); }
+
+    /// Where sample(x, y, lod) reads and with which weights: it depends only on the pyramid's
+    /// size, so it can be computed once and replayed on every frame's texels with fetch().
+    struct Lookup {
+        std::uint32_t x0[2];  ///< texel column and row of the lower corner, per level used
+        std::uint32_t y0[2];
+        float ux[2];          ///< bilinear weights
+        float uy[2];
+        float u;              ///< weight of the second level
+        std::uint8_t level;   ///< first level
+        std::uint8_t two;     ///< 1 when the second level (level + 1) is blended in
+    };
+    /// A pyramid of this size without texels, for lookup() only.
+    static TextureMips layout(int width, int height);
+    TextureMips(TextureMips&&) = default;
+    Lookup lookup(double x, double y, double lod) const;
+    /// The sample a lookup describes (the same float as sample()).
+    float fetch(const Lookup& at) const;
 
 private:
     struct Level {
@@ -90,10 +110,42 @@ private:
         }
     };
     void build(const float* data, int width, int height, std::size_t stride, float scale);
-    float bilinear(int level, double x, double y) const;
+    void locate(int level, double x, double y, std::uint32_t& x0, std::uint32_t& y0, float& ux,
+                float& uy) const;
+    float bilinear(int level, std::uint32_t x0, std::uint32_t y0, float ux, float uy) const;
     CoverageImage mOwnBase;               ///< level 0 when copied
     std::vector<CoverageImage> mStorage;  ///< levels 1, 2, ...
     std::vector<Level> mLevels;
+};
+
+/// The time-independent part of the underwater frame for one camera, look, texture size and
+/// background: per pixel the colour after the surface tint, the lines' fog factor and the
+/// texture lookup. render() then only fetches texels and blends, with the same bytes as
+/// renderUnderwater. Build it once and reuse it while matches() holds.
+class UnderwaterView {
+public:
+    UnderwaterView(const Camera& camera, const UnderwaterLook& look, int textureWidth,
+                   int textureHeight, std::shared_ptr<const Image> background);
+    bool matches(const Camera& camera, int textureWidth, int textureHeight,
+                 const Image& background) const;
+    /// `texture` must have the size given at construction (else std::invalid_argument);
+    /// `scatter` the background's size (or be empty).
+    Image render(const TextureMips& texture, const Image& scatter) const;
+
+private:
+    struct Hit {
+        std::uint32_t x;            ///< pixel column
+        float lineFog;              ///< f: the lines' opacity factor
+        float color[3];             ///< background tinted by the surface
+        TextureMips::Lookup texel;  ///< unused without a texture
+    };
+    Camera mCamera;
+    UnderwaterLook mLook;
+    int mTextureWidth = 0;
+    int mTextureHeight = 0;
+    std::shared_ptr<const Image> mBackground;
+    std::vector<std::size_t> mRowStart;  ///< into mHits, height + 1 entries
+    std::vector<Hit> mHits;              ///< pixels whose ray reaches the plane, row by row
 };
 
 /// The final underwater frame, RGBA (A = 1), background.width × background.height; `scatter`
