@@ -50,12 +50,13 @@ inline void phaseSinCos(double phase, float& sinOut, float& cosOut) {
         ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * r + r;
     const float cr = ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z +
                       4.166664568298827e-2f) * z * z - 0.5f * z + 1.0f;
-    switch (k & 3) {
-        case 0: sinOut = sr; cosOut = cr; break;
-        case 1: sinOut = cr; cosOut = -sr; break;
-        case 2: sinOut = -sr; cosOut = -cr; break;
-        default: sinOut = -cr; cosOut = sr; break;
-    }
+    // Quadrant k mod 4: (sr, cr), (cr, −sr), (−sr, −cr), (−cr, sr), without a branch (the
+    // quadrants of neighbouring modes are unrelated, so a switch mispredicts half the time).
+    const bool odd = (k & 1) != 0;
+    const float s = odd ? cr : sr;
+    const float c = odd ? sr : cr;
+    sinOut = (k & 2) ? -s : s;
+    cosOut = ((k + 1) & 2) ? -c : c;
 }
 
 // What each inverse FFT is made of: coefficient = factor(mode) · (i if `timesI`) · source.
