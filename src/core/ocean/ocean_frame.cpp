@@ -8,7 +8,12 @@
 #include <glm/geometric.hpp>
 
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 namespace celwater {
 namespace ocean {
@@ -18,6 +23,24 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 bool isPowerOfTwo(int n) { return n > 0 && (n & (n - 1)) == 0; }
+
+// v.resize(count) (zero-filled), asking Linux for transparent huge pages on the new storage
+// before its first touch: a 1024² frame's outputs are ~60 MB of fresh memory, and faulting
+// them in 4 KiB pages costs more than filling them. Advice only; the values are the same.
+template <typename T, typename A>
+void resizeFresh(std::vector<T, A>& v, std::size_t count) {
+    v.clear();
+    v.reserve(count);
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    constexpr std::uintptr_t kHuge = std::uintptr_t(1) << 21;
+    const std::uintptr_t begin = reinterpret_cast<std::uintptr_t>(v.data());
+    const std::uintptr_t end = begin + count * sizeof(T);
+    const std::uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
+    const std::uintptr_t last = end & ~(kHuge - 1);
+    if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+#endif
+    v.resize(count);
+}
 
 // The four taps and weights of samplePeriodic at (u, v) on a power-of-two N grid, so several
 // fields sampled at one point share them. Same arithmetic as samplePeriodic (double lerps of
@@ -125,8 +148,12 @@ TextureLayer textureLayer(const OceanFrame& frame, int resolution, const char* n
     layer.name = name;
     layer.hasColor = false;
     layer.materialInput = input;
-    layer.image = Image(resolution, resolution, std::move(channels), 0.0f);
     Image& img = layer.image;
+    img.width = resolution;
+    img.height = resolution;
+    img.channels = std::move(channels);
+    resizeFresh(img.pixels,
+                static_cast<std::size_t>(resolution) * resolution * img.channels.size());
     tbb::parallel_for(tbb::blocked_range<int>(0, resolution, 16),
                       [&](const tbb::blocked_range<int>& r) {
         fillTextureRows(img, r.begin(), r.end(), frame.n, fields);
@@ -153,11 +180,11 @@ SurfaceMesh buildSurfaceMesh(const OceanFrame& frame, int meshGrid) {
     mesh.nv = m + 1;
     const std::size_t count = static_cast<std::size_t>(m + 1) * (m + 1);
     // The zero-filling allocations run side by side (first touch is most of their cost).
-    tbb::parallel_invoke([&] { mesh.points.resize(count); },
-                         [&] { mesh.normals.resize(count); },
-                         [&] { mesh.st.resize(count); },
-                         [&] { if (hasVel) mesh.velocities.resize(count); },
-                         [&] { if (hasAcc) mesh.accelerations.resize(count); });
+    tbb::parallel_invoke([&] { resizeFresh(mesh.points, count); },
+                         [&] { resizeFresh(mesh.normals, count); },
+                         [&] { resizeFresh(mesh.st, count); },
+                         [&] { if (hasVel) resizeFresh(mesh.velocities, count); },
+                         [&] { if (hasAcc) resizeFresh(mesh.accelerations, count); });
 
     tbb::parallel_for(tbb::blocked_range<int>(0, m + 1, 8), [&](const tbb::blocked_range<int>& r) {
         for (int j = r.begin(); j != r.end(); ++j) {
@@ -230,8 +257,8 @@ std::vector<HeightField> worldHeightFields(const OceanFrame& frame, int fixedPoi
     out.push_back(makeField("height"));
     if (withMask) out.push_back(makeField("mask"));
     const std::size_t size = static_cast<std::size_t>(n) * n;
-    tbb::parallel_invoke([&] { out[0].values.assign(size, 0.0f); },
-                         [&] { if (withMask) out[1].values.assign(size, 0.0f); });
+    tbb::parallel_invoke([&] { resizeFresh(out[0].values, size); },
+                         [&] { if (withMask) resizeFresh(out[1].values, size); });
     const bool displaced = !frame.dispX.empty() && !frame.dispZ.empty();
     const bool powerOfTwo = isPowerOfTwo(n);
     const double toSamples = n / frame.patchSize;
