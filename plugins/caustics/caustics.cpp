@@ -305,11 +305,10 @@ public:
         }
         if (!mips) mips = std::make_unique<TextureMips>();
         const std::shared_ptr<const Image> background = backgroundOf(settings);
-        const Image scatter =
-            renderScatter(mScatter, mSky, mSeed, t, settings.width, settings.height);
+        const ScatterPlan scatter(mScatter, mSky, mSeed, t, settings.width, settings.height);
         const std::shared_ptr<const UnderwaterView> view =
             viewOf(data.camera, mips->width(), mips->height(), background);
-        data.render = view->render(*mips, scatter);
+        data.render = view->render(*mips, &scatter);
     }
 
 private:

@@ -31,6 +31,7 @@
 #include <glm/vec3.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace celwater {
@@ -77,6 +78,28 @@ Image renderBackground(const SkyParams& sky, int width, int height);
 /// ScatI at time t.
 Image renderScatter(const ScatterParams& params, const SkyParams& sky, std::uint64_t seed,
                     double time, int width, int height);
+
+/// ScatI at time t drawn band by band, for consumers that use it row by row (no full-size
+/// image): the same bytes as renderScatter. Band b holds rows [b · bandHeight(),
+/// min(height, (b + 1) · bandHeight())); renderBand is thread-safe.
+class ScatterPlan {
+public:
+    ScatterPlan(const ScatterParams& params, const SkyParams& sky, std::uint64_t seed,
+                double time, int width, int height);
+    ~ScatterPlan();
+    ScatterPlan(const ScatterPlan&) = delete;
+    ScatterPlan& operator=(const ScatterPlan&) = delete;
+    int width() const;
+    int height() const;
+    int bandHeight() const;
+    int bandCount() const;
+    /// Writes the band's rows, RGBA interleaved, width() · 4 floats per row, into `rgba`.
+    void renderBand(int band, float* rgba) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
 
 }  // namespace celwater
 

@@ -1,6 +1,7 @@
 #include "core/caustics/underwater.h"
 
 #include "core/caustics/large_image.h"
+#include "core/caustics/scatter.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -327,49 +328,80 @@ bool UnderwaterView::matches(const Camera& camera, int textureWidth, int texture
            textureHeight == mTextureHeight && &background == mBackground.get();
 }
 
+void UnderwaterView::compositeRow(const TextureMips& texture, int y, const float* sc, int scc,
+                                  float* px) const {
+    const Image& background = *mBackground;
+    const int w = background.width;
+    const int bgc = background.channelCount();
+    const bool lines = !texture.empty();
+    const glm::vec3 lineColor = mLook.lineColor;
+    const float* bg = &background.pixels[static_cast<std::size_t>(y) * w * bgc];
+    const Hit* hit = mHits.data() + mRowStart[static_cast<std::size_t>(y)];
+    const Hit* end = mHits.data() + mRowStart[static_cast<std::size_t>(y) + 1];
+    for (int x = 0; x < w; ++x, px += 4, bg += bgc) {
+        glm::vec3 c;
+        if (hit != end && hit->x == static_cast<std::uint32_t>(x)) {
+            c = glm::vec3(hit->color[0], hit->color[1], hit->color[2]);
+            if (lines) {
+                const float al = texture.fetch(hit->texel) * hit->lineFog;
+                c = c * (1.0f - al) + lineColor * al;
+            }
+            ++hit;
+        } else {
+            c = glm::vec3(bg[0], bg[1], bg[2]);
+        }
+        if (sc) {
+            const float* s = sc + static_cast<std::size_t>(x) * scc;
+            c = c * (1.0f - s[3]) + glm::vec3(s[0], s[1], s[2]);
+        }
+        px[0] = c.r;
+        px[1] = c.g;
+        px[2] = c.b;
+    }
+}
+
 Image UnderwaterView::render(const TextureMips& texture, const Image& scatter) const {
     if (texture.width() != mTextureWidth || texture.height() != mTextureHeight)
         throw std::invalid_argument("UnderwaterView::render: texture size differs");
-    const Image& background = *mBackground;
-    const int w = background.width;
-    const int h = background.height;
+    const int w = mBackground->width;
+    const int h = mBackground->height;
     Image out = makeLargeImage(w, h, {"R", "G", "B", "A"}, 1.0f);
     if (w <= 0 || h <= 0) return out;
     const bool haveScatter = scatter.width == w && scatter.height == h &&
                              scatter.channelCount() >= 4;
-    const int bgc = background.channelCount();
     const int scc = scatter.channelCount();
-    const bool lines = !texture.empty();
-    const glm::vec3 lineColor = mLook.lineColor;
     tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& r) {
-        for (int y = r.begin(); y != r.end(); ++y) {
-            const float* bg = &background.pixels[static_cast<std::size_t>(y) * w * bgc];
-            const float* sc =
-                haveScatter ? &scatter.pixels[static_cast<std::size_t>(y) * w * scc] : nullptr;
-            float* px = &out.pixels[static_cast<std::size_t>(y) * w * 4];
-            const Hit* hit = mHits.data() + mRowStart[static_cast<std::size_t>(y)];
-            const Hit* end = mHits.data() + mRowStart[static_cast<std::size_t>(y) + 1];
-            for (int x = 0; x < w; ++x, px += 4, bg += bgc) {
-                glm::vec3 c;
-                if (hit != end && hit->x == static_cast<std::uint32_t>(x)) {
-                    c = glm::vec3(hit->color[0], hit->color[1], hit->color[2]);
-                    if (lines) {
-                        const float al = texture.fetch(hit->texel) * hit->lineFog;
-                        c = c * (1.0f - al) + lineColor * al;
-                    }
-                    ++hit;
-                } else {
-                    c = glm::vec3(bg[0], bg[1], bg[2]);
-                }
-                if (sc) {
-                    const float* s = sc + static_cast<std::size_t>(x) * scc;
-                    c = c * (1.0f - s[3]) + glm::vec3(s[0], s[1], s[2]);
-                }
-                px[0] = c.r;
-                px[1] = c.g;
-                px[2] = c.b;
-            }
+        for (int y = r.begin(); y != r.end(); ++y)
+            compositeRow(texture, y,
+                         haveScatter ? &scatter.pixels[static_cast<std::size_t>(y) * w * scc]
+                                     : nullptr,
+                         scc, &out.pixels[static_cast<std::size_t>(y) * w * 4]);
+    });
+    return out;
+}
+
+Image UnderwaterView::render(const TextureMips& texture, const ScatterPlan* scatter) const {
+    if (texture.width() != mTextureWidth || texture.height() != mTextureHeight)
+        throw std::invalid_argument("UnderwaterView::render: texture size differs");
+    const int w = mBackground->width;
+    const int h = mBackground->height;
+    Image out = makeLargeImage(w, h, {"R", "G", "B", "A"}, 1.0f);
+    if (w <= 0 || h <= 0) return out;
+    if (!scatter || scatter->width() != w || scatter->height() != h) scatter = nullptr;
+    const int band = scatter ? scatter->bandHeight() : 16;
+    const int bands = (h + band - 1) / band;
+    tbb::parallel_for(0, bands, [&](int b) {
+        thread_local std::vector<float> rows;
+        const int row0 = b * band;
+        const int row1 = std::min(h, row0 + band);
+        if (scatter) {
+            rows.resize(static_cast<std::size_t>(row1 - row0) * w * 4);
+            scatter->renderBand(b, rows.data());
         }
+        for (int y = row0; y < row1; ++y)
+            compositeRow(texture, y,
+                         scatter ? &rows[static_cast<std::size_t>(y - row0) * w * 4] : nullptr,
+                         4, &out.pixels[static_cast<std::size_t>(y) * w * 4]);
     });
     return out;
 }

@@ -36,6 +36,8 @@
 
 namespace celwater {
 
+class ScatterPlan;
+
 struct UnderwaterLook {
     double height = 0.0;     ///< water plane height, meters
     double size = 60.0;      ///< plane extent, meters
@@ -131,8 +133,13 @@ public:
     /// `texture` must have the size given at construction (else std::invalid_argument);
     /// `scatter` the background's size (or be empty).
     Image render(const TextureMips& texture, const Image& scatter) const;
+    /// The same with ScatI drawn band by band as it is blended (no full-size ScatI image);
+    /// `scatter` may be null (none) and is ignored unless it has the background's size.
+    Image render(const TextureMips& texture, const ScatterPlan* scatter) const;
 
 private:
+    void compositeRow(const TextureMips& texture, int y, const float* scatterRow,
+                      int scatterChannels, float* out) const;
     struct Hit {
         std::uint32_t x;            ///< pixel column
         float lineFog;              ///< f: the lines' opacity factor
