@@ -4,12 +4,16 @@
 // and filling it costs one page fault per 4 KiB page, more than the drawing itself. On Linux
 // the pixel storage is reserved first and marked MADV_HUGEPAGE before it is touched, so it
 // faults in 2 MiB pages where the system allows (transparent huge pages in "madvise" or
-// "always" mode); elsewhere, or when the kernel declines, it is an ordinary allocation. The
-// image is the same either way: same size, same fill.
+// "always" mode), and the pages are first touched from all threads (the kernel clears them
+// then, in parallel); elsewhere, or when the kernel declines, it is an ordinary allocation.
+// The image is the same either way: same size, same fill.
 #ifndef CELWATER_CORE_CAUSTICS_LARGE_IMAGE_H
 #define CELWATER_CORE_CAUSTICS_LARGE_IMAGE_H
 
 #include <celwater/image.h>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <cstddef>
 #include <cstdint>
@@ -33,16 +37,26 @@ inline Image makeLargeImage(int width, int height, std::vector<std::string> chan
     const std::size_t n = static_cast<std::size_t>(width > 0 ? width : 0) *
                           static_cast<std::size_t>(height > 0 ? height : 0) *
                           img.channels.size();
+    constexpr std::size_t kHuge = std::size_t(1) << 21;
     img.pixels.reserve(n);
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-    constexpr std::uintptr_t kHuge = std::uintptr_t(1) << 21;
     if (n * sizeof(float) >= 4 * kHuge) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
         const auto begin = reinterpret_cast<std::uintptr_t>(img.pixels.data());
-        const std::uintptr_t lo = (begin + kHuge - 1) & ~(kHuge - 1);
-        const std::uintptr_t hi = (begin + n * sizeof(float)) & ~(kHuge - 1);
+        const std::uintptr_t lo = (begin + kHuge - 1) & ~std::uintptr_t(kHuge - 1);
+        const std::uintptr_t hi = (begin + n * sizeof(float)) & ~std::uintptr_t(kHuge - 1);
         if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
-    }
 #endif
+        // Fresh pages are cleared by the kernel on first touch: fault them from every thread
+        // (one write per 4 KiB page of the allocated storage) before the fill below.
+        float* const storage = img.pixels.data();
+        const std::size_t perPage = 4096 / sizeof(float);
+        const std::size_t pages = (n + perPage - 1) / perPage;
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pages, 512),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                              for (std::size_t p = r.begin(); p != r.end(); ++p)
+                                  storage[p * perPage] = 0.0f;
+                          });
+    }
     img.pixels.resize(n, fill);
     return img;
 }

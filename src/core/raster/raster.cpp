@@ -78,6 +78,18 @@ void Rasterizer::addPolygon(const std::vector<std::vector<glm::dvec2>>& rings, F
     }
     shape.count = mEdges.size() - shape.first;
     if (shape.count == 0) return;
+    // By top end, so that a band finds its edges by bisection (the crossings are sorted when
+    // drawn, so the order does not change the result).
+    const auto first = mEdges.begin() + static_cast<std::ptrdiff_t>(shape.first);
+    std::sort(first, mEdges.end(), [](const Edge& p, const Edge& q) {
+        if (p.y0 != q.y0) return p.y0 < q.y0;
+        if (p.y1 != q.y1) return p.y1 < q.y1;
+        if (p.x0 != q.x0) return p.x0 < q.x0;
+        if (p.x1 != q.x1) return p.x1 < q.x1;
+        return p.dir < q.dir;
+    });
+    for (auto it = first; it != mEdges.end(); ++it)
+        shape.maxEdgeHeight = std::max(shape.maxEdgeHeight, it->y1 - it->y0);
     shape.lo -= 1.0;
     shape.hi += 1.0;
     addShape(shape);
@@ -158,7 +170,7 @@ void Rasterizer::renderBand(const BandBins& bins, int band, float* rows, bool la
         if (mShapes[in.shape].polygon)
             drawPolygon(rows, row0, in, y0, y1, labels, scratch);
         else if (!labels)
-            drawStroke(rows, row0, in, y0, y1);
+            drawStroke(rows, row0, in, y0, y1, scratch);
     }
 }
 
@@ -177,8 +189,8 @@ void Rasterizer::draw(CoverageImage& target, bool labels, float background) cons
                       });
 }
 
-void Rasterizer::drawStroke(float* rows, int rowBase, const Instance& in, int row0,
-                            int row1) const {
+void Rasterizer::drawStroke(float* rows, int rowBase, const Instance& in, int row0, int row1,
+                            Scratch& scratch) const {
     const Shape& shape = mShapes[in.shape];
     // A pixel centre farther than max(ra, rb) + 0.5 from a segment gets no coverage from it,
     // and a pixel already at the shape's value cannot rise: both are skipped (same bytes).
@@ -245,19 +257,56 @@ void Rasterizer::drawPolygon(float* rows, int rowBase, const Instance& in, int r
     edges.clear();
     const double ya = row0 - in.offset.y;
     const double yb = row1 - in.offset.y;
-    for (std::size_t k = shape.first; k < shape.first + shape.count; ++k) {
-        const Edge& e = mEdges[k];
-        if (e.y1 > ya && e.y0 <= yb) edges.push_back(k);
+    {
+        // Edges are sorted by y0 and at most maxEdgeHeight tall: those reaching [ya, yb] start
+        // in [ya - maxEdgeHeight, yb].
+        const auto begin = mEdges.begin() + static_cast<std::ptrdiff_t>(shape.first);
+        const auto end = begin + static_cast<std::ptrdiff_t>(shape.count);
+        const double from = ya - shape.maxEdgeHeight - 1.0;
+        auto it = std::lower_bound(begin, end, from,
+                                   [](const Edge& e, double v) { return e.y0 < v; });
+        for (; it != end && it->y0 <= yb; ++it)
+            if (it->y1 > ya) edges.push_back(static_cast<std::size_t>(it - mEdges.begin()));
     }
     if (edges.size() < 2) return;
+    // Bucket them by row (a row's list may hold a few extra edges; the exact test follows),
+    // keeping each row's edges in shape order.
+    const int nrows = row1 - row0;
+    std::vector<std::size_t>& rowStart = scratch.rowStart;
+    std::vector<std::size_t>& rowEdges = scratch.rowEdges;
+    std::vector<int>& edgeRows = scratch.edgeRows;
+    rowStart.assign(static_cast<std::size_t>(nrows) + 1, 0);
+    edgeRows.resize(edges.size() * 2);
+    for (std::size_t i = 0; i < edges.size(); ++i) {
+        const Edge& e = mEdges[edges[i]];
+        const double lo = std::max(e.y0 + in.offset.y, static_cast<double>(row0)) - 1.0;
+        const double hi = std::min(e.y1 + in.offset.y, static_cast<double>(row1)) + 1.0;
+        const int ra = std::max(row0, static_cast<int>(std::floor(lo)));
+        const int rb = std::min(row1 - 1, static_cast<int>(std::floor(hi)));
+        edgeRows[2 * i] = ra;
+        edgeRows[2 * i + 1] = rb;
+        for (int r = ra; r <= rb; ++r) ++rowStart[static_cast<std::size_t>(r - row0) + 1];
+    }
+    for (int r = 0; r < nrows; ++r)
+        rowStart[static_cast<std::size_t>(r) + 1] += rowStart[static_cast<std::size_t>(r)];
+    rowEdges.resize(rowStart.back());
+    std::vector<std::size_t>& cursor = scratch.cursor;
+    cursor.assign(rowStart.begin(), rowStart.end() - 1);
+    for (std::size_t i = 0; i < edges.size(); ++i)
+        for (int r = edgeRows[2 * i]; r <= edgeRows[2 * i + 1]; ++r)
+            rowEdges[cursor[static_cast<std::size_t>(r - row0)]++] = edges[i];
     acc.assign(static_cast<std::size_t>(x1 - x0), 0.0f);
     for (int y = row0; y < row1; ++y) {
         bool any = false;
         float* row = rows + static_cast<std::size_t>(y - rowBase) * mWidth;
+        const std::size_t* rowFirst = rowEdges.data() + rowStart[static_cast<std::size_t>(y - row0)];
+        const std::size_t* rowLast =
+            rowEdges.data() + rowStart[static_cast<std::size_t>(y - row0) + 1];
         for (int sub = 0; sub < samples; ++sub) {
             const double sy = y + (sub + 0.5) / samples - in.offset.y;
             xs.clear();
-            for (std::size_t k : edges) {
+            for (const std::size_t* it = rowFirst; it != rowLast; ++it) {
+                const std::size_t k = *it;
                 const Edge& e = mEdges[k];
                 if (sy < e.y0 || sy >= e.y1) continue;
                 const double x = e.x0 + (sy - e.y0) * (e.x1 - e.x0) / (e.y1 - e.y0);

@@ -113,6 +113,7 @@ private:
         glm::dvec2 hi{0.0};
         std::size_t first = 0;  ///< into mSegments or mEdges
         std::size_t count = 0;
+        double maxEdgeHeight = 0.0;  ///< polygons: tallest edge (edges sorted by y0)
     };
     struct Instance {
         std::size_t shape;
@@ -127,9 +128,14 @@ private:
         std::vector<float> acc;
         std::vector<std::pair<double, int>> xs;
         std::vector<std::size_t> edges;
+        std::vector<std::size_t> rowStart;  ///< per row of the call: start into rowEdges
+        std::vector<std::size_t> rowEdges;  ///< edges that may cross each row, row by row
+        std::vector<int> edgeRows;          ///< first and last row per culled edge
+        std::vector<std::size_t> cursor;
     };
     /// `rows` holds image rows from `rowBase` on.
-    void drawStroke(float* rows, int rowBase, const Instance& in, int row0, int row1) const;
+    void drawStroke(float* rows, int rowBase, const Instance& in, int row0, int row1,
+                    Scratch& scratch) const;
     void drawPolygon(float* rows, int rowBase, const Instance& in, int row0, int row1,
                      bool labels, Scratch& scratch) const;
 
