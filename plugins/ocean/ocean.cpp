@@ -77,8 +77,9 @@
  * - `render`: the core shot renderer over a sky, the patch repeated look.tile_repeat times on
  *   each side, foam from the "foam" layer.
  *
- * Cost (FFT evaluation, one core): about 2 ms a frame at grid 256, about 50 ms at grid 1024
- * (11 FFTs; `accelerations` adds 3 more).
+ * Cost per frame, CPU time (one core's worth): the FFTs (11; `accelerations` adds 3) about
+ * 2 ms at grid 256 and 45 ms at grid 1024; the whole evaluate (mesh, texture maps at
+ * resolution = grid, height fields) about 7 ms and 120 ms. The pieces run in parallel.
  *
  * Example job (examples/ocean.json):
  *

@@ -429,6 +429,43 @@ TEST_F(TestOcean, WorldHeightFields) {
     EXPECT_LT(worst, 2e-2);
 }
 
+TEST_F(TestOcean, FastPathsMatchTheSampler) {
+    // Texture maps at resolution = grid, the mesh at mesh_grid = grid and the height fields
+    // skip the general sampler; their values are still exactly its values.
+    OceanSettings s = smallSettings(64);
+    s.choppiness = 1.6;
+    const OceanFrame f = Ocean(s).evaluate(9.0);
+    const int n = 64;
+    const TextureLayer d = displacementLayer(f, n);
+    for (int py = 0; py < n; ++py)
+        for (int px = 0; px < n; ++px) {
+            const double u = (px + 0.5) / n * n, v = (1.0 - (py + 0.5) / n) * n;
+            ASSERT_EQ(d.image.at(px, py, 0), samplePeriodic(f.dispX, n, u, v)) << px << " " << py;
+            ASSERT_EQ(d.image.at(px, py, 1), samplePeriodic(f.height, n, u, v));
+            ASSERT_EQ(d.image.at(px, py, 2), samplePeriodic(f.dispZ, n, u, v));
+        }
+    const double toSamples = n / s.patchSize;
+    for (int steps : {0, 1, 4}) {
+        const auto hf = worldHeightFields(f, steps);
+        for (int k = 0; k < n; k += 3)
+            for (int i = 0; i < n; i += 5) {
+                double u = i, v = k;
+                for (int it = 0; it < steps; ++it) {
+                    const double du = samplePeriodic(f.dispX, n, u, v) * toSamples;
+                    const double dv = samplePeriodic(f.dispZ, n, u, v) * toSamples;
+                    u = i - du;
+                    v = k - dv;
+                }
+                const std::size_t q = static_cast<std::size_t>(k) * n + i;
+                ASSERT_EQ(hf[0].values[q], samplePeriodic(f.height, n, u, v)) << steps << " " << q;
+                ASSERT_EQ(hf[1].values[q], samplePeriodic(f.foam, n, u, v)) << steps << " " << q;
+            }
+    }
+    const SurfaceMesh mesh = buildSurfaceMesh(f, 40);
+    const glm::vec3 p = mesh.points[7 * 41 + 40];
+    EXPECT_EQ(p.y, samplePeriodic(f.height, n, 40 * (64.0 / 40), 7 * (64.0 / 40)));
+}
+
 TEST_F(TestOcean, LookAtRotation) {
     // rotateXYZ (X first, then Y, then Z) applied to the camera's −Z.
     auto forward = [](const glm::vec3& r) {
