@@ -116,8 +116,13 @@
 
 #include <glm/geometric.hpp>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -269,7 +274,30 @@ public:
                                  const float* cellId) {
             float* px = out + static_cast<std::size_t>(row0) * row * 7;
             const std::size_t n = static_cast<std::size_t>(row1 - row0) * row;
-            for (std::size_t i = 0; i < n; ++i, px += 7) {
+            std::size_t i = 0;
+#if defined(__SSE2__)
+            // Four pixels are seven aligned vectors: streamed past the cache (the layer is far
+            // larger than it), which saves reading every line back before writing it.
+            if (reinterpret_cast<std::uintptr_t>(px) % 16 == 0) {
+                const float r = mLineColor.r, g = mLineColor.g, b = mLineColor.b;
+                for (; i + 4 <= n; i += 4, px += 28) {
+                    float a[4];
+                    for (int k = 0; k < 4; ++k) a[k] = std::max(line[i + k], corner[i + k]);
+                    const float* l = line + i;
+                    const float* c = corner + i;
+                    const float* id = cellId + i;
+                    _mm_stream_ps(px, _mm_setr_ps(r * a[0], g * a[0], b * a[0], a[0]));
+                    _mm_stream_ps(px + 4, _mm_setr_ps(l[0], c[0], id[0], r * a[1]));
+                    _mm_stream_ps(px + 8, _mm_setr_ps(g * a[1], b * a[1], a[1], l[1]));
+                    _mm_stream_ps(px + 12, _mm_setr_ps(c[1], id[1], r * a[2], g * a[2]));
+                    _mm_stream_ps(px + 16, _mm_setr_ps(b * a[2], a[2], l[2], c[2]));
+                    _mm_stream_ps(px + 20, _mm_setr_ps(id[2], r * a[3], g * a[3], b * a[3]));
+                    _mm_stream_ps(px + 24, _mm_setr_ps(a[3], l[3], c[3], id[3]));
+                }
+                _mm_sfence();
+            }
+#endif
+            for (; i < n; ++i, px += 7) {
                 const float a = std::max(line[i], corner[i]);
                 px[0] = mLineColor.r * a;
                 px[1] = mLineColor.g * a;
