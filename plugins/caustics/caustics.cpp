@@ -113,6 +113,7 @@
 #include "core/math/random.h"
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <glm/geometric.hpp>
 
@@ -260,6 +261,42 @@ public:
         data.camera = mCamera;
         data.lights.push_back(mSun);
 
+        // The two layers side by side: each thread picks up the other's work while one is in a
+        // serial step (allocation, set-up).
+        TextureLayer caustics;
+        TextureLayer scatter;
+        tbb::parallel_invoke([&] { caustics = causticsLayer(t); },
+                             [&] { scatter = scatterLayer(t); });
+        data.layers.push_back(std::move(caustics));
+        data.layers.push_back(std::move(scatter));
+        return data;
+    }
+
+    void render(FrameData& data, const RenderSettings& settings) const override {
+        const double t = timeOf(data.frame);
+        // The mips read A from the layer in place (times the line opacity), no copy.
+        std::unique_ptr<TextureMips> mips;
+        for (const TextureLayer& layer : data.layers) {
+            if (layer.name != "caustics") continue;
+            const int a = layer.image.channelIndex("A");
+            if (a < 0) break;
+            mips = std::make_unique<TextureMips>(
+                layer.image.pixels.data() + a, layer.image.width, layer.image.height,
+                static_cast<std::size_t>(layer.image.channelCount()),
+                static_cast<float>(mLineOpacity));
+        }
+        if (!mips) mips = std::make_unique<TextureMips>();
+        const std::shared_ptr<const Image> background = backgroundOf(settings);
+        const ScatterPlan scatter(mScatter, mSky, mSeed, t, settings.width, settings.height);
+        const std::shared_ptr<const UnderwaterView> view =
+            viewOf(data.camera, mips->width(), mips->height(), background);
+        data.render = view->render(*mips, &scatter);
+    }
+
+private:
+    /// Layer "caustics": the texture's masks, band by band, interleaved into R, G, B, A, line,
+    /// corner, cellid.
+    TextureLayer causticsLayer(double t) const {
         TextureLayer caustics;
         caustics.name = "caustics";
         caustics.hasColor = true;
@@ -308,38 +345,18 @@ public:
                 px[6] = cellId[i];
             }
         });
-        data.layers.push_back(std::move(caustics));
+        return caustics;
+    }
 
+    /// Layer "scatter": ScatI at the texture's width.
+    TextureLayer scatterLayer(double t) const {
         TextureLayer scatter;
         scatter.name = "scatter";
         scatter.hasColor = true;
         scatter.image = renderScatter(mScatter, mSky, mSeed, t, mResolution, mScatterHeight);
-        data.layers.push_back(std::move(scatter));
-        return data;
+        return scatter;
     }
 
-    void render(FrameData& data, const RenderSettings& settings) const override {
-        const double t = timeOf(data.frame);
-        // The mips read A from the layer in place (times the line opacity), no copy.
-        std::unique_ptr<TextureMips> mips;
-        for (const TextureLayer& layer : data.layers) {
-            if (layer.name != "caustics") continue;
-            const int a = layer.image.channelIndex("A");
-            if (a < 0) break;
-            mips = std::make_unique<TextureMips>(
-                layer.image.pixels.data() + a, layer.image.width, layer.image.height,
-                static_cast<std::size_t>(layer.image.channelCount()),
-                static_cast<float>(mLineOpacity));
-        }
-        if (!mips) mips = std::make_unique<TextureMips>();
-        const std::shared_ptr<const Image> background = backgroundOf(settings);
-        const ScatterPlan scatter(mScatter, mSky, mSeed, t, settings.width, settings.height);
-        const std::shared_ptr<const UnderwaterView> view =
-            viewOf(data.camera, mips->width(), mips->height(), background);
-        data.render = view->render(*mips, &scatter);
-    }
-
-private:
     /// The background image is static: drawn once per render size, shared by every frame.
     std::shared_ptr<const Image> backgroundOf(const RenderSettings& settings) const {
         std::lock_guard<std::mutex> lock(mBackgroundMutex);

@@ -316,9 +316,10 @@ UnderwaterView::UnderwaterView(const Camera& camera, const UnderwaterLook& look,
     mRowStart[static_cast<std::size_t>(h)] = total;
     mHits.resize(total);
     tbb::parallel_for(0, h, [&](int y) {
-        std::copy(rows[static_cast<std::size_t>(y)].begin(),
-                  rows[static_cast<std::size_t>(y)].end(),
-                  mHits.begin() + static_cast<std::ptrdiff_t>(mRowStart[static_cast<std::size_t>(y)]));
+        const std::vector<Hit>& row = rows[static_cast<std::size_t>(y)];
+        std::copy(row.begin(), row.end(),
+                  mHits.begin() +
+                      static_cast<std::ptrdiff_t>(mRowStart[static_cast<std::size_t>(y)]));
     });
 }
 

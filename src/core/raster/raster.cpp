@@ -299,7 +299,8 @@ void Rasterizer::drawPolygon(float* rows, int rowBase, const Instance& in, int r
     for (int y = row0; y < row1; ++y) {
         bool any = false;
         float* row = rows + static_cast<std::size_t>(y - rowBase) * mWidth;
-        const std::size_t* rowFirst = rowEdges.data() + rowStart[static_cast<std::size_t>(y - row0)];
+        const std::size_t* rowFirst =
+            rowEdges.data() + rowStart[static_cast<std::size_t>(y - row0)];
         const std::size_t* rowLast =
             rowEdges.data() + rowStart[static_cast<std::size_t>(y - row0) + 1];
         for (int sub = 0; sub < samples; ++sub) {
