@@ -195,6 +195,12 @@ float samplePeriodic(const Field& f, int n, double u, double v) {
 // the rows with stride N + 8 and writes the real rows. Same sums as fftwf_plan_dft_c2r_2d, ~2×
 // faster under FFTW_ESTIMATE at 1024², fixed plans, hence deterministic. The Nyquist column
 // (n = N/2) is empty and only zeroed.
+// FFTW_ESTIMATE: plans made by rules, not by timing candidates (FFTW_MEASURE), so every run
+// picks the same algorithm. FFTW_NO_SIMD: FFTW would otherwise pick SSE/AVX/AVX2+FMA codelets by
+// what the CPU offers at run time, and their different rounding would make a frame's bytes
+// depend on the farm node that rendered it. The scalar codelets cost ~1.7× in the FFT passes.
+constexpr unsigned kPlanFlags = FFTW_ESTIMATE | FFTW_NO_SIMD;
+
 struct Ocean::Impl {
     int n = 0;
     int half = 0;
@@ -302,9 +308,9 @@ Ocean::Ocean(const OceanSettings& settings) : mSettings(settings), mImpl(new Imp
     const int len[1] = {n};
     if (buf && out) {
         m.columnPlan = fftwf_plan_many_dft(1, len, m.block, buf, nullptr, 1, m.stride, buf,
-                                           nullptr, 1, m.stride, FFTW_BACKWARD, FFTW_ESTIMATE);
+                                           nullptr, 1, m.stride, FFTW_BACKWARD, kPlanFlags);
         m.rowPlan = fftwf_plan_many_dft_c2r(1, len, n, buf, nullptr, m.stride, 1, out, nullptr, 1,
-                                            n, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+                                            n, kPlanFlags | FFTW_DESTROY_INPUT);
     }
     if (buf) fftwf_free(buf);
     if (out) fftwf_free(out);
