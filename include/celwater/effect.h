@@ -36,6 +36,15 @@ struct FrameRange {
     double fps = 24.0;
 };
 
+/// Which parts of a FrameData the host will use, from the job's `output.write` (and the shot
+/// render, which needs the surface and its layers). An effect may leave the others empty to save
+/// time; filling them anyway is never wrong. Part of the job, so evaluate stays pure.
+struct OutputNeeds {
+    bool surface = true;  ///< SurfaceMesh (USD mesh, shot render)
+    bool layers = true;   ///< texture layers (EXR maps, USD material, shot render)
+    bool fields = true;   ///< height fields (VDB, USD volume)
+};
+
 /// Everything an effect may know about its job. No file names, no environment: effects are pure.
 struct EffectContext {
     std::string jobName;
@@ -43,6 +52,7 @@ struct EffectContext {
     int resolution = 1024;       ///< texture maps' width and height, pixels
     std::uint64_t seed = 0;      ///< the job's seed
     Params params;               ///< the effect's parameters, validated, defaults applied
+    OutputNeeds needs;           ///< what the host will write
     std::string workingSpace;    ///< name of the scene-linear working space (e.g. "ACEScg")
     /// Converts a colour given in the job (sRGB texture encoding) to the working space.
     std::function<glm::vec3(const glm::vec3&)> srgbToWorking;

@@ -213,8 +213,15 @@ public:
         s.seed = context.seed;
         mMeshGrid = integer(p, "mesh_grid", 0, 0, 4096);
         if (mMeshGrid == 1) throw ParamError(p.path() + ".mesh_grid: expected 0 or >= 2, found 1");
-        mOutputs = ocean::kDisplacement | ocean::kNormals | ocean::kFoam | ocean::kVelocity;
-        if (boolean(p, "accelerations", false)) mOutputs |= ocean::kAcceleration;
+        // Only the FFT fields that the wanted outputs are made of: the mesh needs slopes and
+        // velocities, the maps and height fields the Jacobian (foam).
+        mNeeds = context.needs;
+        mOutputs = ocean::kDisplacement;
+        if (mNeeds.surface) {
+            mOutputs |= ocean::kNormals | ocean::kVelocity;
+            if (boolean(p, "accelerations", false)) mOutputs |= ocean::kAcceleration;
+        }
+        if (mNeeds.layers || mNeeds.fields) mOutputs |= ocean::kFoam;
         mResolution = context.resolution;
         if (mResolution <= 0) throw ParamError("output.resolution: expected an integer > 0");
 
@@ -261,15 +268,15 @@ public:
         // The FFT fields are scratch, kept per thread; isolated so that this thread cannot
         // start another frame (and reuse them) while it waits for its own parallel loops.
         // The four pieces only read the fields and each writes its own output, side by side.
-        data.layers.resize(2);
+        if (mNeeds.layers) data.layers.resize(2);
         tbb::this_task_arena::isolate([&] {
             ocean::OceanFrame& f = mScratch.local();
             mOcean->evaluateInto(frame / mFps, f, mOutputs, interrupt);
             tbb::parallel_invoke(
-                [&] { data.surface = ocean::buildSurfaceMesh(f, mMeshGrid); },
-                [&] { data.layers[0] = ocean::displacementLayer(f, mResolution); },
-                [&] { data.layers[1] = ocean::foamLayer(f, mResolution); },
-                [&] { data.fields = ocean::worldHeightFields(f); });
+                [&] { if (mNeeds.surface) data.surface = ocean::buildSurfaceMesh(f, mMeshGrid); },
+                [&] { if (mNeeds.layers) data.layers[0] = ocean::displacementLayer(f, mResolution); },
+                [&] { if (mNeeds.layers) data.layers[1] = ocean::foamLayer(f, mResolution); },
+                [&] { if (mNeeds.fields) data.fields = ocean::worldHeightFields(f); });
         });
         data.camera = mCamera;
         data.lights.push_back(mSun);
@@ -284,6 +291,7 @@ private:
     double mFps;
     int mMeshGrid = 0;
     unsigned mOutputs = ocean::kAllOutputs;
+    OutputNeeds mNeeds;
     int mResolution = 512;
     Camera mCamera;
     DistantLight mSun;

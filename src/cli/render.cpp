@@ -145,12 +145,20 @@ int runRender(const RenderOptions& o) {
         }
     };
 
+    // The stage references only files this job writes: layers kept for the shot render but not
+    // written as EXRs, or fields not written as VDBs, are dropped before the USD writer sees them.
+    auto forStage = [&](FrameData& data) -> FrameData& {
+        if (!job.output.writeTextures) data.layers.clear();
+        if (!job.output.writeVdb) data.fields.clear();
+        return data;
+    };
     std::unique_ptr<io::UsdStageWriter> usd;
     if (job.output.writeUsd) {
         io::UsdStageInfo info{paths, jobFrames, job.frames.fps,
                               usdMode == "clips" ? io::UsdMode::Clips : io::UsdMode::Single,
                               p.color->workingSpace()};
-        usd = std::make_unique<io::UsdStageWriter>(info, evaluate(jobFrames.front()));
+        FrameData structure = evaluate(jobFrames.front());
+        usd = std::make_unique<io::UsdStageWriter>(info, forStage(structure));
     }
     io::ExrOptions exrOptions;
     exrOptions.compression = job.output.compression;
@@ -166,11 +174,11 @@ int runRender(const RenderOptions& o) {
     // chunk, or complete by --resume) still give their samples, without files.
     const std::set<int> selected(frames.begin(), frames.end());
     const bool clips = usdMode == "clips";
-    auto recordSamplesOnly = [&](const FrameData& data) {
+    auto recordSamplesOnly = [&](FrameData data) {
         if (clips)
-            usd->addTransforms(data);
+            usd->addTransforms(forStage(data));
         else
-            usd->addFrame(data);
+            usd->addFrame(forStage(data));
     };
 
     progress.start(frames.size(), job.name);
@@ -236,7 +244,7 @@ int runRender(const RenderOptions& o) {
                 }
             }
             if (usd) {
-                for (auto& f : usd->addFrame(data)) files.push_back(f);
+                for (auto& f : usd->addFrame(forStage(data))) files.push_back(f);
                 clock.lap("usd");
             }
             manifest.addFrame(frame, files);

@@ -256,3 +256,18 @@ def test_sigterm_stops_cleanly_and_says_resume(tmp_path):
     assert proc.returncode == 130, err
     assert "--resume" in err
     assert not [p for p in out.rglob("*") if ".tmp-" in p.name]
+
+
+def test_outputs_not_asked_for_are_neither_written_nor_referenced(tmp_path):
+    """output.write without textures and render: the effect may skip those parts, and the stage
+    references no file that was not written (UsdValidation finds every dependency)."""
+    from pxr import Usd, UsdValidation
+    job = small_ocean(tmp_path)
+    out = render(job, tmp_path / "o", "--set", 'output.write=["usd","vdb"]')
+    assert sorted(p.name for p in out.iterdir()) == [".manifest.lock", "layers", "manifest.json", "ocean.usda", "vdb"]
+    assert not (out / "layers" / "water_look.usda").exists()
+    stage = Usd.Stage.Open(str(out / "ocean.usda"))
+    ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
+    assert [e.GetMessage() for e in ctx.Validate(stage) if e.GetType() == UsdValidation.ValidationErrorType.Error] == []
+    textures_only = render(job, tmp_path / "t", "--set", 'output.write=["textures"]')
+    assert sorted(p.name for p in textures_only.iterdir()) == [".manifest.lock", "manifest.json", "textures"]
