@@ -7,7 +7,10 @@
 
 #include <glm/geometric.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
+#include <vector>
 
 using namespace celwater;
 
@@ -288,4 +291,70 @@ TEST_F(TestCaustics, CameraHelpersFollowUsdConventions) {
     const glm::dvec3 d = glm::normalize(glm::dvec3(0.3, 0.8, -0.5));
     const glm::dvec3 z = underwaterRotation(towardRotateXYZ(d)) * glm::dvec3(0, 0, 1);
     EXPECT_NEAR(glm::length(z - d), 0.0, 1e-6);
+}
+
+TEST_F(TestCaustics, FastPathsGiveTheSameBytes) {
+    // Band-by-band texture == whole masks, at a size that is not a power of two.
+    CausticTextureParams p;
+    p.cells = 40;
+    const CausticNetwork net(p, 7);
+    const int res = 200;
+    const CausticTexture tex = net.render(0.4, res);
+    CoverageImage line(res, res), corner(res, res), ids(res, res);
+    int bands = 0;
+    net.renderBands(0.4, res, [&](int row0, int row1, const float* l, const float* c,
+                                  const float* id) {
+        const std::size_t at = static_cast<std::size_t>(row0) * res;
+        const std::size_t n = static_cast<std::size_t>(row1 - row0) * res;
+        std::copy(l, l + n, line.values.begin() + at);
+        std::copy(c, c + n, corner.values.begin() + at);
+        std::copy(id, id + n, ids.values.begin() + at);
+        ++bands;
+    });
+    EXPECT_GT(bands, 1);
+    EXPECT_EQ(line.values, tex.line.values);
+    EXPECT_EQ(corner.values, tex.corner.values);
+    EXPECT_EQ(ids.values, tex.cellId.values);
+
+    // Mips read in place from an interleaved channel, scaled == mips of the scaled copy.
+    for (const int size : {128, 100}) {
+        CausticTexture t = net.render(0.0, size);
+        std::vector<float> interleaved(t.line.values.size() * 3, 7.0f);
+        CoverageImage scaled(size, size);
+        for (std::size_t i = 0; i < t.line.values.size(); ++i) {
+            interleaved[i * 3 + 1] = t.line.values[i];
+            scaled.values[i] = t.line.values[i] * 0.5f;
+        }
+        const TextureMips copied(scaled);
+        const TextureMips inPlace(interleaved.data() + 1, size, size, 3, 0.5f);
+        const TextureMips layout = TextureMips::layout(size, size);
+        ASSERT_EQ(copied.levels(), inPlace.levels());
+        for (int k = 0; k < 500; ++k) {
+            const double x = -300.0 + 1.37 * k * k / 7.0, y = 5000.0 - 3.11 * k;
+            const double lod = std::fmod(0.013 * k, 9.0) - 0.5;
+            const float s = copied.sample(x, y, lod);
+            EXPECT_EQ(s, inPlace.sample(x, y, lod));
+            EXPECT_EQ(s, inPlace.fetch(layout.lookup(x, y, lod)));
+        }
+    }
+
+    // The cached view with ScatI drawn band by band == the direct composite.
+    Camera cam;
+    cam.xform.translate = {0.0, -3.0, 4.0};
+    cam.xform.rotateXYZ = lookAtRotateXYZ({0.0, -3.0, 4.0}, {0.0, -1.2, -6.0});
+    cam.focalLength = 18.0f;
+    const UnderwaterLook look;
+    SkyParams sky;
+    ScatterParams sp;
+    const int w = 160, h = 90;
+    const auto bg = std::make_shared<const Image>(renderBackground(sky, w, h));
+    const TextureMips mips(tex.line);
+    const Image direct =
+        renderUnderwater(cam, look, mips, *bg, renderScatter(sp, sky, 3, 1.5, w, h));
+    const UnderwaterView view(cam, look, mips.width(), mips.height(), bg);
+    EXPECT_TRUE(view.matches(cam, res, res, *bg));
+    const ScatterPlan plan(sp, sky, 3, 1.5, w, h);
+    EXPECT_EQ(view.render(mips, &plan).pixels, direct.pixels);
+    EXPECT_EQ(renderScatter(sp, sky, 3, 1.5, w, h).pixels.size(),
+              static_cast<std::size_t>(w * h * 4));
 }

@@ -216,7 +216,7 @@ TextureMips::Lookup TextureMips::lookup(double x, double y, double lod) const {
     return at;
 }
 
-inline float TextureMips::fetch(const Lookup& at) const {
+float TextureMips::fetch(const Lookup& at) const {
     if (mLevels.empty()) return 0.0f;
     const float a = bilinear(at.level, at.x0[0], at.y0[0], at.ux[0], at.uy[0]);
     if (!at.two) return a;
