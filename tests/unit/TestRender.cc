@@ -218,6 +218,39 @@ TEST_F(RenderTest, TileRepeatReachesTheHorizon) {
     expectColor(alone, 48, 40, look.foamColor, 1e-4f);
 }
 
+TEST_F(RenderTest, LevelOfDetailMeetsWithoutCracks) {
+    // A wavy patch tiled far out, seen low: with level of detail the far bands are drawn from
+    // coarser grids. Coarse and fine parts share their edge vertices, so no sky shows through
+    // below the horizon; near the camera the full grid is drawn, bit for bit the same.
+    FrameData data;
+    data.surface = wavyPatch(65, 40.0f);
+    data.lights.push_back(sunFromAbove());
+    data.camera.xform.translate = glm::dvec3(3.0, 2.5, 7.0);
+    data.camera.xform.rotateXYZ = glm::vec3(-4.0f, 20.0f, 0.0f);
+    data.camera.clippingRange = glm::vec2(0.1f, 1.0e5f);
+    TextureLayer foam;
+    foam.name = "foam";
+    foam.image = Image(4, 4, {"Y"}, 1.0f);
+    data.layers.push_back(foam);
+    ShotLook look = plainLook();
+    look.foamColor = glm::vec3(1.0f, 0.0f, 0.0f);  // water is pure red, the sky is not
+    look.tileRepeat = 12;
+    const RenderSettings s = settings(320, 180);
+    const Image full = renderShot(data, s, look);
+    look.lodPixels = 4.0f;
+    const Image lod = renderShot(data, s, look);
+    EXPECT_NE(full.pixels, lod.pixels);  // the far water did change
+    // Horizon at row 90 - f·tan(4°) ≈ 68; the water's far edge (480 m) is about a row lower.
+    for (int y = 76; y < 180; ++y)
+        for (int x = 0; x < 320; ++x) {
+            ASSERT_EQ(full.at(x, y, 1), 0.0f) << "sky at " << x << "," << y;
+            ASSERT_EQ(lod.at(x, y, 1), 0.0f) << "crack at " << x << "," << y;
+        }
+    for (int y = 160; y < 180; ++y)
+        for (int x = 0; x < 320; ++x)
+            for (int c = 0; c < 3; ++c) ASSERT_EQ(full.at(x, y, c), lod.at(x, y, c));
+}
+
 TEST_F(RenderTest, GeometryBehindTheCameraDoesNotDraw) {
     // A grid whose first two columns stand behind the camera (z = 20..25, which looks down -Z)
     // and whose last two lie in front but far off to the left, so its bounds are not culled as a

@@ -5,9 +5,11 @@
 // TBB splits the work):
 //   1. Vertices to camera space (relative to the eye in double precision, stored as float).
 //   2. Triangles in a fixed global order (visible patch copies, then mesh triangles) are cut into
-//      fixed-size chunks. Each chunk clips its triangles against the near plane, projects them
-//      and records screen-space planes (barycentrics, 1/w, perspective-correct barycentrics of
-//      the source triangle) plus the screen tiles ("bins") each result touches.
+//      chunks of one row of 16×16-quad blocks each; blocks outside the frustum are skipped (and,
+//      with ShotLook::lodPixels, far bands use a coarser grid). Each chunk clips its triangles
+//      against the near plane, projects them and records screen-space planes (barycentrics,
+//      1/w, perspective-correct barycentrics of the source triangle) plus the screen tiles
+//      ("bins") each result touches.
 //   3. The (bin, triangle) pairs are counting-sorted into per-bin lists, chunk by chunk, which
 //      keeps the global order inside every bin.
 //   4. One task per bin rasterises its list in order into a small local z-buffer (ties keep the
@@ -28,6 +30,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 #include <vector>
 
@@ -36,7 +39,6 @@ namespace celwater {
 namespace {
 
 constexpr int kBinPixels = 32;           ///< output pixels per bin side
-constexpr int kChunkTriangles = 8192;    ///< triangles per setup task (fixed: not thread-dependent)
 constexpr double kMinNear = 1e-3;        ///< meters
 constexpr float kWaterIor = 1.333f;      ///< water's index of refraction (underwater view)
 constexpr float kFoamShadow = 0.8f;      ///< brightness of foam in the darkest band
@@ -93,6 +95,53 @@ struct BinRef {
 struct Chunk {
     std::vector<ScreenTri> tris;
     std::vector<BinRef> refs;
+};
+
+/// Set-up storage kept between renders. A frame's chunks hold tens of MB of triangles;
+/// allocating, growing and page-faulting them afresh every frame cost about as much as the
+/// set-up itself. At most a few sets are kept (one per concurrent render); what they held
+/// before never reaches an image, since every chunk is cleared on hand-out.
+class ChunkPool {
+public:
+    std::vector<Chunk> acquire(std::size_t n) {
+        std::vector<Chunk> chunks;
+        {
+            std::lock_guard<std::mutex> lock(mMutex);
+            if (!mFree.empty()) {
+                chunks = std::move(mFree.back());
+                mFree.pop_back();
+            }
+        }
+        chunks.resize(n);
+        for (Chunk& c : chunks) {
+            c.tris.clear();
+            c.refs.clear();
+        }
+        return chunks;
+    }
+    void release(std::vector<Chunk>& chunks) {
+        std::lock_guard<std::mutex> lock(mMutex);
+        if (mFree.size() < kKeep) mFree.push_back(std::move(chunks));
+    }
+
+private:
+    static constexpr std::size_t kKeep = 4;
+    std::mutex mMutex;
+    std::vector<std::vector<Chunk>> mFree;
+};
+
+ChunkPool& chunkPool() {
+    static ChunkPool pool;
+    return pool;
+}
+
+/// Hands a render's chunks back to the pool when the render ends (or throws).
+struct PooledChunks {
+    std::vector<Chunk> chunks;
+    explicit PooledChunks(std::size_t n) : chunks(chunkPool().acquire(n)) {}
+    ~PooledChunks() { chunkPool().release(chunks); }
+    PooledChunks(const PooledChunks&) = delete;
+    PooledChunks& operator=(const PooledChunks&) = delete;
 };
 
 /// A texture layer ready for sampling.
@@ -299,20 +348,6 @@ void computeNormals(const SurfaceMesh& m, std::vector<glm::vec3>& out) {
     }
 }
 
-inline void triVertices(std::uint32_t t, int nu, std::uint32_t v[3]) {
-    const std::uint32_t q = t >> 1, i = q % std::uint32_t(nu - 1), j = q / std::uint32_t(nu - 1);
-    const std::uint32_t v00 = j * std::uint32_t(nu) + i, v10 = v00 + 1;
-    const std::uint32_t v01 = v00 + std::uint32_t(nu), v11 = v01 + 1;
-    v[0] = v00;
-    if ((t & 1u) == 0) {
-        v[1] = v10;
-        v[2] = v11;
-    } else {
-        v[1] = v11;
-        v[2] = v01;
-    }
-}
-
 struct Projection {
     double f;   ///< focal length in samples
     double cx;  ///< principal point, samples
@@ -477,6 +512,137 @@ void rasterise(const ScreenTri& t, std::uint32_t id, int ox, int oy, int n, floa
     }
 }
 
+constexpr int kBlockQuads = 16;  ///< culling block side, in quads
+
+/// World-space bounds of the mesh's blocks of kBlockQuads² quads (vertices on block edges
+/// belong to both neighbours).
+struct BlockGrid {
+    int nbu = 0, nbv = 0;
+    std::vector<glm::dvec3> lo, hi;  ///< per block, row-major
+};
+
+BlockGrid blockBoxes(const SurfaceMesh& m) {
+    BlockGrid g;
+    g.nbu = (m.nu - 1 + kBlockQuads - 1) / kBlockQuads;
+    g.nbv = (m.nv - 1 + kBlockQuads - 1) / kBlockQuads;
+    const std::size_t n = std::size_t(g.nbu) * std::size_t(g.nbv);
+    g.lo.assign(n, glm::dvec3(std::numeric_limits<double>::max()));
+    g.hi.assign(n, glm::dvec3(-std::numeric_limits<double>::max()));
+    tbb::parallel_for(0, g.nbv, [&](int bj) {
+        const int j0 = bj * kBlockQuads, j1 = std::min(m.nv - 1, j0 + kBlockQuads);
+        for (int bi = 0; bi < g.nbu; ++bi) {
+            const int i0 = bi * kBlockQuads, i1 = std::min(m.nu - 1, i0 + kBlockQuads);
+            glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+            for (int j = j0; j <= j1; ++j)
+                for (int i = i0; i <= i1; ++i) {
+                    const glm::vec3& p = m.points[std::size_t(j) * std::size_t(m.nu) + i];
+                    lo = glm::min(lo, p);
+                    hi = glm::max(hi, p);
+                }
+            g.lo[std::size_t(bj) * g.nbu + bi] = glm::dvec3(lo);
+            g.hi[std::size_t(bj) * g.nbu + bi] = glm::dvec3(hi);
+        }
+    });
+    return g;
+}
+
+/// Conservative: false only if the box [lo, hi] (world) lies wholly behind the near plane,
+/// beyond the far plane or outside one side plane of the view (with a margin of a few samples).
+bool boxInFrustum(const glm::dvec3& lo, const glm::dvec3& hi, const glm::dvec3& eye,
+                  const glm::dmat3& viewRot, const Projection& P) {
+    // Side planes through the eye, widened by 4 samples each way; every test also keeps a
+    // margin m well above float rounding of the camera-space vertices.
+    const double tx = (0.5 * double(P.sw) + 4.0) / P.f, ty = (0.5 * double(P.sh) + 4.0) / P.f;
+    bool behind = true, far = true, r = true, l = true, t = true, d = true;
+    for (int c = 0; c < 8; ++c) {
+        const glm::dvec3 w((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
+        const glm::dvec3 p = viewRot * (w - eye);
+        const double m =
+            1e-5 * (1.0 + std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}));
+        behind = behind && p.z > -P.nearZ + m;
+        far = far && p.z < -P.farZ - m;
+        r = r && p.x + tx * p.z > m;
+        l = l && -p.x + tx * p.z > m;
+        t = t && p.y + ty * p.z > m;
+        d = d && -p.y + ty * p.z > m;
+    }
+    return !(behind || far || r || l || t || d);
+}
+
+/// Level of detail of the tiled copies: grid steps (powers of two up to kBlockQuads) along i
+/// for each column band (copy column a, block column bi) and along j for each row band (copy
+/// row b, block row bj). Because a step is shared by a whole band, the two sides of every block
+/// or copy edge use the same vertices there, so coarse and fine parts meet without cracks.
+struct Lod {
+    std::vector<int> stepU;  ///< [a · nbu + bi]
+    std::vector<int> stepV;  ///< [b · nbv + bj]
+};
+
+/// The largest step (power of two <= kBlockQuads) along one grid axis at which, from each
+/// corner of the block [i0, i1] × [j0, j1], the edge to the vertex `step` further in projects
+/// to at most `limit` samples; 1 if a corner or its neighbour is not in front of the camera.
+int blockStep(const std::vector<glm::vec3>& camPts, int nu, const glm::dvec3& off, int i0,
+              int i1, int j0, int j1, bool alongI, const Projection& P, double limit) {
+    auto at = [&](int i, int j) {
+        return glm::dvec3(camPts[std::size_t(j) * std::size_t(nu) + std::size_t(i)]) + off;
+    };
+    int best = 1;
+    for (int s = 2; s <= kBlockQuads; s *= 2) {
+        bool ok = true;
+        for (int c = 0; c < 4 && ok; ++c) {
+            const int i = (c & 1) ? i1 : i0, j = (c & 2) ? j1 : j0;
+            int in = i, jn = j;
+            if (alongI)
+                in = i == i0 ? std::min(i1, i0 + s) : std::max(i0, i1 - s);
+            else
+                jn = j == j0 ? std::min(j1, j0 + s) : std::max(j0, j1 - s);
+            const ProjVert a = project(at(i, j), P), b = project(at(in, jn), P);
+            if (!a.front || !b.front) return 1;
+            const double dx = a.x - b.x, dy = a.y - b.y;
+            ok = dx * dx + dy * dy <= limit * limit;
+        }
+        if (!ok) break;
+        best = s;
+    }
+    return best;
+}
+
+Lod levelOfDetail(const SurfaceMesh& mesh, const BlockGrid& blocks,
+                  const std::vector<glm::vec3>& camPts, const std::vector<glm::dvec3>& copies,
+                  const std::vector<glm::dvec3>& offsets, const glm::dvec3& eye,
+                  const std::vector<glm::ivec2>& cells, const std::vector<std::uint8_t>& visible,
+                  int nCells, const Projection& P, double limit) {
+    Lod lod;
+    const bool on = limit > 0.0;
+    lod.stepU.assign(std::size_t(nCells) * blocks.nbu, on ? kBlockQuads : 1);
+    lod.stepV.assign(std::size_t(nCells) * blocks.nbv, on ? kBlockQuads : 1);
+    if (!on) return lod;
+    const std::size_t nBlocks = std::size_t(blocks.nbu) * std::size_t(blocks.nbv);
+    for (std::size_t copy = 0; copy < copies.size(); ++copy)
+        for (int bj = 0; bj < blocks.nbv; ++bj)
+            for (int bi = 0; bi < blocks.nbu; ++bi) {
+                const std::size_t b = std::size_t(bj) * blocks.nbu + bi;
+                if (!visible[copy * nBlocks + b]) continue;
+                const int i0 = bi * kBlockQuads, i1 = std::min(mesh.nu - 1, i0 + kBlockQuads);
+                const int j0 = bj * kBlockQuads, j1 = std::min(mesh.nv - 1, j0 + kBlockQuads);
+                // A block the camera stands over (or next to) keeps full detail.
+                const glm::dvec3 lo = blocks.lo[b] + offsets[copy];
+                const glm::dvec3 hi = blocks.hi[b] + offsets[copy];
+                const glm::dvec3 gap = glm::max(glm::dvec3(0.0), glm::max(lo - eye, eye - hi));
+                const bool nearEye = glm::dot(gap, gap) <= glm::dot(hi - lo, hi - lo) * 4.0;
+                int& su = lod.stepU[std::size_t(cells[copy].x) * blocks.nbu + bi];
+                int& sv = lod.stepV[std::size_t(cells[copy].y) * blocks.nbv + bj];
+                if (nearEye) su = sv = 1;
+                if (su > 1)
+                    su = std::min(su, blockStep(camPts, mesh.nu, copies[copy], i0, i1, j0, j1,
+                                                true, P, limit));
+                if (sv > 1)
+                    sv = std::min(sv, blockStep(camPts, mesh.nu, copies[copy], i0, i1, j0, j1,
+                                                false, P, limit));
+            }
+    return lod;
+}
+
 }  // namespace
 
 glm::dmat3 rotationXYZ(const glm::vec3& degrees) {
@@ -557,9 +723,12 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                       });
 
     // Visible copies of the periodic patch, as camera-space offsets.
-    std::vector<glm::dvec3> copies;
+    std::vector<glm::dvec3> copies;      // camera space
+    std::vector<glm::dvec3> copyOffsets;  // world space
+    std::vector<glm::ivec2> copyCells;    // (a, b) + tileRepeat
+    const int repeat = std::max(0, look.tileRepeat);
     if (haveMesh) {
-        const int k = std::max(0, look.tileRepeat);
+        const int k = repeat;
         const double lx = double(mesh.points[std::size_t(mesh.nu) - 1].x) - mesh.points[0].x;
         const double lz =
             double(mesh.points[std::size_t(mesh.nv - 1) * std::size_t(mesh.nu)].z) -
@@ -587,46 +756,109 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                     t = t && p.y + ty * p.z > 0.0;
                     d = d && -p.y + ty * p.z > 0.0;
                 }
-                if (!(behind || far || r || l || t || d)) copies.push_back(viewRot * off);
+                if (!(behind || far || r || l || t || d)) {
+                    copies.push_back(viewRot * off);
+                    copyOffsets.push_back(off);
+                    copyCells.push_back(glm::ivec2(a + k, b + k));
+                }
             }
     }
 
-    // 2. Triangle set-up, copy by copy, in fixed chunks of the mesh's triangles.
+    // 2. Triangle set-up, copy by copy, one chunk per row of culling blocks. Blocks whose box
+    //    lies wholly outside the frustum (or behind the near / beyond the far plane) are skipped:
+    //    none of their triangles could cover a sample. The rest are drawn from every su-th
+    //    column and sv-th row of the grid (level of detail, see levelOfDetail()).
     const int binSide = kBinPixels * ss;
     const int binsX = (P.sw + binSide - 1) / binSide, binsY = (P.sh + binSide - 1) / binSide;
     const std::size_t nBins = std::size_t(binsX) * std::size_t(binsY);
-    const std::uint32_t trisPerCopy =
-        haveMesh ? 2u * std::uint32_t(mesh.nu - 1) * std::uint32_t(mesh.nv - 1) : 0u;
-    const std::size_t chunksPerCopy = (trisPerCopy + kChunkTriangles - 1) / kChunkTriangles;
+    const BlockGrid blocks = haveMesh ? blockBoxes(mesh) : BlockGrid{};
+    const std::size_t nBlocks = std::size_t(blocks.nbu) * std::size_t(blocks.nbv);
+    const std::size_t chunksPerCopy = std::size_t(blocks.nbv);
     const std::size_t nChunks = chunksPerCopy * copies.size();
-    std::vector<Chunk> chunks(nChunks);
-    std::vector<ProjVert> proj(nVerts);
-    for (std::size_t copy = 0; copy < copies.size(); ++copy) {
+    PooledChunks pooled(nChunks);
+    std::vector<Chunk>& chunks = pooled.chunks;
+    std::vector<std::uint8_t> blockVisible(nBlocks * copies.size());
+    tbb::parallel_for(std::size_t(0), copies.size(), [&](std::size_t copy) {
+        for (std::size_t b = 0; b < nBlocks; ++b)
+            blockVisible[copy * nBlocks + b] =
+                boxInFrustum(blocks.lo[b] + copyOffsets[copy], blocks.hi[b] + copyOffsets[copy],
+                             eye, viewRot, P)
+                    ? 1
+                    : 0;
+    });
+    const Lod lod = haveMesh ? levelOfDetail(mesh, blocks, camPts, copies, copyOffsets, eye,
+                                             copyCells, blockVisible, 2 * repeat + 1, P,
+                                             double(look.lodPixels) * double(ss))
+                             : Lod{};
+    struct RowScratch {
+        std::vector<ProjVert> proj;
+    };
+    tbb::enumerable_thread_specific<RowScratch> rowScratch;
+    const int nu = mesh.nu;
+    tbb::parallel_for(std::size_t(0), nChunks, [&](std::size_t chunkIndex) {
+        const std::size_t copy = chunkIndex / chunksPerCopy;
+        const int bj = int(chunkIndex % chunksPerCopy);
+        Chunk& chunk = chunks[chunkIndex];
         const glm::dvec3 off = copies[copy];
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nVerts, 4096),
-                          [&](const tbb::blocked_range<std::size_t>& r) {
-                              for (std::size_t k = r.begin(); k < r.end(); ++k)
-                                  proj[k] = project(glm::dvec3(camPts[k]) + off, P);
-                          });
-        tbb::parallel_for(std::size_t(0), chunksPerCopy, [&](std::size_t c) {
-            Chunk& chunk = chunks[copy * chunksPerCopy + c];
-            const std::uint32_t t0 = std::uint32_t(c * kChunkTriangles);
-            const std::uint32_t t1 = std::min(trisPerCopy, t0 + std::uint32_t(kChunkTriangles));
-            for (std::uint32_t tri = t0; tri < t1; ++tri) {
-                std::uint32_t v[3];
-                triVertices(tri, mesh.nu, v);
-                const ProjVert pv[3] = {proj[v[0]], proj[v[1]], proj[v[2]]};
-                if (pv[0].front && pv[1].front && pv[2].front) {
-                    setupTriangle(pv, nullptr, v, P, binSide, binsX, chunk);
-                } else {
-                    const glm::dvec3 pc[3] = {glm::dvec3(camPts[v[0]]) + off,
-                                              glm::dvec3(camPts[v[1]]) + off,
-                                              glm::dvec3(camPts[v[2]]) + off};
-                    setupTriangle(pv, pc, v, P, binSide, binsX, chunk);
+        const std::uint8_t* vis =
+            blockVisible.data() + copy * nBlocks + std::size_t(bj) * std::size_t(blocks.nbu);
+        bool any = false;
+        for (int bi = 0; bi < blocks.nbu; ++bi) any = any || vis[bi] != 0;
+        if (!any) return;
+        const int* stepU = lod.stepU.data() + std::size_t(copyCells[copy].x) * blocks.nbu;
+        const int sv = lod.stepV[std::size_t(copyCells[copy].y) * blocks.nbv + bj];
+        const int j0 = bj * kBlockQuads, j1 = std::min(mesh.nv - 1, j0 + kBlockQuads);
+        const int rows = (j1 - j0 + sv - 1) / sv;  // quad rows; grid row r is min(j0+r·sv, j1)
+        // Projected vertices of the rows used (only the columns used by visible blocks).
+        std::vector<ProjVert>& proj = rowScratch.local().proj;
+        proj.resize(std::size_t(rows + 1) * std::size_t(nu));
+        for (int bi = 0; bi < blocks.nbu; ++bi) {
+            if (!vis[bi]) continue;
+            const int su = stepU[bi];
+            const int i0 = bi * kBlockQuads, i1 = std::min(nu - 1, i0 + kBlockQuads);
+            for (int r = 0; r <= rows; ++r) {
+                const std::size_t row = std::size_t(std::min(j0 + r * sv, j1)) * std::size_t(nu);
+                ProjVert* out = proj.data() + std::size_t(r) * std::size_t(nu);
+                for (int i = i0;; i = std::min(i + su, i1)) {
+                    out[i] = project(glm::dvec3(camPts[row + std::size_t(i)]) + off, P);
+                    if (i == i1) break;
                 }
             }
-        });
-    }
+        }
+        for (int r = 0; r < rows; ++r) {
+            const std::uint32_t ja = std::uint32_t(std::min(j0 + r * sv, j1));
+            const std::uint32_t jb = std::uint32_t(std::min(j0 + (r + 1) * sv, j1));
+            const ProjVert* r0 = proj.data() + std::size_t(r) * std::size_t(nu);
+            const ProjVert* r1 = r0 + nu;
+            for (int bi = 0; bi < blocks.nbu; ++bi) {
+                if (!vis[bi]) continue;
+                const int su = stepU[bi];
+                const int i0 = bi * kBlockQuads, i1 = std::min(nu - 1, i0 + kBlockQuads);
+                for (int i = i0; i < i1; i += su) {
+                    const int in = std::min(i + su, i1);
+                    const std::uint32_t quad[4] = {
+                        ja * std::uint32_t(nu) + std::uint32_t(i),
+                        ja * std::uint32_t(nu) + std::uint32_t(in),
+                        jb * std::uint32_t(nu) + std::uint32_t(in),
+                        jb * std::uint32_t(nu) + std::uint32_t(i)};
+                    const ProjVert* pq[4] = {&r0[i], &r0[in], &r1[in], &r1[i]};
+                    for (int k = 0; k < 2; ++k) {
+                        // (i,j)-(i+1,j)-(i+1,j+1), then (i,j)-(i+1,j+1)-(i,j+1).
+                        const std::uint32_t v[3] = {quad[0], quad[1 + k], quad[2 + k]};
+                        const ProjVert pv[3] = {*pq[0], *pq[1 + k], *pq[2 + k]};
+                        if (pv[0].front && pv[1].front && pv[2].front) {
+                            setupTriangle(pv, nullptr, v, P, binSide, binsX, chunk);
+                        } else {
+                            const glm::dvec3 pc[3] = {glm::dvec3(camPts[v[0]]) + off,
+                                                      glm::dvec3(camPts[v[1]]) + off,
+                                                      glm::dvec3(camPts[v[2]]) + off};
+                            setupTriangle(pv, pc, v, P, binSide, binsX, chunk);
+                        }
+                    }
+                }
+            }
+        }
+    });
 
     // 3. Per-bin lists in global triangle order: a stable counting sort of the (bin, triangle)
     //    pairs, chunk by chunk (serial: linear in the pairs, a small part of the frame).

@@ -72,8 +72,8 @@ struct ShotLook {
     /// from the mesh: Lx = points[nu-1].x - points[0].x, Lz = points[(nv-1)·nu].z - points[0].z,
     /// which is exact when the mesh closes its period with (N+1)² vertices, last = first + L.
     /// Copies meet without cracks only if the mesh really is periodic (the last row and column
-    /// equal the first plus L). Copies outside the view are skipped, but each visible copy costs
-    /// a full patch.
+    /// equal the first plus L). Copies, and blocks of 16×16 quads of a copy, that lie outside the
+    /// view are skipped before any triangle set-up.
     int tileRepeat = 0;
     /// The camera is under the surface, looking up (caustics): the surface is seen from below,
     /// the sky through it (refracted, Snell's window; total internal reflection shows the deep),
@@ -102,6 +102,14 @@ struct ShotLook {
     /// degrees of the sun, adding glintStrength × light colour × intensity. 0 = none.
     float glintSize = 2.0f;
     float glintStrength = 1.0f;
+    /// Level of detail of the surface: where a grid edge spanning several vertices still
+    /// projects to at most this many output pixels, the surface is drawn from that coarser
+    /// subset of its vertices (every 2nd … 16th row or column, chosen per band of 16 quads of
+    /// the tiled copies, so coarse and fine parts share their edge vertices and meet without
+    /// cracks). Near the camera the full grid is always drawn. 0 = always the full grid.
+    /// Off by default: on the ocean example far wave faces still project several samples tall,
+    /// so a useful setting (4 and up) visibly changes the horizon's waves.
+    float lodPixels = 0.0f;
 };
 
 /// World-from-local rotation of an Xform's rotateXYZ (degrees), USD order: Rz · Ry · Rx.
