@@ -301,6 +301,7 @@ private:
         caustics.name = "caustics";
         caustics.hasColor = true;
         caustics.materialInput = "emissive";
+        caustics.floatChannels = {"cellid"};  // ids above 2048 are not exact in half float
         caustics.image = makeLargeImage(mResolution, mResolution,
                                         {"R", "G", "B", "A", "line", "corner", "cellid"});
         // The masks come band by band (cache-sized) and are interleaved straight into the layer.

@@ -23,7 +23,7 @@ def caustics(tmp_path_factory):
 def channels(path):
     with OpenEXR.File(str(path), separate_channels=True) as f:
         header = {k: v for k, v in f.header().items()}  # the file's dict does not outlive it
-        return header, {k: v.pixels.astype(np.float32) for k, v in f.channels().items()}
+        return header, {k: v.pixels for k, v in f.channels().items()}
 
 
 def test_caustic_texture_channels(caustics):
@@ -36,7 +36,9 @@ def test_caustic_texture_channels(caustics):
     assert 0.03 < lit < 0.6, f"lines cover {lit:.0%} of the texture"
     assert ch["corner"].max() > 0.5, "round corners are filled"
     ids = ch["cellid"]
+    assert ids.dtype == np.float32, "cell ids are 32-bit float: exact beyond half's 2048"
     assert np.all(ids == np.round(ids)) and len(np.unique(ids)) > 50  # ~100 cells, integer ids
+    assert ch["line"].dtype == np.float16
 
 
 def test_caustic_texture_tiles_without_a_seam(caustics):
