@@ -29,10 +29,12 @@
 //   Triangles are binned per screen tile in mesh order, each tile rasterised by one task; a depth
 //   tie keeps the earlier triangle.
 //
-// - Cost: set-up is linear in the triangles of the visible patch copies, rasterisation in the
-//   covered samples, shading (the largest part) in pixels (shadePerSample: in samples). At
-//   1280×720, supersample 2, a 257² mesh costs about 65–95 ms of CPU per frame, split evenly
-//   over the cores (set-up ~10, raster ~16, shading the rest).
+// - Cost: set-up is linear in the triangles of the visible 16×16-quad blocks of the visible
+//   patch copies, rasterisation in the covered samples, shading (the largest part) in pixels
+//   (shadePerSample: in samples). The ocean example at 1280×720, supersample 2 (257² mesh,
+//   tileRepeat 2: 7 of 25 copies and ~450k of their 920k triangles survive culling) costs
+//   about 120–130 ms of CPU per frame on one core (set-up ~20, raster ~20, shading ~80: far
+//   water puts several triangles in a pixel, each shaded once).
 //
 // Degenerate inputs: width or height <= 0 gives an empty RGBA image; an empty surface (nu or
 // nv < 2) gives the sky (or, underwater, the water) alone; `points.size() != nu·nv`, focal length
