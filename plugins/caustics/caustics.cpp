@@ -110,6 +110,7 @@
 #include "core/caustics/large_image.h"
 #include "core/caustics/scatter.h"
 #include "core/caustics/underwater.h"
+#include "core/math/xform.h"
 #include "core/math/random.h"
 
 #include <tbb/parallel_for.h>
@@ -233,7 +234,7 @@ public:
         if (!(from.y < mLook.height))
             throw ParamError(cam.path() + ".position: must be below water.height");
         mCamera.xform.translate = from;
-        mCamera.xform.rotateXYZ = lookAtRotateXYZ(from, to);
+        mCamera.xform.rotateXYZ = rotateXYZLookAt(from, to);
         mCamera.focalLength = static_cast<float>(number(cam, "focal_length", 18.0));
         mCamera.horizontalAperture = static_cast<float>(number(cam, "horizontal_aperture", 36.0));
         mCamera.verticalAperture = static_cast<float>(number(cam, "vertical_aperture", 20.25));
@@ -245,7 +246,7 @@ public:
         const int ah = std::max(1, static_cast<int>(std::lround(aw * aspect)));
         const glm::dvec3 toward = cameraRay(mCamera, mSky.sun.x * aw, mSky.sun.y * ah, aw, ah);
         mSun.name = "Sun";
-        mSun.xform.rotateXYZ = towardRotateXYZ(toward);
+        mSun.xform.rotateXYZ = rotateXYZLookingAlong(-toward);  // shines away from the sun
         mSun.color = mSky.sunColor;
         mSun.intensity = mSunIntensity;
         mScatterHeight = std::max(1, static_cast<int>(std::lround(mResolution * ah / double(aw))));

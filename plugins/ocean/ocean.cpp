@@ -103,6 +103,7 @@
  */
 #include <celwater/effect.h>
 
+#include "core/math/xform.h"
 #include "core/ocean/ocean.h"
 #include "core/ocean/ocean_frame.h"
 #include "core/render/shot.h"
@@ -231,7 +232,7 @@ public:
         if (glm::length(target - position) <= 0.0)
             throw ParamError(cam.path() + ".target: must differ from camera.position");
         mCamera.xform.translate = position;
-        mCamera.xform.rotateXYZ = ocean::rotateXYZLookAt(position, target);
+        mCamera.xform.rotateXYZ = rotateXYZLookAt(position, target);
         mCamera.focalLength = static_cast<float>(number(cam, "focal_length", 35.0, 1.0, 2000.0));
         mCamera.horizontalAperture =
             static_cast<float>(number(cam, "horizontal_aperture", 36.0, 0.1, 1000.0));
@@ -245,7 +246,7 @@ public:
         mSun.name = "Sun";
         // The light shines along its local −Z: from the sun towards the scene.
         mSun.xform.rotateXYZ =
-            ocean::rotateXYZLookingAlong(-ocean::sunDirection(elevation, azimuth));
+            rotateXYZLookingAlong(-ocean::sunDirection(elevation, azimuth));
         mSun.color = toWorking(colour(sun, "color", {1.0, 0.96, 0.88}));
         mSun.intensity = static_cast<float>(number(sun, "intensity", 1.0, 0.0, 1e5));
 

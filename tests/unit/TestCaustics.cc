@@ -3,6 +3,8 @@
 #include "core/caustics/scatter.h"
 #include "core/caustics/underwater.h"
 
+#include "core/math/xform.h"
+
 #include <gtest/gtest.h>
 
 #include <glm/geometric.hpp>
@@ -284,12 +286,12 @@ TEST_F(TestCaustics, ScatterBeamsAndNearSunTriangle) {
 TEST_F(TestCaustics, CameraHelpersFollowUsdConventions) {
     Camera cam;
     cam.xform.translate = {0, -3, 0};
-    cam.xform.rotateXYZ = lookAtRotateXYZ({0, -3, 0}, {0, -3 + std::tan(0.3), -1});
+    cam.xform.rotateXYZ = rotateXYZLookAt({0, -3, 0}, {0, -3 + std::tan(0.3), -1});
     const glm::dvec3 centre = cameraRay(cam, 50, 50, 100, 100);
     EXPECT_NEAR(std::asin(centre.y), 0.3, 1e-6);
     EXPECT_NEAR(centre.x, 0.0, 1e-9);
     const glm::dvec3 d = glm::normalize(glm::dvec3(0.3, 0.8, -0.5));
-    const glm::dvec3 z = underwaterRotation(towardRotateXYZ(d)) * glm::dvec3(0, 0, 1);
+    const glm::dvec3 z = rotationXYZ(rotateXYZLookingAlong(-d)) * glm::dvec3(0, 0, 1);
     EXPECT_NEAR(glm::length(z - d), 0.0, 1e-6);
 }
 
@@ -341,7 +343,7 @@ TEST_F(TestCaustics, FastPathsGiveTheSameBytes) {
     // The cached view with ScatI drawn band by band == the direct composite.
     Camera cam;
     cam.xform.translate = {0.0, -3.0, 4.0};
-    cam.xform.rotateXYZ = lookAtRotateXYZ({0.0, -3.0, 4.0}, {0.0, -1.2, -6.0});
+    cam.xform.rotateXYZ = rotateXYZLookAt({0.0, -3.0, 4.0}, {0.0, -1.2, -6.0});
     cam.focalLength = 18.0f;
     const UnderwaterLook look;
     SkyParams sky;

@@ -3,6 +3,8 @@
 #include "core/ocean/ocean.h"
 #include "core/ocean/ocean_frame.h"
 
+#include "core/math/xform.h"
+
 #include <gtest/gtest.h>
 
 #include <glm/geometric.hpp>

@@ -9,18 +9,13 @@
 #include <glm/geometric.hpp>
 
 #include <algorithm>
+#include "core/math/xform.h"
+
 #include <cmath>
 #include <stdexcept>
 
 namespace celwater {
 namespace {
-
-constexpr double kDegree = 0.017453292519943295;
-
-glm::dmat3 fromRows(double a, double b, double c, double d, double e, double f, double g,
-                    double h, double i) {
-    return glm::dmat3(a, d, g, b, e, h, c, f, i);  // glm is column-major
-}
 
 int wrapIndex(int i, int n) {
     const int r = i % n;
@@ -47,39 +42,12 @@ double footprintLod(double ax, double ay, double bx, double by, double top) {
 
 }  // namespace
 
-glm::dmat3 underwaterRotation(const glm::vec3& degrees) {
-    const double x = degrees.x * kDegree;
-    const double y = degrees.y * kDegree;
-    const double z = degrees.z * kDegree;
-    const glm::dmat3 rx = fromRows(1, 0, 0, 0, std::cos(x), -std::sin(x), 0, std::sin(x),
-                                   std::cos(x));
-    const glm::dmat3 ry = fromRows(std::cos(y), 0, std::sin(y), 0, 1, 0, -std::sin(y), 0,
-                                   std::cos(y));
-    const glm::dmat3 rz = fromRows(std::cos(z), -std::sin(z), 0, std::sin(z), std::cos(z), 0, 0,
-                                   0, 1);
-    return rz * ry * rx;
-}
-
-glm::vec3 lookAtRotateXYZ(const glm::dvec3& from, const glm::dvec3& to) {
-    const glm::dvec3 d = glm::normalize(to - from);
-    const double pitch = std::asin(std::clamp(d.y, -1.0, 1.0));
-    const double yaw = std::atan2(-d.x, -d.z);
-    return glm::vec3(static_cast<float>(pitch / kDegree), static_cast<float>(yaw / kDegree), 0.0f);
-}
-
-glm::vec3 towardRotateXYZ(const glm::dvec3& towardLight) {
-    const glm::dvec3 d = glm::normalize(towardLight);
-    const double pitch = -std::asin(std::clamp(d.y, -1.0, 1.0));
-    const double yaw = std::atan2(d.x, d.z);
-    return glm::vec3(static_cast<float>(pitch / kDegree), static_cast<float>(yaw / kDegree), 0.0f);
-}
-
 glm::dvec3 cameraRay(const Camera& camera, double px, double py, int width, int height) {
     const double hAp = camera.horizontalAperture;
     const double vAp = hAp * height / std::max(width, 1);
     const glm::dvec3 local((px / width - 0.5) * hAp, (0.5 - py / height) * vAp,
                            -static_cast<double>(camera.focalLength));
-    return glm::normalize(underwaterRotation(camera.xform.rotateXYZ) * local);
+    return glm::normalize(rotationXYZ(camera.xform.rotateXYZ) * local);
 }
 
 TextureMips::TextureMips(const CoverageImage& base) : mOwnBase(base) {
@@ -245,7 +213,7 @@ UnderwaterView::UnderwaterView(const Camera& camera, const UnderwaterLook& look,
     if (w <= 0 || h <= 0) return;
     const TextureMips texture = TextureMips::layout(mTextureWidth, mTextureHeight);
     const int bgc = bgImage.channelCount();
-    const glm::dmat3 rot = underwaterRotation(camera.xform.rotateXYZ);
+    const glm::dmat3 rot = rotationXYZ(camera.xform.rotateXYZ);
     const glm::dvec3 eye = camera.xform.translate;
     const double hAp = camera.horizontalAperture;
     const double vAp = hAp * h / w;

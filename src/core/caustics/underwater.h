@@ -48,13 +48,6 @@ struct UnderwaterLook {
     double fogDistance = 30.0;  ///< meters
 };
 
-/// Rotation matrix of XformCommonAPI's rotateXYZ (degrees): Rz · Ry · Rx (the convention of
-/// core/render/shot.h's rotationXYZ).
-glm::dmat3 underwaterRotation(const glm::vec3& degrees);
-/// rotateXYZ (roll 0) of a camera at `from` whose -Z looks at `to`.
-glm::vec3 lookAtRotateXYZ(const glm::dvec3& from, const glm::dvec3& to);
-/// rotateXYZ (roll 0) of a light whose +Z points along `towardLight` (it shines along -Z).
-glm::vec3 towardRotateXYZ(const glm::dvec3& towardLight);
 /// World direction (unit) of the ray through image point (px, py) in pixels of a w × h image.
 glm::dvec3 cameraRay(const Camera& camera, double px, double py, int width, int height);
 

@@ -326,22 +326,6 @@ std::vector<HeightField> worldHeightFields(const OceanFrame& frame, int fixedPoi
     return out;
 }
 
-glm::vec3 rotateXYZLookingAlong(const glm::dvec3& forward) {
-    const double len = glm::length(forward);
-    if (!(len > 0.0)) return glm::vec3(0.0f);
-    const glm::dvec3 f = forward / len;
-    // R = Ry(yaw) · Rx(pitch) maps −Z to (−cos p sin y, sin p, −cos p cos y).
-    const double pitch = std::asin(std::max(-1.0, std::min(1.0, f.y)));
-    const double horiz = std::sqrt(f.x * f.x + f.z * f.z);
-    const double yaw = horiz > 1e-12 ? std::atan2(-f.x, -f.z) : 0.0;
-    return glm::vec3(static_cast<float>(pitch * 180.0 / kPi), static_cast<float>(yaw * 180.0 / kPi),
-                     0.0f);
-}
-
-glm::vec3 rotateXYZLookAt(const glm::dvec3& position, const glm::dvec3& target) {
-    return rotateXYZLookingAlong(target - position);
-}
-
 glm::dvec3 sunDirection(double elevationDeg, double azimuthDeg) {
     const double e = elevationDeg * kPi / 180.0;
     const double a = azimuthDeg * kPi / 180.0;

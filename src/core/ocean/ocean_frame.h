@@ -46,13 +46,6 @@ TextureLayer foamLayer(const OceanFrame& frame, int resolution);
 /// displacement samples the rest point itself; one without height gives an empty vector.
 std::vector<HeightField> worldHeightFields(const OceanFrame& frame, int fixedPointSteps = 4);
 
-/// XformCommonAPI rotateXYZ (degrees) turning a camera or light, which looks down its local −Z
-/// with +Y up, to look along `forward` without roll. Straight up or down gives yaw 0.
-glm::vec3 rotateXYZLookingAlong(const glm::dvec3& forward);
-
-/// The same, looking from `position` at `target` (meters). Equal points give (0, 0, 0).
-glm::vec3 rotateXYZLookAt(const glm::dvec3& position, const glm::dvec3& target);
-
 /// Unit vector towards the sun: elevation above the horizon and azimuth in degrees, azimuth 0
 /// towards −Z, 90 towards +X: (cos e sin a, sin e, −cos e cos a).
 glm::dvec3 sunDirection(double elevationDeg, double azimuthDeg);

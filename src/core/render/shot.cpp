@@ -62,20 +62,6 @@ inline int ceilInt(double x) {
     return x > double(i) ? i + 1 : i;
 }
 
-glm::dmat3 rotX(double a) {
-    const double c = std::cos(a), s = std::sin(a);
-    // glm is column-major: dmat3(col0, col1, col2).
-    return glm::dmat3(glm::dvec3(1, 0, 0), glm::dvec3(0, c, s), glm::dvec3(0, -s, c));
-}
-glm::dmat3 rotY(double a) {
-    const double c = std::cos(a), s = std::sin(a);
-    return glm::dmat3(glm::dvec3(c, 0, -s), glm::dvec3(0, 1, 0), glm::dvec3(s, 0, c));
-}
-glm::dmat3 rotZ(double a) {
-    const double c = std::cos(a), s = std::sin(a);
-    return glm::dmat3(glm::dvec3(c, s, 0), glm::dvec3(-s, c, 0), glm::dvec3(0, 0, 1));
-}
-
 /// A triangle after clipping and projection, with everything the bin tasks need as screen-space
 /// planes f(x, y) = a·x + b·y + c over supersample coordinates.
 struct ScreenTri {
@@ -644,11 +630,6 @@ Lod levelOfDetail(const SurfaceMesh& mesh, const BlockGrid& blocks,
 }
 
 }  // namespace
-
-glm::dmat3 rotationXYZ(const glm::vec3& degrees) {
-    const double k = glm::pi<double>() / 180.0;
-    return rotZ(degrees.z * k) * rotY(degrees.y * k) * rotX(degrees.x * k);
-}
 
 glm::vec3 sunDirection(const FrameData& data) {
     if (data.lights.empty()) return kDefaultSun;

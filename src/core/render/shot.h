@@ -46,6 +46,8 @@
 #include <celwater/effect.h>
 #include <celwater/framedata.h>
 
+#include "core/math/xform.h"  // rotationXYZ: the convention cameras and lights use here
+
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
@@ -113,9 +115,6 @@ struct ShotLook {
     /// so a useful setting (4 and up) visibly changes the horizon's waves.
     float lodPixels = 0.0f;
 };
-
-/// World-from-local rotation of an Xform's rotateXYZ (degrees), USD order: Rz · Ry · Rx.
-glm::dmat3 rotationXYZ(const glm::vec3& degrees);
 
 /// The unit direction towards the sun used for `data` (lights[0], or the default sun).
 glm::vec3 sunDirection(const FrameData& data);
