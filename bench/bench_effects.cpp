@@ -17,6 +17,7 @@
 //   --only=SUBSTRING  register only the cases whose name contains SUBSTRING (repeatable)
 // An effect that is not installed is skipped with a message; a job that does not validate is
 // an error (exit 1) after the other cases have run.
+#include "core/ocean/ocean.h"
 #include "job/job.h"
 #include "job/plugin_loader.h"
 
@@ -148,12 +149,35 @@ void runCase(benchmark::State& state, const Case& c, const Prepared& loaded) {
     state.counters["frames"] = static_cast<double>(std::min(i, count));
 }
 
+/// The FFT synthesis alone (core Ocean::evaluateInto: the 11 fields the mesh and the maps are made
+/// of), without the mesh, maps and height fields built from it: the paper's "random waves" step.
+void runOceanFft(benchmark::State& state, int grid, int frames, bool simd) {
+    celwater::ocean::OceanSettings settings;
+    settings.grid = grid;
+    settings.simdFft = simd;
+    settings.seed = 7;
+    const celwater::ocean::Ocean ocean(settings);
+    celwater::ocean::OceanFrame frame;
+    const unsigned outputs = celwater::ocean::kDisplacement | celwater::ocean::kNormals |
+                             celwater::ocean::kFoam | celwater::ocean::kVelocity;
+    ocean.evaluateInto(1000.0 / 24.0, frame, outputs);  // warm-up: first-touch of the buffers
+    int i = 0;
+    for (auto _ : state) {
+        ocean.evaluateInto((1001 + i++ % frames) / 24.0, frame, outputs);
+        benchmark::DoNotOptimize(frame.height.data());
+        benchmark::ClobberMemory();
+    }
+}
+
 std::vector<Case> allCases() {
     std::vector<Case> cases;
     for (int grid : {256, 1024}) {
         const std::string n = std::to_string(grid);
         cases.push_back({"ocean_eval/grid:" + n, "ocean.json",
                          {"params.grid=" + n, "output.resolution=" + n}, false});
+        cases.push_back({"ocean_eval_simd/grid:" + n, "ocean.json",
+                         {"params.grid=" + n, "output.resolution=" + n, "params.simd_fft=true"},
+                         false});
     }
     for (int cells : {50, 100, 500, 5000}) {
         const std::string n = std::to_string(cells);
@@ -231,6 +255,16 @@ int main(int argc, char** argv) {
             ->Unit(benchmark::kMillisecond)
             ->UseRealTime();
     }
+    for (bool simd : {false, true})
+        for (int grid : {256, 1024}) {
+            const std::string name =
+                std::string(simd ? "ocean_fft_simd/grid:" : "ocean_fft/grid:") + std::to_string(grid);
+            if (!options.only.empty() && !selected(Case{name, "", {}, false}, options)) continue;
+            const int frames = options.frames;
+            benchmark::RegisterBenchmark(name.c_str(), [grid, frames, simd](benchmark::State& s) {
+                runOceanFft(s, grid, frames, simd);
+            })->Iterations(options.frames)->Unit(benchmark::kMillisecond)->UseRealTime();
+        }
     benchmark::RunSpecifiedBenchmarks();
     benchmark::Shutdown();
     current().prepared.reset();

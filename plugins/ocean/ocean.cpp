@@ -29,6 +29,7 @@
  * | foam_gain | number | – | 3 | 0 – 1000 | no |
  * | mesh_grid | integer | quads per side (0 = grid) | 0 | 0, 2 – 4096 | no |
  * | accelerations | boolean | – | false | – | no |
+ * | simd_fft | boolean | – | false (same bytes on every CPU) | – | no |
  * | camera.position | number[3] | m | [0, 10, 0] | any | no |
  * | camera.target | number[3] | m | [0, 0, −120] | ≠ position | no |
  * | camera.focal_length | number | mm | 35 | 1 – 2000 | no |
@@ -76,6 +77,10 @@
  *   light "Sun" shining from (elevation, azimuth).
  * - `render`: the core shot renderer over a sky, the patch repeated look.tile_repeat times on
  *   each side, foam from the "foam" layer.
+ *
+ * `simd_fft` lets FFTW use the CPU's SIMD codelets: on this project's 2-core bench machine the
+ * FFT synthesis at 1024² takes 24 ms instead of 58 ms a frame, at the price of bytes that
+ * depend on the node's CPU features (see the determinism notes in DESIGN.md).
  *
  * Cost per frame, CPU time (one core's worth): the FFTs (11; `accelerations` adds 3) about
  * 2 ms at grid 256 and 45 ms at grid 1024; the whole evaluate (mesh, texture maps at
@@ -212,6 +217,7 @@ public:
         s.foamThreshold = number(p, "foam_threshold", 0.75, -2.0, 2.0);
         s.foamGain = number(p, "foam_gain", 3.0, 0.0, 1000.0);
         s.seed = context.seed;
+        s.simdFft = boolean(p, "simd_fft", false);
         mMeshGrid = integer(p, "mesh_grid", 0, 0, 4096);
         if (mMeshGrid == 1) throw ParamError(p.path() + ".mesh_grid: expected 0 or >= 2, found 1");
         // Only the FFT fields that the wanted outputs are made of: the mesh needs slopes and

@@ -528,3 +528,21 @@ TEST_F(TestOcean, RejectsBadGrid) {
     s.patchSize = 0.0;
     EXPECT_THROW(Ocean{s}, std::invalid_argument);
 }
+
+TEST_F(TestOcean, SimdFftAgreesWithTheScalarOneToRoundOff) {
+    OceanSettings s;
+    s.grid = 128;
+    s.seed = 5;
+    OceanSettings fast = s;
+    fast.simdFft = true;
+    const OceanFrame a = Ocean(s).evaluate(3.25);
+    const OceanFrame b = Ocean(fast).evaluate(3.25);
+    ASSERT_EQ(a.height.size(), b.height.size());
+    float scale = 0.0f, worst = 0.0f;
+    for (std::size_t i = 0; i < a.height.size(); ++i) {
+        scale = std::max(scale, std::abs(a.height[i]));
+        worst = std::max(worst, std::abs(a.height[i] - b.height[i]));
+    }
+    EXPECT_GT(scale, 0.1f);
+    EXPECT_LT(worst, 1e-5f * scale);  // the same waves; only the summation order differs
+}

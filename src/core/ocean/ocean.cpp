@@ -196,10 +196,11 @@ float samplePeriodic(const Field& f, int n, double u, double v) {
 // faster under FFTW_ESTIMATE at 1024², fixed plans, hence deterministic. The Nyquist column
 // (n = N/2) is empty and only zeroed.
 // FFTW_ESTIMATE: plans made by rules, not by timing candidates (FFTW_MEASURE), so every run
-// picks the same algorithm. FFTW_NO_SIMD: FFTW would otherwise pick SSE/AVX/AVX2+FMA codelets by
-// what the CPU offers at run time, and their different rounding would make a frame's bytes
-// depend on the farm node that rendered it. The scalar codelets cost ~1.7× in the FFT passes.
-constexpr unsigned kPlanFlags = FFTW_ESTIMATE | FFTW_NO_SIMD;
+// picks the same algorithm. FFTW_NO_SIMD (unless OceanSettings::simdFft): FFTW would otherwise
+// pick SSE/AVX/AVX2+FMA codelets by what the CPU offers at run time, and their different
+// rounding would make a frame's bytes depend on the farm node that rendered it. The scalar
+// codelets make the FFT synthesis ~2.4× slower (1024²: 58 against 24 ms on 2 cores).
+static unsigned planFlags(bool simd) { return FFTW_ESTIMATE | (simd ? 0u : unsigned(FFTW_NO_SIMD)); }
 
 struct Ocean::Impl {
     int n = 0;
@@ -308,9 +309,10 @@ Ocean::Ocean(const OceanSettings& settings) : mSettings(settings), mImpl(new Imp
     const int len[1] = {n};
     if (buf && out) {
         m.columnPlan = fftwf_plan_many_dft(1, len, m.block, buf, nullptr, 1, m.stride, buf,
-                                           nullptr, 1, m.stride, FFTW_BACKWARD, kPlanFlags);
+                                           nullptr, 1, m.stride, FFTW_BACKWARD,
+                                           planFlags(s.simdFft));
         m.rowPlan = fftwf_plan_many_dft_c2r(1, len, n, buf, nullptr, m.stride, 1, out, nullptr, 1,
-                                            n, kPlanFlags | FFTW_DESTROY_INPUT);
+                                            n, planFlags(s.simdFft) | FFTW_DESTROY_INPUT);
     }
     if (buf) fftwf_free(buf);
     if (out) fftwf_free(out);

@@ -69,6 +69,10 @@ struct OceanSettings {
     double foamGain = 3.0;          ///< foam = clamp((threshold − J) · gain, 0, 1)
     double gravity = kGravity;      ///< g, m/s²
     std::uint64_t seed = 0;
+    /// FFTW's SIMD codelets: ~2.4× faster FFTs, but the last bits of a frame then depend on the
+    /// CPU features of the machine (AVX2+FMA round differently from SSE2). Off: the same bytes
+    /// on every x86-64 node.
+    bool simdFft = false;
 };
 
 /// Angular frequency ω(k) = √(g k tanh(k d)), rad/s, for wavenumber k (rad/m) and depth d (m);
