@@ -79,8 +79,8 @@
  *   each side, foam from the "foam" layer.
  *
  * `simd_fft` lets FFTW use the CPU's SIMD codelets: on this project's 2-core bench machine the
- * FFT synthesis at 1024² takes 24 ms instead of 58 ms a frame, at the price of bytes that
- * depend on the node's CPU features (see the determinism notes in DESIGN.md).
+ * FFT synthesis at 1024² takes ~25 ms instead of ~50–58 ms a frame, at the price of bytes that
+ * depend on the node's CPU features; the default gives every node the same bytes.
  *
  * Cost per frame, CPU time (one core's worth): the FFTs (11; `accelerations` adds 3) about
  * 2 ms at grid 256 and 45 ms at grid 1024; the whole evaluate (mesh, texture maps at
