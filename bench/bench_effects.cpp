@@ -17,6 +17,7 @@
 //   --only=SUBSTRING  register only the cases whose name contains SUBSTRING (repeatable)
 // An effect that is not installed is skipped with a message; a job that does not validate is
 // an error (exit 1) after the other cases have run.
+#include "core/math/srgb.h"
 #include "core/ocean/ocean.h"
 #include "job/job.h"
 #include "job/plugin_loader.h"
@@ -67,10 +68,6 @@ struct Prepared {
     std::vector<int> frames;
 };
 
-float srgbDecode(float c) {
-    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
-}
-
 /// Reads, overrides, validates and loads; does not create the effect (that may be heavy).
 /// Throws job::PluginError when the effect is not installed, job::JobError for a bad job.
 Prepared prepare(const Case& c, const Options& options) {
@@ -82,15 +79,8 @@ Prepared prepare(const Case& c, const Options& options) {
     p.plugin = job::loadEffect(parsed.effect, job::pluginSearchPath(""));
     job::checkParams(parsed, p.plugin->paramsSchema());
 
-    p.context.jobName = parsed.name;
-    p.context.frames = parsed.frames;
-    p.context.resolution = parsed.output.resolution;
-    p.context.seed = parsed.seed;
-    p.context.params = celwater::Params(parsed.document["params"], "params");
-    p.context.workingSpace = "ACEScg";
-    p.context.srgbToWorking = [](const glm::vec3& v) {
-        return glm::vec3(srgbDecode(v.r), srgbDecode(v.g), srgbDecode(v.b));
-    };
+    p.context = job::effectContext(parsed, "Linear Rec.709 (sRGB)",
+                                   [](const glm::vec3& v) { return celwater::srgbToLinear(v); });
     p.renderSettings.width = parsed.output.renderWidth;
     p.renderSettings.height = parsed.output.renderHeight;
     p.frames = parsed.frameList();

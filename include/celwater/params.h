@@ -38,6 +38,12 @@ public:
             throw ParamError(mPath + "." + key + ": unexpected type " + v.type_name());
         }
     }
+    /// The value at `key`, or `fallback` when the key is absent (the default written at the call,
+    /// so an effect created with a partial params object behaves as with the schema's defaults).
+    template <typename T>
+    T get(const std::string& key, const T& fallback) const {
+        return has(key) ? get<T>(key) : fallback;
+    }
     /// A 2- or 3-element number array.
     glm::dvec2 getVec2(const std::string& key) const {
         auto v = numbers(key, 2);
@@ -47,8 +53,15 @@ public:
         auto v = numbers(key, 3);
         return {v[0], v[1], v[2]};
     }
+    glm::dvec3 getVec3(const std::string& key, const glm::dvec3& fallback) const {
+        return has(key) ? getVec3(key) : fallback;
+    }
     /// A nested object as its own Params (paths stay readable: params.camera.fov).
     Params child(const std::string& key) const { return Params(at(key), mPath + "." + key); }
+    /// The nested object, or an empty one (whose reads all take their fallbacks) if absent.
+    Params childOrEmpty(const std::string& key) const {
+        return has(key) ? child(key) : Params(nlohmann::json::object(), mPath + "." + key);
+    }
 
     const nlohmann::json& json() const { return mValue; }
     const std::string& path() const { return mPath; }

@@ -110,6 +110,7 @@
 #include "core/caustics/large_image.h"
 #include "core/caustics/scatter.h"
 #include "core/caustics/underwater.h"
+#include "core/math/srgb.h"
 #include "core/math/xform.h"
 #include "core/math/random.h"
 
@@ -134,30 +135,6 @@ extern const char* const celwater_schema_caustics;
 namespace celwater {
 namespace {
 
-Params childOf(const Params& p, const std::string& key) {
-    return p.has(key) ? p.child(key) : Params(nlohmann::json::object(), p.path() + "." + key);
-}
-
-double number(const Params& p, const std::string& key, double def) {
-    return p.has(key) ? p.get<double>(key) : def;
-}
-
-int integer(const Params& p, const std::string& key, int def) {
-    return p.has(key) ? p.get<int>(key) : def;
-}
-
-bool boolean(const Params& p, const std::string& key, bool def) {
-    return p.has(key) ? p.get<bool>(key) : def;
-}
-
-glm::dvec3 vec3(const Params& p, const std::string& key, const glm::dvec3& def) {
-    return p.has(key) ? p.getVec3(key) : def;
-}
-
-float srgbDecode(float c) {
-    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
-}
-
 class CausticsEffect : public Effect {
 public:
     explicit CausticsEffect(const EffectContext& context)
@@ -165,48 +142,48 @@ public:
           mNetwork(readTexture(context.params), hashKeys(context.seed, {0xca057})) {
         const Params& p = context.params;
         auto colour = [&](const Params& q, const std::string& key, const glm::dvec3& def) {
-            const glm::vec3 c(vec3(q, key, def));
-            if (context.srgbToWorking) return context.srgbToWorking(c);
-            return glm::vec3(srgbDecode(c.r), srgbDecode(c.g), srgbDecode(c.b));
+            const glm::vec3 c(q.getVec3(key, def));
+            // Without a colour manager the working space is linear sRGB.
+            return context.srgbToWorking ? context.srgbToWorking(c) : srgbToLinear(c);
         };
-        const double loop = number(p, "loop_period", 0.0);
+        const double loop = p.get<double>("loop_period", 0.0);
         // Whole-frame loops are reduced on the frame number, exactly, so that frame f and
         // f + loop·fps give the same bytes.
         const double loopFrames = loop * mFps;
         if (loop > 0.0 && std::abs(loopFrames - std::round(loopFrames)) < 1e-9)
             mLoopFrames = std::round(loopFrames);
 
-        const Params line = childOf(p, "line");
+        const Params line = p.childOrEmpty("line");
         mLineColor = colour(line, "color", {0.9, 0.98, 1.0});
 
-        const Params sky = childOf(p, "sky");
+        const Params sky = p.childOrEmpty("sky");
         mSky.sun = p.has("sky") && sky.has("sun") ? sky.getVec2("sun") : glm::dvec2(0.5, 0.25);
-        mSky.sunRadius = number(sky, "sun_radius", 0.035);
-        mSky.glowRadius = number(sky, "glow_radius", 0.45);
+        mSky.sunRadius = sky.get<double>("sun_radius", 0.035);
+        mSky.glowRadius = sky.get<double>("glow_radius", 0.45);
         mSky.top = colour(sky, "top_color", {0.25, 0.62, 0.74});
         mSky.bottom = colour(sky, "bottom_color", {0.0, 0.22, 0.38});
         mSky.sunColor = colour(sky, "sun_color", {1.0, 0.99, 0.92});
         mSky.glow = colour(sky, "glow_color", {0.62, 0.89, 0.9});
-        mSunIntensity = static_cast<float>(number(sky, "sun_intensity", 1.0));
+        mSunIntensity = static_cast<float>(sky.get<double>("sun_intensity", 1.0));
 
-        const Params sc = childOf(p, "scatter");
-        mScatter.beams = integer(sc, "beams", 7);
-        mScatter.spread = number(sc, "spread", 50.0);
-        mScatter.beamWidth = number(sc, "beam_width", 2.2);
-        mScatter.h1 = number(sc, "h1", 0.38);
-        mScatter.h2 = number(sc, "h2", 0.45);
-        mScatter.centralBeams = integer(sc, "central_beams", 3);
+        const Params sc = p.childOrEmpty("scatter");
+        mScatter.beams = sc.get<int>("beams", 7);
+        mScatter.spread = sc.get<double>("spread", 50.0);
+        mScatter.beamWidth = sc.get<double>("beam_width", 2.2);
+        mScatter.h1 = sc.get<double>("h1", 0.38);
+        mScatter.h2 = sc.get<double>("h2", 0.45);
+        mScatter.centralBeams = sc.get<int>("central_beams", 3);
         mScatter.beam = colour(sc, "beam_color", {0.75, 0.94, 0.96});
         mScatter.bright = colour(sc, "bright_color", {1.0, 0.99, 0.9});
         mScatter.dark = colour(sc, "dark_color", {0.62, 0.89, 0.9});
-        const double opacity = number(sc, "opacity", 1.0);
-        mScatter.beamOpacity = number(sc, "beam_opacity", 0.22) * opacity;
-        mScatter.beamFade = number(sc, "beam_fade", 0.8);
-        mScatter.nearOpacity = number(sc, "near_opacity", 0.55) * opacity;
-        mScatter.swayAmplitude = number(sc, "sway_amplitude", 3.0);
-        mScatter.swayPeriod = number(sc, "sway_period", 5.0);
-        mScatter.pulsePeriod = number(sc, "pulse_period", 3.0);
-        mScatter.pulseAmount = number(sc, "pulse_amount", 0.25);
+        const double opacity = sc.get<double>("opacity", 1.0);
+        mScatter.beamOpacity = sc.get<double>("beam_opacity", 0.22) * opacity;
+        mScatter.beamFade = sc.get<double>("beam_fade", 0.8);
+        mScatter.nearOpacity = sc.get<double>("near_opacity", 0.55) * opacity;
+        mScatter.swayAmplitude = sc.get<double>("sway_amplitude", 3.0);
+        mScatter.swayPeriod = sc.get<double>("sway_period", 5.0);
+        mScatter.pulsePeriod = sc.get<double>("pulse_period", 3.0);
+        mScatter.pulseAmount = sc.get<double>("pulse_amount", 0.25);
         mScatter.loopPeriod = loop;
         if (!(mScatter.h1 < mScatter.h2))
             throw ParamError(sc.path() + ".h1: must be below h2 (H1 < H2)");
@@ -215,29 +192,29 @@ public:
         if (mScatter.centralBeams > mScatter.beams)
             throw ParamError(sc.path() + ".central_beams: must not exceed beams");
 
-        const Params water = childOf(p, "water");
-        mLook.height = number(water, "height", 0.0);
-        mLook.size = number(water, "size", 60.0);
-        mLook.tiles = number(water, "tiles", 12.0);
-        mMeshResolution = integer(water, "mesh_resolution", 33);
+        const Params water = p.childOrEmpty("water");
+        mLook.height = water.get<double>("height", 0.0);
+        mLook.size = water.get<double>("size", 60.0);
+        mLook.tiles = water.get<double>("tiles", 12.0);
+        mMeshResolution = water.get<int>("mesh_resolution", 33);
         mLook.surfaceColor = colour(water, "color", {0.36, 0.72, 0.78});
-        mLook.surfaceOpacity = number(water, "opacity", 0.45);
-        mLineOpacity = number(water, "line_opacity", 1.0);
+        mLook.surfaceOpacity = water.get<double>("opacity", 0.45);
+        mLineOpacity = water.get<double>("line_opacity", 1.0);
         mLook.lineColor = mLineColor;
-        mLook.fogDistance = number(water, "fog_distance", 30.0);
+        mLook.fogDistance = water.get<double>("fog_distance", 30.0);
 
-        const Params cam = childOf(p, "camera");
-        const glm::dvec3 from = vec3(cam, "position", {0.0, -3.0, 4.0});
-        const glm::dvec3 to = vec3(cam, "target", {0.0, -1.2, -6.0});
+        const Params cam = p.childOrEmpty("camera");
+        const glm::dvec3 from = cam.getVec3("position", {0.0, -3.0, 4.0});
+        const glm::dvec3 to = cam.getVec3("target", {0.0, -1.2, -6.0});
         if (!(glm::length(to - from) > 0.0))
             throw ParamError(cam.path() + ".target: must differ from position");
         if (!(from.y < mLook.height))
             throw ParamError(cam.path() + ".position: must be below water.height");
         mCamera.xform.translate = from;
         mCamera.xform.rotateXYZ = rotateXYZLookAt(from, to);
-        mCamera.focalLength = static_cast<float>(number(cam, "focal_length", 18.0));
-        mCamera.horizontalAperture = static_cast<float>(number(cam, "horizontal_aperture", 36.0));
-        mCamera.verticalAperture = static_cast<float>(number(cam, "vertical_aperture", 20.25));
+        mCamera.focalLength = static_cast<float>(cam.get<double>("focal_length", 18.0));
+        mCamera.horizontalAperture = static_cast<float>(cam.get<double>("horizontal_aperture", 36.0));
+        mCamera.verticalAperture = static_cast<float>(cam.get<double>("vertical_aperture", 20.25));
         mCamera.focusDistance = static_cast<float>(glm::length(to - from));
 
         // The Sun: the world direction of the ray through the sun seen in the background.
@@ -391,27 +368,27 @@ private:
 
     static CausticTextureParams readTexture(const Params& p) {
         CausticTextureParams tp;
-        tp.cells = integer(p, "cells", 100);
-        tp.tileable = boolean(p, "tileable", true);
-        tp.loopPeriod = number(p, "loop_period", 0.0);
-        const Params line = childOf(p, "line");
-        tp.line.width = number(line, "width", 5.0);
-        tp.line.widthAmplitude = number(line, "width_amplitude", 0.45);
-        tp.line.widthFrequency = number(line, "width_frequency", 1.0);
-        tp.line.u1 = number(line, "u1", 0.33);
-        tp.line.u2 = number(line, "u2", 0.67);
-        tp.line.perturbation = number(line, "perturbation", 0.12);
-        tp.line.tension = number(line, "tension", 0.0);
+        tp.cells = p.get<int>("cells", 100);
+        tp.tileable = p.get<bool>("tileable", true);
+        tp.loopPeriod = p.get<double>("loop_period", 0.0);
+        const Params line = p.childOrEmpty("line");
+        tp.line.width = line.get<double>("width", 5.0);
+        tp.line.widthAmplitude = line.get<double>("width_amplitude", 0.45);
+        tp.line.widthFrequency = line.get<double>("width_frequency", 1.0);
+        tp.line.u1 = line.get<double>("u1", 0.33);
+        tp.line.u2 = line.get<double>("u2", 0.67);
+        tp.line.perturbation = line.get<double>("perturbation", 0.12);
+        tp.line.tension = line.get<double>("tension", 0.0);
         if (!(tp.line.u1 < tp.line.u2))
             throw ParamError(line.path() + ".u1: must be smaller than u2 (0 < u1 < u2 < 1)");
-        const Params corner = childOf(p, "corner");
-        tp.corner.enabled = boolean(corner, "enabled", true);
-        tp.corner.radius = number(corner, "radius", 24.0);
-        const Params motion = childOf(p, "motion");
-        tp.motion.radiusX = number(motion, "radius_x", 5.0);
-        tp.motion.radiusY = number(motion, "radius_y", 3.0);
-        tp.motion.period = number(motion, "period", 4.0);
-        tp.motion.periodJitter = number(motion, "period_jitter", 0.3);
+        const Params corner = p.childOrEmpty("corner");
+        tp.corner.enabled = corner.get<bool>("enabled", true);
+        tp.corner.radius = corner.get<double>("radius", 24.0);
+        const Params motion = p.childOrEmpty("motion");
+        tp.motion.radiusX = motion.get<double>("radius_x", 5.0);
+        tp.motion.radiusY = motion.get<double>("radius_y", 3.0);
+        tp.motion.period = motion.get<double>("period", 4.0);
+        tp.motion.periodJitter = motion.get<double>("period_jitter", 0.3);
         return tp;
     }
 

@@ -108,6 +108,7 @@
  */
 #include <celwater/effect.h>
 
+#include "core/math/srgb.h"
 #include "core/math/xform.h"
 #include "core/ocean/ocean.h"
 #include "core/ocean/ocean_frame.h"
@@ -129,14 +130,10 @@ namespace celwater {
 
 namespace {
 
-// Readers with the default at the call: the host fills schema defaults, these keep the effect
-// usable (and identical) when it is created with a partial params object.
-Params childOf(const Params& p, const std::string& key) {
-    return p.has(key) ? p.child(key) : Params(nlohmann::json::object(), p.path() + "." + key);
-}
-
+// Readers with the default at the call and the range checked (the host fills schema defaults;
+// these keep the effect usable and identical when it is created with a partial params object).
 double number(const Params& p, const std::string& key, double def, double lo, double hi) {
-    const double v = p.has(key) ? p.get<double>(key) : def;
+    const double v = p.get<double>(key, def);
     if (!(v >= lo && v <= hi)) {
         std::ostringstream msg;
         msg << p.path() << "." << key << ": expected a number in [" << lo << ", " << hi
@@ -147,7 +144,7 @@ double number(const Params& p, const std::string& key, double def, double lo, do
 }
 
 int integer(const Params& p, const std::string& key, int def, int lo, int hi) {
-    const int v = p.has(key) ? p.get<int>(key) : def;
+    const int v = p.get<int>(key, def);
     if (v < lo || v > hi)
         throw ParamError(p.path() + "." + key + ": expected an integer in [" +
                          std::to_string(lo) + ", " + std::to_string(hi) + "], found " +
@@ -155,29 +152,12 @@ int integer(const Params& p, const std::string& key, int def, int lo, int hi) {
     return v;
 }
 
-bool boolean(const Params& p, const std::string& key, bool def) {
-    return p.has(key) ? p.get<bool>(key) : def;
-}
-
-glm::dvec3 vec3(const Params& p, const std::string& key, const glm::dvec3& def) {
-    return p.has(key) ? p.getVec3(key) : def;
-}
-
 glm::dvec3 colour(const Params& p, const std::string& key, const glm::dvec3& def) {
-    const glm::dvec3 c = vec3(p, key, def);
+    const glm::dvec3 c = p.getVec3(key, def);
     for (int i = 0; i < 3; ++i)
         if (!(c[i] >= 0.0 && c[i] <= 1.0))
             throw ParamError(p.path() + "." + key + ": expected sRGB values in [0, 1]");
     return c;
-}
-
-// Without a colour manager the working space is linear sRGB: decode the sRGB transfer only.
-glm::vec3 srgbDecode(const glm::vec3& c) {
-    glm::vec3 out;
-    for (int i = 0; i < 3; ++i)
-        out[i] = c[i] <= 0.04045f ? c[i] / 12.92f
-                                  : static_cast<float>(std::pow((c[i] + 0.055) / 1.055, 2.4));
-    return out;
 }
 
 }  // namespace
@@ -188,12 +168,13 @@ public:
         const Params& p = context.params;
         auto toWorking = [&](const glm::dvec3& srgb) {
             const glm::vec3 c(srgb);
-            return context.srgbToWorking ? context.srgbToWorking(c) : srgbDecode(c);
+            // Without a colour manager the working space is linear sRGB.
+            return context.srgbToWorking ? context.srgbToWorking(c) : srgbToLinear(c);
         };
         if (!(mFps > 0.0)) throw ParamError("frames.fps: expected a number > 0");
 
         ocean::OceanSettings s;
-        s.grid = p.has("grid") ? p.get<int>("grid") : 256;
+        s.grid = p.get<int>("grid", 256);
         if (s.grid < 64 || s.grid > 2048 || (s.grid & (s.grid - 1)) != 0)
             throw ParamError(p.path() + ".grid: expected one of 64, 128, 256, 512, 1024, 2048, "
                              "found " + std::to_string(s.grid));
@@ -217,7 +198,7 @@ public:
         s.foamThreshold = number(p, "foam_threshold", 0.75, -2.0, 2.0);
         s.foamGain = number(p, "foam_gain", 3.0, 0.0, 1000.0);
         s.seed = context.seed;
-        s.simdFft = boolean(p, "simd_fft", false);
+        s.simdFft = p.get<bool>("simd_fft", false);
         mMeshGrid = integer(p, "mesh_grid", 0, 0, 4096);
         if (mMeshGrid == 1) throw ParamError(p.path() + ".mesh_grid: expected 0 or >= 2, found 1");
         // Only the FFT fields that the wanted outputs are made of: the mesh needs slopes and
@@ -226,15 +207,15 @@ public:
         mOutputs = ocean::kDisplacement;
         if (mNeeds.surface) {
             mOutputs |= ocean::kNormals | ocean::kVelocity;
-            if (boolean(p, "accelerations", false)) mOutputs |= ocean::kAcceleration;
+            if (p.get<bool>("accelerations", false)) mOutputs |= ocean::kAcceleration;
         }
         if (mNeeds.layers || mNeeds.fields) mOutputs |= ocean::kFoam;
         mResolution = context.resolution;
         if (mResolution <= 0) throw ParamError("output.resolution: expected an integer > 0");
 
-        const Params cam = childOf(p, "camera");
-        const glm::dvec3 position = vec3(cam, "position", {0.0, 10.0, 0.0});
-        const glm::dvec3 target = vec3(cam, "target", {0.0, 0.0, -120.0});
+        const Params cam = p.childOrEmpty("camera");
+        const glm::dvec3 position = cam.getVec3("position", {0.0, 10.0, 0.0});
+        const glm::dvec3 target = cam.getVec3("target", {0.0, 0.0, -120.0});
         if (glm::length(target - position) <= 0.0)
             throw ParamError(cam.path() + ".target: must differ from camera.position");
         mCamera.xform.translate = position;
@@ -246,7 +227,7 @@ public:
             static_cast<float>(number(cam, "vertical_aperture", 20.25, 0.1, 1000.0));
         mCamera.focusDistance = static_cast<float>(glm::length(target - position));
 
-        const Params sun = childOf(p, "sun");
+        const Params sun = p.childOrEmpty("sun");
         const double elevation = number(sun, "elevation", 35.0, -90.0, 90.0);
         const double azimuth = number(sun, "azimuth", 150.0, -360.0, 360.0);
         mSun.name = "Sun";
@@ -256,7 +237,7 @@ public:
         mSun.color = toWorking(colour(sun, "color", {1.0, 0.96, 0.88}));
         mSun.intensity = static_cast<float>(number(sun, "intensity", 1.0, 0.0, 1e5));
 
-        const Params look = childOf(p, "look");
+        const Params look = p.childOrEmpty("look");
         mLook.waterDeep = toWorking(colour(look, "water_deep", {0.1, 0.313, 0.485}));
         mLook.waterShallow = toWorking(colour(look, "water_shallow", {0.248, 0.601, 0.701}));
         mLook.foamColor = toWorking(colour(look, "foam", {0.978, 0.987, 1.0}));

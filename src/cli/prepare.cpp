@@ -57,21 +57,9 @@ PreparedJob prepareJob(const std::string& jobFile, const std::vector<std::string
 }
 
 EffectContext makeContext(const PreparedJob& prepared) {
-    EffectContext ctx;
-    ctx.jobName = prepared.job.name;
-    ctx.frames = prepared.job.frames;
-    ctx.resolution = prepared.job.output.resolution;
-    ctx.seed = prepared.job.seed;
-    ctx.params = Params(prepared.job.document["params"], "params");
-    const auto& out = prepared.job.output;
-    const bool shot = out.writeRender || out.writePreview;
-    ctx.needs.surface = out.writeUsd || shot;
-    ctx.needs.layers = out.writeTextures || shot;
-    ctx.needs.fields = out.writeVdb;
-    ctx.workingSpace = prepared.color->workingSpace();
     auto color = prepared.color;
-    ctx.srgbToWorking = [color](const glm::vec3& c) { return color->srgbToWorking(c); };
-    return ctx;
+    return job::effectContext(prepared.job, color->workingSpace(),
+                              [color](const glm::vec3& c) { return color->srgbToWorking(c); });
 }
 
 }  // namespace celwater::cli

@@ -148,6 +148,24 @@ Job parseJob(json document) {
     return job;
 }
 
+EffectContext effectContext(const Job& job, std::string workingSpace,
+                            std::function<glm::vec3(const glm::vec3&)> srgbToWorking) {
+    EffectContext ctx;
+    ctx.jobName = job.name;
+    ctx.frames = job.frames;
+    ctx.resolution = job.output.resolution;
+    ctx.seed = job.seed;
+    ctx.params = Params(job.document.at("params"), "params");
+    const OutputSettings& out = job.output;
+    const bool shot = out.writeRender || out.writePreview;  // the shot needs surface and maps
+    ctx.needs.surface = out.writeUsd || shot;
+    ctx.needs.layers = out.writeTextures || shot;
+    ctx.needs.fields = out.writeVdb;
+    ctx.workingSpace = std::move(workingSpace);
+    ctx.srgbToWorking = std::move(srgbToWorking);
+    return ctx;
+}
+
 void checkParams(Job& job, const json& paramsSchema) {
     json& params = job.document["params"];
     std::vector<std::string> problems = checkAgainstSchema(params, paramsSchema, "params");

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -63,6 +64,11 @@ void applyOverride(nlohmann::json& document, const std::string& assignment);
 
 /// Validates the job part (not params) and fills its defaults. Throws JobError with every problem.
 Job parseJob(nlohmann::json document);
+
+/// The effect's context of a checked job (params, frames, resolution, seed, and which outputs the
+/// job writes), with the colour conversion of the caller's colour manager.
+EffectContext effectContext(const Job& job, std::string workingSpace,
+                            std::function<glm::vec3(const glm::vec3&)> srgbToWorking);
 
 /// Validates `job.document["params"]` against an effect's schema and fills its defaults in place.
 /// Throws JobError naming paths as `params.<key>`.
