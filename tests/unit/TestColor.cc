@@ -2,6 +2,7 @@
 // Writes color_conversions.json and celwater_builtin.ocio into $CELWATER_TEST_OUT (if set) for
 // tests/integration/test_writers.py to compare against PyPI OpenColorIO's ACES CG config.
 #include "io/color/color.h"
+#include "TestUtil.h"
 
 #include <OpenColorIO/OpenColorIO.h>
 #include <gtest/gtest.h>
@@ -19,21 +20,14 @@ namespace fs = std::filesystem;
 namespace OCIO = OCIO_NAMESPACE;
 using celwater::Image;
 using celwater::io::ColorManager;
+using celwater::test::errorOf;
 
 class ColorTest : public ::testing::Test {
 protected:
     void SetUp() override {
-        const char* out = std::getenv("CELWATER_TEST_OUT");
-        mOut = out && *out ? fs::path(out) : fs::path(::testing::TempDir()) / "celwater_color";
+        mOut = celwater::test::testOut();
+        if (mOut.empty()) mOut = fs::path(::testing::TempDir()) / "celwater_color";
         fs::create_directories(mOut);
-    }
-    static std::string errorOf(const std::function<void()>& f) {
-        try {
-            f();
-        } catch (const std::runtime_error& e) {
-            return e.what();
-        }
-        return "";
     }
     fs::path mOut;
 };

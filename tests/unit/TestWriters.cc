@@ -5,6 +5,7 @@
 #include "io/exr/exr_writer.h"
 #include "io/preview/preview_writer.h"
 #include "io/vdb/vdb_writer.h"
+#include "TestUtil.h"
 
 #include <Imath/half.h>
 #include <OpenImageIO/imageio.h>
@@ -76,18 +77,8 @@ protected:
         }
         return out;
     }
-    static std::string errorOf(const std::function<void()>& f) {
-        try {
-            f();
-        } catch (const std::runtime_error& e) {
-            return e.what();
-        }
-        return "";
-    }
-    static fs::path testOut() {
-        const char* out = std::getenv("CELWATER_TEST_OUT");
-        return out && *out ? fs::path(out) : fs::path();
-    }
+    static std::string errorOf(const std::function<void()>& f) { return celwater::test::errorOf(f); }
+    static fs::path testOut() { return celwater::test::testOut(); }
 
     fs::path mDir;
 };

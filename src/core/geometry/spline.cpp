@@ -44,7 +44,7 @@ glm::dvec2 CardinalSpline::tangentAt(int i) const {
     return 0.5 * (1.0 - mTension) * (next - prev);
 }
 
-void CardinalSpline::segment(double t, int& index, double& u) const {
+void CardinalSpline::segment(double t, std::size_t& a, std::size_t& b, double& u) const {
     const int segs = segmentCount();
     if (mClosed) {
         t = std::fmod(t, static_cast<double>(segs));
@@ -52,19 +52,18 @@ void CardinalSpline::segment(double t, int& index, double& u) const {
     } else {
         t = std::clamp(t, 0.0, static_cast<double>(segs));
     }
-    index = std::min(static_cast<int>(std::floor(t)), segs - 1);
+    const int index = std::min(static_cast<int>(std::floor(t)), segs - 1);
     u = t - index;
+    a = static_cast<std::size_t>(index);
+    b = (a + 1) % mPoints.size();
 }
 
 glm::dvec2 CardinalSpline::point(double t) const {
     if (mPoints.empty()) return glm::dvec2(0.0);
     if (mPoints.size() == 1) return mPoints[0];
-    int i;
+    std::size_t a, b;
     double u;
-    segment(t, i, u);
-    const std::size_t n = mPoints.size();
-    const std::size_t a = static_cast<std::size_t>(i);
-    const std::size_t b = (a + 1) % n;
+    segment(t, a, b, u);
     const double u2 = u * u;
     const double u3 = u2 * u;
     const double h00 = 2.0 * u3 - 3.0 * u2 + 1.0;
@@ -76,12 +75,9 @@ glm::dvec2 CardinalSpline::point(double t) const {
 
 glm::dvec2 CardinalSpline::tangent(double t) const {
     if (mPoints.size() < 2) return glm::dvec2(0.0);
-    int i;
+    std::size_t a, b;
     double u;
-    segment(t, i, u);
-    const std::size_t n = mPoints.size();
-    const std::size_t a = static_cast<std::size_t>(i);
-    const std::size_t b = (a + 1) % n;
+    segment(t, a, b, u);
     const double u2 = u * u;
     const double d00 = 6.0 * u2 - 6.0 * u;
     const double d10 = 3.0 * u2 - 4.0 * u + 1.0;

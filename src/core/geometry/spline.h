@@ -17,6 +17,7 @@
 
 #include <glm/vec2.hpp>
 
+#include <cstddef>
 #include <vector>
 
 namespace celwater {
@@ -60,8 +61,8 @@ public:
     std::vector<SplineSample> sampleBySpacing(double spacing, int minCount = 2) const;
 
 private:
-    /// Control points and tangents of the segment holding t; u in [0, 1] within it.
-    void segment(double t, int& index, double& u) const;
+    /// The segment holding t: its end points' indices a, b and u in [0, 1] within it.
+    void segment(double t, std::size_t& a, std::size_t& b, double& u) const;
     glm::dvec2 tangentAt(int i) const;
     double integrate(int seg, double u0, double u1) const;
     void buildTable();
