@@ -25,7 +25,12 @@ OCEAN_JOB = os.path.join(ROOT, "examples", "ocean.json")
 CAUSTICS_JOB = os.path.join(ROOT, "examples", "caustics.json")
 BLENDER_ARGS = ["-b", "--factory-startup", "-noaudio", "--python-exit-code", "1", "-P"]
 GOAL_OCEAN = 3.0      # product goal: >= 3x Blender's ocean bake at equal grid
-GOAL_CAUSTICS = 500.0  # product goal: >= 500x Cycles' Voronoi render
+GOAL_CAUSTICS = 500.0  # product goal: >= 500x Cycles' Voronoi render (quality-matched)
+# Cycles' Voronoi picture, (width, height, cells) -> the fewest fixed samples per pixel that are
+# converged: RMSE < 0.5/255 (sRGB × 255) against a 1024-spp reference, found by
+# bench/cycles_convergence.py (see bench/README.md). 1 spp is kept as an aliased lower bound.
+CYCLES_CASES = ((2048, 2048, 100), (1920, 1080, 100), (1920, 1080, 500))
+CYCLES_CONVERGED_SPP = {(2048, 2048, 100): 16, (1920, 1080, 100): 16, (1920, 1080, 500): 64}
 
 
 def log(msg):
@@ -209,20 +214,33 @@ def run_cases(cases, reps, tmp):
     return summary
 
 
-def cycles_cases(blender, frames, tmp):
+def cycles_label(width, height, cells, spp=1):
+    """1 spp keeps the original label; the converged rows add /spp:N."""
+    label = f"cycles_voronoi_{width}x{height}/cells:{cells}"
+    return label if spp == 1 else f"{label}/spp:{spp}"
+
+
+def cycles_cases(blender, frames, converged_frames, tmp):
+    """The 1-spp rows (`frames` renders each), then the converged, quality-matched rows
+    (`converged_frames` each: a 64-spp 1920×1080 frame takes ~24 s on 2 free cores)."""
     script = os.path.join(HERE, "blender_voronoi_cycles.py")
     out = {}
-    for width, height, cells in ((2048, 2048, 100), (1920, 1080, 100), (1920, 1080, 500)):
-        label = f"cycles_voronoi_{width}x{height}/cells:{cells}"
+    runs = [(w, h, c, 1, frames) for w, h, c in CYCLES_CASES]
+    runs += [(w, h, c, CYCLES_CONVERGED_SPP[(w, h, c)], converged_frames)
+             for w, h, c in CYCLES_CASES]
+    for width, height, cells, spp, n in runs:
+        label = cycles_label(width, height, cells, spp)
         extra = ["--width", str(width), "--height", str(height), "--cells", str(cells),
-                 "--frames", str(frames)]
+                 "--frames", str(n)]
+        if spp != 1:
+            extra += ["--samples", str(spp)]
         log(label)
         folder = os.path.join(tmp, label.replace("/", "_"))
         try:
             wall, cpu, stdout = timed([blender] + BLENDER_ARGS + [script, "--"] + extra
                                       + ["--out", folder])
             report = blender_report(stdout)
-            out[label] = {"kind": "blender", "frames": frames,
+            out[label] = {"kind": "blender", "frames": n, "quality_matched": spp != 1,
                           "command": "blender " + " ".join(BLENDER_ARGS)
                                      + " bench/blender_voronoi_cycles.py -- " + " ".join(extra)
                                      + " --out <tmp>",
@@ -276,21 +294,32 @@ def comparisons(effects, process, peers):
             "peer_ms": get(peers, bake, "inner_ms_per_frame"), "ours_ms": ours_all,
             "goal": None})
     pairs = (("cycles_voronoi_2048x2048/cells:100", "caustics_texture_2048/cells:100",
-              "caustics 2048² texture, 100 cells: Cycles Voronoi / celwater evaluate"),
+              "caustics 2048² texture, 100 cells: Cycles Voronoi {spp} / celwater evaluate"),
              ("cycles_voronoi_1920x1080/cells:100", "caustics_frame_1920x1080/cells:100",
-              "caustics 1920×1080 frame, 100 cells: Cycles / celwater evaluate + render"),
+              "caustics 1920×1080 frame, 100 cells: Cycles {spp} / celwater evaluate + render"),
              ("cycles_voronoi_1920x1080/cells:500", "caustics_frame_1920x1080/cells:500",
-              "caustics 1920×1080 frame, 500 cells: Cycles / celwater evaluate + render"))
+              "caustics 1920×1080 frame, 500 cells: Cycles {spp} / celwater evaluate + render"))
+    # The quality-matched rows (converged spp) carry the goal; 1 spp is an aliased picture,
+    # cheaper than celwater's anti-aliased one: an informative lower bound, no goal.
     for peer, ours, what in pairs:
-        rows.append({"what": what, "peer_ms": get(peers, peer, "inner_ms_per_frame"),
+        w, h, c = (int(v) for v in re.match(r"cycles_voronoi_(\d+)x(\d+)/cells:(\d+)",
+                                            peer).groups())
+        spp = CYCLES_CONVERGED_SPP[(w, h, c)]
+        rows.append({"what": what.format(spp=f"**{spp} spp, quality-matched**"),
+                     "peer_ms": get(peers, cycles_label(w, h, c, spp), "inner_ms_per_frame"),
                      "ours_ms": get(effects, ours, "median_ms"), "goal": GOAL_CAUSTICS})
-    rows.append({"what": "caustics 2048² texture, 100 cells, EXR written: Cycles / celwater "
-                         "(textures only, whole process)",
-                 "peer_ms": get(peers, "cycles_voronoi_2048x2048/cells:100",
-                                "inner_ms_per_frame"),
-                 "ours_ms": get(process, "caustics_textures_2048/cells:100",
-                                "wall_ms_per_frame"),
-                 "goal": None})
+        rows.append({"what": what.format(spp="1 spp (aliased, lower bound)"),
+                     "peer_ms": get(peers, peer, "inner_ms_per_frame"),
+                     "ours_ms": get(effects, ours, "median_ms"), "goal": None})
+    spp = CYCLES_CONVERGED_SPP[(2048, 2048, 100)]
+    for label, sampling in ((cycles_label(2048, 2048, 100, spp), f"{spp} spp, quality-matched"),
+                            (cycles_label(2048, 2048, 100), "1 spp")):
+        rows.append({"what": f"caustics 2048² texture, 100 cells, EXR written: Cycles "
+                             f"{sampling} / celwater (textures only, whole process)",
+                     "peer_ms": get(peers, label, "inner_ms_per_frame"),
+                     "ours_ms": get(process, "caustics_textures_2048/cells:100",
+                                    "wall_ms_per_frame"),
+                     "goal": None})
     for r in rows:
         r["ratio"] = ratio(r["peer_ms"], r["ours_ms"])
         r["goal_met"] = (r["ratio"] >= r["goal"]) if r["ratio"] and r["goal"] else None
@@ -339,6 +368,11 @@ def markdown(report):
                       ", ".join(p["texture_layers"])
         elif "grid_checked" in p:
             written = f"disp + foam EXR, {p['grid_checked']} px"
+        elif "sampling" in p:
+            sp = p["sampling"]
+            written = (f"EXR; {sp['samples']} spp" + (" adaptive" if sp.get("adaptive") else "")
+                       + (", **quality-matched** (converged)" if p.get("quality_matched")
+                          else ", aliased (lower bound)"))
         else:
             written = "EXR"
         lines.append(f"| {name} | {p['frames']} | {fmt(wall)} | {fmt(cpu)} | "
@@ -383,7 +417,8 @@ def main():
     reps = max(3, args.repetitions)
     frames = 3 if args.quick else 24        # whole-process frames (the example range is 24)
     bench_frames = 3 if args.quick else 12  # in-process frames per repetition
-    cycles_frames = 3 if args.quick else 5  # Cycles renders per resolution (median of them)
+    cycles_frames = 3 if args.quick else 5  # 1-spp Cycles renders per case (median of them)
+    converged_frames = 1 if args.quick else 2  # converged (16-64 spp) renders per case
     os.makedirs(args.results, exist_ok=True)
     report = {"date": datetime.datetime.now().isoformat(timespec="seconds"),
               "commit": git_commit(), "machine": machine(), "quick": args.quick,
@@ -422,7 +457,7 @@ def main():
         report["process"] = {k: v for k, v in timings.items() if v["kind"] == "celwater"}
         report["peers"] = {k: v for k, v in timings.items() if v["kind"] == "blender"}
         if blender:
-            report["peers"].update(cycles_cases(blender, cycles_frames, tmp))
+            report["peers"].update(cycles_cases(blender, cycles_frames, converged_frames, tmp))
     report["machine"]["load_after"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
     report["ratios"] = comparisons(report["effects"], report["process"], report["peers"])
 
