@@ -150,3 +150,39 @@ TEST_F(TestRaster, LabelsPartition) {
         }
     EXPECT_EQ(img.at(38, 5), 1.0f);  // wrapped from the left
 }
+
+TEST_F(TestRaster, StrokeInteriorIsExactlyTheValue) {
+    // Coverage min(1, rad + ½ - d, rad + ½ + d, 2 rad) is exactly 1 inside a wide stroke.
+    Rasterizer r(64, 64);
+    r.addStroke({{8, 30.2}, {56, 33.7}}, std::vector<double>{9.0, 12.0}, 0.5f);
+    CoverageImage img;
+    r.render(img);
+    for (int y = 29; y <= 34; ++y) EXPECT_EQ(img.at(32, y), 0.5f) << y;
+    for (float v : img.values) {
+        EXPECT_GE(v, 0.0f);
+        EXPECT_LE(v, 0.5f);
+    }
+}
+
+TEST_F(TestRaster, StrokeSimdAndScalarPathsGiveTheSameBytes) {
+    // An image narrower than four pixels takes the scalar path; a wide one draws groups of four.
+    // The first columns must match bit for bit (hairline, wide, tapered, oblique, a point).
+    auto draw = [](int width) {
+        Rasterizer r(width, 40);
+        r.addStroke({{-6.3, 3.1}, {1.7, 12.9}, {2.2, 30.4}}, std::vector<double>{0.4, 6.5, 2.0});
+        r.addStroke({{1.1, 20.0}, {1.1, 20.0}}, 3.0);
+        r.addStroke({{-20, 35.5}, {40, 34.25}}, 0.7, 0.75f);
+        CoverageImage img;
+        r.render(img);
+        return img;
+    };
+    const CoverageImage narrow = draw(3);
+    const CoverageImage wide = draw(64);
+    double sum = 0.0;
+    for (int y = 0; y < 40; ++y)
+        for (int x = 0; x < 3; ++x) {
+            EXPECT_EQ(narrow.at(x, y), wide.at(x, y)) << x << "," << y;
+            sum += narrow.at(x, y);
+        }
+    EXPECT_GT(sum, 20.0);
+}

@@ -9,6 +9,10 @@
 #include <cmath>
 #include <stdexcept>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace celwater {
 
 Rasterizer::Rasterizer(int width, int height, RasterOptions options)
@@ -41,8 +45,10 @@ void Rasterizer::addStroke(const std::vector<glm::dvec2>& points,
         const double ra = 0.5 * widths[i];
         const double rb = 0.5 * widths[i + 1];
         if (!(ra > 0.0 || rb > 0.0)) continue;
-        Segment s{points[i], points[i + 1], std::max(ra, 0.0), std::max(rb, 0.0)};
+        Segment s{points[i], points[i + 1], std::max(ra, 0.0), std::max(rb, 0.0), 0.0, 0.0};
         const double r = std::max(s.ra, s.rb) + 1.0;
+        s.ylo = std::min(s.a.y, s.b.y) - r;
+        s.yhi = std::max(s.a.y, s.b.y) + r;
         shape.lo = glm::min(shape.lo, glm::min(s.a, s.b) - r);
         shape.hi = glm::max(shape.hi, glm::max(s.a, s.b) + r);
         mSegments.push_back(s);
@@ -189,17 +195,98 @@ void Rasterizer::draw(CoverageImage& target, bool labels, float background) cons
                       });
 }
 
+namespace {
+
+// Branch-free min / max with the operand order of SSE's minps / maxps (x < y ? x : y), so the
+// scalar and the SIMD stroke paths give the same bytes.
+inline float minf(float x, float y) { return x < y ? x : y; }
+inline float maxf(float x, float y) { return x > y ? x : y; }
+
+/// One segment of a stroke on one row, in float relative to the segment's start a: the pixel
+/// x0 has its centre at (apx0, apy) from a; the segment is a + u·(abx, aby), u in [0, 1],
+/// with radius ra + dr·u; inv = 1 / |ab|² (0 for a point).
+struct StrokeRow {
+    float apx0, apy, abx, aby, inv, ra, dr, value;
+    int x0;
+};
+
+/// Coverage of the pixel whose centre is `apx` right of a: the 1-D box-filter overlap
+/// min(d + ½, rad) - max(d - ½, -rad) across the nearest centre-line point (d its distance,
+/// rad the radius there), written min(1, rad + ½ - d, rad + ½ + d, 2 rad): exactly 1 inside.
+inline float strokeCoverage(const StrokeRow& r, float apx) {
+    const float t = (apx * r.abx + r.apy * r.aby) * r.inv;
+    const float u = minf(1.0f, maxf(0.0f, t));
+    const float rad = r.ra + r.dr * u;
+    const float qx = apx - r.abx * u;
+    const float qy = r.apy - r.aby * u;
+    const float d = std::sqrt(qx * qx + qy * qy);
+    const float s = rad + 0.5f;
+    return minf(minf(1.0f, s - d), minf(s + d, rad + rad));
+}
+
+/// Combines the segment's coverage of pixels [from, to) of `row` by maximum. Any pixel may be
+/// drawn (a pixel beyond the segment's reach gets no coverage) and drawn again (combining by
+/// maximum): the SIMD path draws whole groups of four.
+void strokeSpan(const StrokeRow& r, float* row, int width, int from, int to) {
+    int x = from;
+#if defined(__SSE2__)
+    if (width >= 4) {
+        const __m128 zero = _mm_setzero_ps();
+        const __m128 one = _mm_set1_ps(1.0f);
+        const __m128 half = _mm_set1_ps(0.5f);
+        const __m128 abx = _mm_set1_ps(r.abx), aby = _mm_set1_ps(r.aby);
+        const __m128 apy = _mm_set1_ps(r.apy), dotY = _mm_set1_ps(r.apy * r.aby);
+        const __m128 inv = _mm_set1_ps(r.inv), ra = _mm_set1_ps(r.ra), dr = _mm_set1_ps(r.dr);
+        const __m128 value = _mm_set1_ps(r.value), apx0 = _mm_set1_ps(r.apx0);
+        const __m128i lanes = _mm_set_epi32(3, 2, 1, 0);
+        // Groups on a fixed grid of the row: the segments of a stroke overlap, and a load of
+        // a group just stored by the previous segment is then forwarded, not stalled.
+        for (x -= x % 4; x < to; x += 4) {
+            const int xq = std::min(x, width - 4);
+            const __m128 apx = _mm_add_ps(
+                apx0, _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(xq - r.x0), lanes)));
+            // The scalar strokeCoverage, lane by lane.
+            const __m128 t = _mm_mul_ps(_mm_add_ps(_mm_mul_ps(apx, abx), dotY), inv);
+            const __m128 u = _mm_min_ps(one, _mm_max_ps(zero, t));
+            const __m128 rad = _mm_add_ps(ra, _mm_mul_ps(dr, u));
+            const __m128 qx = _mm_sub_ps(apx, _mm_mul_ps(abx, u));
+            const __m128 qy = _mm_sub_ps(apy, _mm_mul_ps(aby, u));
+            const __m128 d = _mm_sqrt_ps(_mm_add_ps(_mm_mul_ps(qx, qx), _mm_mul_ps(qy, qy)));
+            const __m128 s = _mm_add_ps(rad, half);
+            const __m128 cov = _mm_min_ps(_mm_min_ps(one, _mm_sub_ps(s, d)),
+                                          _mm_min_ps(_mm_add_ps(s, d), _mm_add_ps(rad, rad)));
+            const __m128 c = _mm_mul_ps(cov, value);
+            const __m128 old = _mm_loadu_ps(row + xq);
+            const __m128 raise = _mm_and_ps(_mm_cmpgt_ps(cov, zero), _mm_cmpgt_ps(c, old));
+            _mm_storeu_ps(row + xq, _mm_or_ps(_mm_and_ps(raise, c), _mm_andnot_ps(raise, old)));
+        }
+        return;
+    }
+#endif
+    (void)width;
+    for (; x < to; ++x) {
+        const float cov = strokeCoverage(r, r.apx0 + static_cast<float>(x - r.x0));
+        if (!(cov > 0.0f)) continue;
+        const float c = cov * r.value;
+        if (c > row[x]) row[x] = c;
+    }
+}
+
+}  // namespace
+
 void Rasterizer::drawStroke(float* rows, int rowBase, const Instance& in, int row0, int row1,
                             Scratch& scratch) const {
+    (void)scratch;
     const Shape& shape = mShapes[in.shape];
-    // A pixel centre farther than max(ra, rb) + 0.5 from a segment gets no coverage from it,
-    // and a pixel already at the shape's value cannot rise: both are skipped (same bytes).
-    const bool saturates = shape.value > 0.0f;
     for (std::size_t k = shape.first; k < shape.first + shape.count; ++k) {
         const Segment& s = mSegments[k];
+        // Cheap reject first: most segments of a stroke miss a given band.
+        if (s.yhi + in.offset.y < row0 - 1.0 || s.ylo + in.offset.y > row1 + 1.0) continue;
         const glm::dvec2 a = s.a + in.offset;
         const glm::dvec2 b = s.b + in.offset;
-        const double reach = std::max(s.ra, s.rb) + 0.5 + 1e-6;
+        // A pixel centre farther than max(ra, rb) + 0.5 from the segment gets no coverage; the
+        // 1e-3 px margin dwarfs the float rounding of the coverage.
+        const double reach = std::max(s.ra, s.rb) + 0.5 + 1e-3;
         const double ylo = std::min(a.y, b.y);
         const double yhi = std::max(a.y, b.y);
         const double xlo = std::min(a.x, b.x);
@@ -209,8 +296,13 @@ void Rasterizer::drawStroke(float* rows, int rowBase, const Instance& in, int ro
         if (y0 >= y1) continue;
         const glm::dvec2 ab = b - a;
         const double l2 = glm::dot(ab, ab);
-        const double inv = l2 > 0.0 ? 1.0 / l2 : 0.0;
-        const double dr = s.rb - s.ra;
+        StrokeRow r;
+        r.abx = static_cast<float>(ab.x);
+        r.aby = static_cast<float>(ab.y);
+        r.inv = l2 > 1e-12 ? static_cast<float>(1.0 / l2) : 0.0f;  // shorter: a point
+        r.ra = static_cast<float>(s.ra);
+        r.dr = static_cast<float>(s.rb - s.ra);
+        r.value = shape.value;
         for (int y = y0; y < y1; ++y) {
             const double py = y + 0.5;
             // Row span: within `reach` of the segment, |dx| <= sqrt(reach² - dy²) with dy at
@@ -221,23 +313,11 @@ void Rasterizer::drawStroke(float* rows, int rowBase, const Instance& in, int ro
             const int x0 = std::max(0, static_cast<int>(std::floor(xlo - half - 0.5)));
             const int x1 =
                 std::min(mWidth, static_cast<int>(std::ceil(xhi + half - 0.5)) + 1);
-            float* row = rows + static_cast<std::size_t>(y - rowBase) * mWidth;
-            for (int x = x0; x < x1; ++x) {
-                if (saturates && row[x] >= shape.value) continue;
-                const glm::dvec2 p(x + 0.5, py);
-                const glm::dvec2 ap = p - a;
-                const double u = std::clamp(glm::dot(ap, ab) * inv, 0.0, 1.0);
-                const double rad = s.ra + dr * u;
-                const glm::dvec2 q = ap - ab * u;
-                const double d2 = q.x * q.x + q.y * q.y;
-                const double far = (rad + 0.5) * (1.0 + 1e-9);
-                if (d2 > far * far) continue;  // then d - 0.5 >= rad: no coverage
-                const double d = std::sqrt(d2);
-                const double cov = std::min(d + 0.5, rad) - std::max(d - 0.5, -rad);
-                if (cov <= 0.0) continue;
-                const float c = static_cast<float>(std::min(cov, 1.0)) * shape.value;
-                if (c > row[x]) row[x] = c;
-            }
+            if (x0 >= x1) continue;
+            r.x0 = x0;
+            r.apx0 = static_cast<float>((x0 + 0.5) - a.x);
+            r.apy = static_cast<float>(py - a.y);
+            strokeSpan(r, rows + static_cast<std::size_t>(y - rowBase) * mWidth, mWidth, x0, x1);
         }
     }
 }
@@ -279,8 +359,10 @@ void Rasterizer::drawPolygon(float* rows, int rowBase, const Instance& in, int r
     edgeRows.resize(edges.size() * 2);
     for (std::size_t i = 0; i < edges.size(); ++i) {
         const Edge& e = mEdges[edges[i]];
-        const double lo = std::max(e.y0 + in.offset.y, static_cast<double>(row0)) - 1.0;
-        const double hi = std::min(e.y1 + in.offset.y, static_cast<double>(row1)) + 1.0;
+        // Rows whose sub-scanlines may fall in [y0, y1); the 1e-6 margin covers the rounding
+        // of the sub-scanline heights (the exact test follows).
+        const double lo = std::max(e.y0 + in.offset.y - 1e-6, static_cast<double>(row0));
+        const double hi = std::min(e.y1 + in.offset.y + 1e-6, static_cast<double>(row1));
         const int ra = std::max(row0, static_cast<int>(std::floor(lo)));
         const int rb = std::min(row1 - 1, static_cast<int>(std::floor(hi)));
         edgeRows[2 * i] = ra;
@@ -296,6 +378,7 @@ void Rasterizer::drawPolygon(float* rows, int rowBase, const Instance& in, int r
         for (int r = edgeRows[2 * i]; r <= edgeRows[2 * i + 1]; ++r)
             rowEdges[cursor[static_cast<std::size_t>(r - row0)]++] = edges[i];
     acc.assign(static_cast<std::size_t>(x1 - x0), 0.0f);
+    int touchLo = x1, touchHi = x0;  // pixels [touchLo, touchHi) of acc written this row
     for (int y = row0; y < row1; ++y) {
         bool any = false;
         float* row = rows + static_cast<std::size_t>(y - rowBase) * mWidth;
@@ -314,7 +397,14 @@ void Rasterizer::drawPolygon(float* rows, int rowBase, const Instance& in, int r
                 xs.emplace_back(x + in.offset.x, e.dir);
             }
             if (xs.size() < 2) continue;
-            std::sort(xs.begin(), xs.end());
+            // Few crossings per sub-scanline: insertion sort (the same order as std::sort, the
+            // pairs being totally ordered).
+            for (std::size_t i = 1; i < xs.size(); ++i) {
+                const std::pair<double, int> e = xs[i];
+                std::size_t j = i;
+                for (; j > 0 && e < xs[j - 1]; --j) xs[j] = xs[j - 1];
+                xs[j] = e;
+            }
             int winding = 0;
             for (std::size_t k = 0; k + 1 < xs.size(); ++k) {
                 winding += shape.rule == FillRule::EvenOdd ? 1 : xs[k].second;
@@ -333,6 +423,8 @@ void Rasterizer::drawPolygon(float* rows, int rowBase, const Instance& in, int r
                 }
                 const int ia = static_cast<int>(std::floor(xa));
                 const int ib = static_cast<int>(std::floor(xb));
+                touchLo = std::min(touchLo, ia);
+                touchHi = std::max(touchHi, ib + 1);
                 const float w = static_cast<float>(weight);
                 float* a = &acc[0] - x0;
                 if (ia == ib) {
@@ -345,14 +437,16 @@ void Rasterizer::drawPolygon(float* rows, int rowBase, const Instance& in, int r
             }
         }
         if (labels || !any) continue;
-        for (int x = x0; x < x1; ++x) {
-            float& a = acc[static_cast<std::size_t>(x - x0)];
-            if (a > 0.0f) {
-                const float c = std::min(a, 1.0f) * shape.value;
-                if (c > row[x]) row[x] = c;
-                a = 0.0f;
-            }
+        // Only the pixels this row touched; branch-free, so that it vectorises.
+        float* a = &acc[0] - x0;
+        const float value = shape.value;
+        for (int x = std::max(x0, touchLo); x < std::min(x1, touchHi); ++x) {
+            const float c = std::min(a[x], 1.0f) * value;
+            row[x] = a[x] > 0.0f && c > row[x] ? c : row[x];
+            a[x] = 0.0f;
         }
+        touchLo = x1;
+        touchHi = x0;
     }
 }
 

@@ -8,7 +8,9 @@
 // - Strokes: each polyline segment is a capsule whose radius goes linearly from w_i/2 to
 //   w_{i+1}/2 (w = full width per sample, pixels); coverage is the exact 1-D box-filter overlap of
 //   the pixel with the stroke across its nearest centre-line point (analytic: right for hairlines
-//   thinner than a pixel as for wide lines).
+//   thinner than a pixel as for wide lines), computed in single precision relative to the
+//   segment (about 1e-6 accurate; exactly 1 inside), four pixels at a time with SSE2 and the
+//   same bytes on the scalar path.
 // - Polygons: one or more rings (holes are rings of either orientation under even-odd, of the
 //   opposite orientation under non-zero), `samples` sub-scanlines per pixel row, each with exact
 //   horizontal span coverage (analytic in x, supersampled in y).
@@ -100,6 +102,7 @@ private:
         glm::dvec2 b;
         double ra;
         double rb;
+        double ylo, yhi;  ///< y extent with the radius and a pixel of slack (band culling)
     };
     struct Edge {
         double x0, y0, x1, y1;  ///< y0 < y1
