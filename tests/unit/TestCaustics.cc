@@ -360,3 +360,147 @@ TEST_F(TestCaustics, FastPathsGiveTheSameBytes) {
     EXPECT_EQ(renderScatter(sp, sky, 3, 1.5, w, h).pixels.size(),
               static_cast<std::size_t>(w * h * 4));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Reusable frame buffers: TextureMips::beginLevels/finishLevels, UnderwaterView::renderInto,
+// renderScatterInto, and ScatI drawn span by span (underwater.h, scatter.h).
+// ---------------------------------------------------------------------------------------------
+
+TEST_F(TestCaustics, BeginFinishLevelsSampleAsTheConstructor) {
+    TextureMips reused;
+    for (const auto& size : std::vector<std::pair<int, int>>{
+             {128, 128}, {100, 100}, {64, 16}, {1, 8}, {128, 128}}) {
+        const int w = size.first, h = size.second;
+        CoverageImage base(w, h);
+        for (std::size_t i = 0; i < base.values.size(); ++i)
+            base.values[i] = static_cast<float>((i * 7919u + w) % 1000u) / 999.0f;
+        const TextureMips built(base);
+        float* level0 = reused.beginLevels(w, h);
+        ASSERT_NE(level0, nullptr);
+        std::copy(base.values.begin(), base.values.end(), level0);
+        reused.finishLevels();
+        ASSERT_EQ(reused.levels(), built.levels());
+        for (int k = 0; k < 400; ++k) {
+            const double x = -300.0 + 1.37 * k * k / 7.0, y = 5000.0 - 3.11 * k;
+            const double lod = std::fmod(0.013 * k, 9.0) - 0.5;
+            ASSERT_EQ(reused.sample(x, y, lod), built.sample(x, y, lod)) << w << "x" << h;
+        }
+        // The float fast path agrees to well below what the eye sees.
+        for (int k = 0; k < 400; ++k) {
+            const double x = std::fmod(0.731 * k * k, double(w)), y = std::fmod(3.3 * k, double(h));
+            const double lod = std::fmod(0.017 * k, double(built.levels() - 1));
+            EXPECT_NEAR(built.sampleWrapped(static_cast<float>(x), static_cast<float>(y),
+                                            static_cast<float>(lod)),
+                        built.sample(x, y, lod), 2e-4);
+        }
+    }
+    // The same size again: the same storage.
+    float* a = reused.beginLevels(128, 128);
+    EXPECT_EQ(reused.beginLevels(128, 128), a);
+    EXPECT_EQ(reused.beginLevels(0, 0), nullptr);
+    EXPECT_TRUE(reused.empty());
+}
+
+TEST_F(TestCaustics, RenderIntoADirtyImageGivesTheSameBytes) {
+    CausticTextureParams p;
+    p.cells = 40;
+    const CausticTexture tex = CausticNetwork(p, 7).render(0.4, 128);
+    Camera cam;
+    cam.xform.translate = {0.0, -3.0, 4.0};
+    cam.xform.rotateXYZ = rotateXYZLookAt({0.0, -3.0, 4.0}, {0.0, -1.2, -6.0});
+    cam.focalLength = 18.0f;
+    SkyParams sky;
+    ScatterParams sp;
+    const int w = 160, h = 90;
+    const auto bg = std::make_shared<const Image>(renderBackground(sky, w, h));
+    TextureMips mips;
+    float* level0 = mips.beginLevels(tex.line.width, tex.line.height);
+    std::copy(tex.line.values.begin(), tex.line.values.end(), level0);
+    mips.finishLevels();
+    const UnderwaterView view(cam, UnderwaterLook(), mips.width(), mips.height(), bg);
+    const ScatterPlan plan(sp, sky, 3, 1.5, w, h);
+    const Image fresh = view.render(mips, &plan);
+    // The band-by-band full ScatI gives the same composite as the row-by-row plan, and so
+    // does a 5-channel one (blended by the scalar loop only: the vector path's bytes).
+    const Image full = renderScatter(sp, sky, 3, 1.5, w, h);
+    EXPECT_EQ(view.render(mips, full).pixels, fresh.pixels);
+    Image five(w, h, {"R", "G", "B", "A", "Z"});
+    for (std::size_t i = 0; i < static_cast<std::size_t>(w) * h; ++i)
+        std::copy(&full.pixels[i * 4], &full.pixels[i * 4] + 4, &five.pixels[i * 5]);
+    EXPECT_EQ(view.render(mips, five).pixels, fresh.pixels);
+
+    Image dirty = Image(w, h, {"R", "G", "B", "A"}, std::nanf(""));
+    const float* storage = dirty.pixels.data();
+    view.renderInto(dirty, mips, &plan);
+    EXPECT_EQ(dirty.pixels.data(), storage);  // reused, not reallocated
+    EXPECT_EQ(dirty.pixels, fresh.pixels);
+    Image wrong = Image(7, 3, {"R", "G", "B", "A"}, 2.0f);
+    view.renderInto(wrong, mips, &plan);
+    EXPECT_EQ(wrong.width, w);
+    EXPECT_EQ(wrong.pixels, fresh.pixels);
+
+    Image scatter = Image(w, h, {"R", "G", "B", "A"}, -5.0f);
+    storage = scatter.pixels.data();
+    renderScatterInto(scatter, sp, sky, 3, 1.5, w, h);
+    EXPECT_EQ(scatter.pixels.data(), storage);
+    EXPECT_EQ(scatter.pixels, renderScatter(sp, sky, 3, 1.5, w, h).pixels);
+    std::vector<float> bands(static_cast<std::size_t>(w) * h * 4, 9.0f);
+    for (int b = 0; b < plan.bandCount(); ++b)
+        plan.renderBand(b, &bands[static_cast<std::size_t>(b) * plan.bandHeight() * w * 4]);
+    EXPECT_EQ(bands, scatter.pixels);
+}
+
+TEST_F(TestCaustics, ScatterSpansCoverAsThePolygonRasteriser) {
+    // ScatI's alpha is the rasteriser's coverage of the beam quadrilaterals (times the beam's
+    // alpha on that row) and of the near-sun triangle (times its alpha), to the bit.
+    ScatterParams sp;
+    sp.beams = 9;
+    sp.spread = 70.0;  // beams leaving the image at the sides
+    sp.pulseAmount = 0.0;
+    SkyParams sky;
+    sky.sun = {0.43, 0.2};
+    const int w = 301, h = 170;
+    const double time = 0.9;
+    const auto angles = beamAngles(sp, 5, time);
+    const double kDeg = 3.141592653589793 / 180.0;
+    const double sx = sky.sun.x * w, sy = sky.sun.y * h;
+    auto xAt = [&](double a, double y) { return sx + (y - sy) * std::tan(a); };
+    const double y1 = (1.0 - sp.h1) * h, y2 = (1.0 - sp.h2) * h, half = sp.beamWidth * kDeg;
+    RasterOptions opt;
+    opt.bandHeight = 16;
+    Rasterizer beams(w, h, opt), tri(w, h, opt);
+    for (double a : angles) {
+        const double l = a * kDeg - half, r = a * kDeg + half, yb = h + 2.0;
+        beams.addPolygon(std::vector<glm::dvec2>{
+            {xAt(l, y1), y1}, {xAt(r, y1), y1}, {xAt(r, yb), yb}, {xAt(l, yb), yb}});
+    }
+    const auto central = centralBeamIndices(angles, sp.centralBeams);
+    const double left = angles[static_cast<std::size_t>(central.front())] * kDeg - half;
+    const double right = angles[static_cast<std::size_t>(central.back())] * kDeg + half;
+    tri.addPolygon(std::vector<glm::dvec2>{{sx, sy}, {xAt(right, y2), y2}, {xAt(left, y2), y2}});
+    CoverageImage beamCov, triCov;
+    beams.render(beamCov);
+    tri.render(triCov);
+
+    ScatterParams beamsOnly = sp;
+    beamsOnly.nearOpacity = 0.0;
+    const Image a = renderScatter(beamsOnly, sky, 5, time, w, h);
+    ScatterParams triOnly = sp;
+    triOnly.beamOpacity = 0.0;
+    const Image b = renderScatter(triOnly, sky, 5, time, w, h);
+    int inBeams = 0, inTriangle = 0;
+    for (int y = 0; y < h; ++y) {
+        const float fade = static_cast<float>(
+            std::clamp(1.0 - sp.beamFade * (y + 0.5 - y1) / std::max(h - y1, 1.0), 0.0, 1.0));
+        const float beamAlpha = static_cast<float>(sp.beamOpacity) * fade;
+        for (int x = 0; x < w; ++x) {
+            ASSERT_EQ(a.at(x, y, 3), beamCov.at(x, y) * beamAlpha) << x << " " << y;
+            ASSERT_EQ(b.at(x, y, 3), triCov.at(x, y) * static_cast<float>(sp.nearOpacity))
+                << x << " " << y;
+            inBeams += beamCov.at(x, y) > 0.0f ? 1 : 0;
+            inTriangle += triCov.at(x, y) > 0.0f ? 1 : 0;
+        }
+    }
+    EXPECT_GT(inBeams, 1000);
+    EXPECT_GT(inTriangle, 1000);
+}

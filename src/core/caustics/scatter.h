@@ -78,10 +78,18 @@ Image renderBackground(const SkyParams& sky, int width, int height);
 /// ScatI at time t.
 Image renderScatter(const ScatterParams& params, const SkyParams& sky, std::uint64_t seed,
                     double time, int width, int height);
+/// renderScatter into `out`, for a frame loop that keeps its image: when `out` already is a
+/// width × height RGBA image its storage is reused (no allocation, no clearing; every pixel is
+/// overwritten), else it is resized. The same bytes as renderScatter.
+void renderScatterInto(Image& out, const ScatterParams& params, const SkyParams& sky,
+                       std::uint64_t seed, double time, int width, int height);
 
-/// ScatI at time t drawn band by band, for consumers that use it row by row (no full-size
-/// image): the same bytes as renderScatter. Band b holds rows [b · bandHeight(),
-/// min(height, (b + 1) · bandHeight())); renderBand is thread-safe.
+/// ScatI at time t drawn band by band or row by row, for consumers that use it as they go (no
+/// full-size image): the same bytes as renderScatter. Band b holds rows [b · bandHeight(),
+/// min(height, (b + 1) · bandHeight())); renderBand and renderRowSpan are thread-safe.
+/// The shapes are drawn span by span: per row the beams' and the triangle's extents are
+/// computed from their edges (the coverage of the polygon rasteriser, 4 sub-scanlines with
+/// exact horizontal overlap, to the bit), and only pixels inside them are shaded.
 class ScatterPlan {
 public:
     ScatterPlan(const ScatterParams& params, const SkyParams& sky, std::uint64_t seed,
@@ -95,6 +103,13 @@ public:
     int bandCount() const;
     /// Writes the band's rows, RGBA interleaved, width() · 4 floats per row, into `rgba`.
     void renderBand(int band, float* rgba) const;
+    /// Row y where it is not transparent: writes those pixels of `rgba` (the whole row,
+    /// width() · 4 floats), all within [begin, end), and sets begin and end (equal when the
+    /// row is fully transparent). Every pixel not written is transparent() and is left
+    /// untouched in `rgba`: a row buffer kept transparent is the row once this returns.
+    void renderRowSpan(int y, float* rgba, int& begin, int& end) const;
+    /// A transparent ScatI pixel, RGBA (4 floats), as renderBand writes it.
+    const float* transparent() const;
 
 private:
     struct Impl;

@@ -8,11 +8,17 @@
 
 #include <glm/geometric.hpp>
 
-#include <algorithm>
 #include "core/math/xform.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
+#include <string>
 
 namespace celwater {
 namespace {
@@ -67,63 +73,138 @@ bool isPow2(int n) { return n > 0 && (n & (n - 1)) == 0; }
 
 void TextureMips::build(const float* data, int width, int height, std::size_t stride,
                         float scale) {
-    if (width <= 0 || height <= 0) return;
-    std::vector<Level> levels;
-    Level base;
-    base.data = data;
-    base.stride = stride;
-    base.scale = scale;
-    base.width = width;
-    base.height = height;
-    levels.push_back(base);
-    // The level sizes first, so that the storage never moves under a level's pointer.
-    std::vector<std::pair<int, int>> sizes;
+    shape(data, width, height, stride, scale);
+    downsample();
+}
+
+void TextureMips::shape(const float* data, int width, int height, std::size_t stride,
+                        float scale) {
+    mLevels.clear();
+    mFast.clear();
+    if (width <= 0 || height <= 0) {
+        mStorage.clear();
+        return;
+    }
+    std::vector<std::pair<int, int>> sizes{{width, height}};
     for (int w = width, h = height; w > 1 || h > 1;) {
         w = std::max(1, w / 2);
         h = std::max(1, h / 2);
         sizes.emplace_back(w, h);
     }
-    if (data != nullptr) mStorage.reserve(sizes.size());
-    for (const auto& wh : sizes) {
-        Level l;
-        l.width = wh.first;
-        l.height = wh.second;
-        if (data != nullptr) {
-            const Level& prev = levels.back();
-            mStorage.emplace_back(wh.first, wh.second);
-            CoverageImage& next = mStorage.back();
-            tbb::parallel_for(
-                tbb::blocked_range<int>(0, next.height, 8), [&](const tbb::blocked_range<int>& r) {
-                    for (int y = r.begin(); y != r.end(); ++y) {
-                        const int y0 = wrapIndex(2 * y, prev.height);
-                        const int y1 = wrapIndex(2 * y + 1, prev.height);
-                        float* row = &next.values[static_cast<std::size_t>(y) * next.width];
-                        for (int x = 0; x < next.width; ++x) {
-                            const int x0 = wrapIndex(2 * x, prev.width);
-                            const int x1 = wrapIndex(2 * x + 1, prev.width);
-                            row[x] = 0.25f * (prev.at(x0, y0) + prev.at(x1, y0) +
-                                              prev.at(x0, y1) + prev.at(x1, y1));
-                        }
-                    }
-                });
-            l.data = next.values.data();
+    // Storage for levels 1..: a level of the same size keeps its buffer (a frame loop
+    // allocates nothing); vectors moved by the resize keep theirs too.
+    if (data != nullptr) {
+        mStorage.resize(sizes.size() - 1);
+        for (std::size_t i = 1; i < sizes.size(); ++i) {
+            CoverageImage& img = mStorage[i - 1];
+            if (img.width != sizes[i].first || img.height != sizes[i].second)
+                img = CoverageImage(sizes[i].first, sizes[i].second);
         }
-        levels.push_back(l);
+    } else {
+        mStorage.clear();
     }
     const bool pow2 = isPow2(width) && isPow2(height);
-    for (Level& l : levels) {
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+        Level l;
+        l.width = sizes[i].first;
+        l.height = sizes[i].second;
+        if (i == 0) {
+            l.data = data;
+            l.stride = stride;
+            l.scale = scale;
+        } else if (data != nullptr) {
+            l.data = mStorage[i - 1].values.data();
+        }
         l.pow2 = pow2 && isPow2(l.width) && isPow2(l.height);
         l.ratioX = static_cast<double>(l.width) / width;
         l.ratioY = static_cast<double>(l.height) / height;
         l.invWidth = 1.0 / l.width;
         l.invHeight = 1.0 / l.height;
+        mLevels.push_back(l);
+        FastLevel f;
+        f.data = l.data;
+        f.stride = l.stride;
+        f.scale = l.scale;
+        f.width = l.width;
+        f.height = l.height;
+        f.ratioX = static_cast<float>(l.ratioX);
+        f.ratioY = static_cast<float>(l.ratioY);
+        f.offsetX = static_cast<float>(l.width) - 0.5f;
+        f.offsetY = static_cast<float>(l.height) - 0.5f;
+        f.shift = isPow2(l.width) ? static_cast<int>(std::log2(l.width) + 0.5) : -1;
+        mFast.push_back(f);
     }
-    mLevels = std::move(levels);
 }
+
+void TextureMips::downsample() {
+    if (mLevels.empty() || mLevels[0].data == nullptr) return;
+    for (std::size_t i = 1; i < mLevels.size(); ++i) {
+        const Level& prev = mLevels[i - 1];
+        CoverageImage& next = mStorage[i - 1];
+        // The box of texel (x, y) is columns 2x, 2x + 1 and rows 2y, 2y + 1 of the level
+        // above, all inside it (no wrap) unless that side is 1 texel (then both are 0).
+        const int dx = prev.width > 1 ? 1 : 0;
+        const int dy = prev.height > 1 ? 1 : 0;
+        const bool dense = prev.stride == 1 && prev.scale == 1.0f;
+        tbb::parallel_for(
+            tbb::blocked_range<int>(0, next.height, 8), [&](const tbb::blocked_range<int>& r) {
+                for (int y = r.begin(); y != r.end(); ++y) {
+                    const int y0 = 2 * y, y1 = y0 + dy;
+                    float* row = &next.values[static_cast<std::size_t>(y) * next.width];
+                    if (dense) {
+                        const float* a = prev.data + static_cast<std::size_t>(y0) * prev.width;
+                        const float* b = prev.data + static_cast<std::size_t>(y1) * prev.width;
+                        int x = 0;
+#if defined(__SSE2__)
+                        // Four texels from two rows of eight, split into even and odd
+                        // columns: the same sums in the same order as below.
+                        for (; dx == 1 && x + 4 <= next.width; x += 4) {
+                            const __m128 a0 = _mm_loadu_ps(a + 2 * x);
+                            const __m128 a1 = _mm_loadu_ps(a + 2 * x + 4);
+                            const __m128 b0 = _mm_loadu_ps(b + 2 * x);
+                            const __m128 b1 = _mm_loadu_ps(b + 2 * x + 4);
+                            const __m128 even = _mm_add_ps(
+                                _mm_add_ps(_mm_shuffle_ps(a0, a1, _MM_SHUFFLE(2, 0, 2, 0)),
+                                           _mm_shuffle_ps(a0, a1, _MM_SHUFFLE(3, 1, 3, 1))),
+                                _mm_shuffle_ps(b0, b1, _MM_SHUFFLE(2, 0, 2, 0)));
+                            const __m128 sum =
+                                _mm_add_ps(even, _mm_shuffle_ps(b0, b1, _MM_SHUFFLE(3, 1, 3, 1)));
+                            _mm_storeu_ps(row + x, _mm_mul_ps(_mm_set1_ps(0.25f), sum));
+                        }
+#endif
+                        for (; x < next.width; ++x) {
+                            const int x0 = 2 * x, x1 = x0 + dx;
+                            row[x] = 0.25f * (a[x0] + a[x1] + b[x0] + b[x1]);
+                        }
+                    } else {
+                        for (int x = 0; x < next.width; ++x) {
+                            const int x0 = 2 * x, x1 = x0 + dx;
+                            row[x] = 0.25f * (prev.at(x0, y0) + prev.at(x1, y0) +
+                                              prev.at(x0, y1) + prev.at(x1, y1));
+                        }
+                    }
+                }
+            });
+    }
+}
+
+float* TextureMips::beginLevels(int width, int height) {
+    if (width <= 0 || height <= 0) {
+        shape(nullptr, 0, 0, 1, 1.0f);
+        mOwnBase = CoverageImage();
+        return nullptr;
+    }
+    if (mOwnBase.width != width || mOwnBase.height != height)
+        mOwnBase = CoverageImage(width, height);
+    shape(mOwnBase.values.data(), width, height, 1, 1.0f);
+    return mOwnBase.values.data();
+}
+
+void TextureMips::finishLevels() { downsample(); }
 
 TextureMips TextureMips::layout(int width, int height) {
     TextureMips m;
-    m.build(nullptr, width, height, 1, 1.0f);
+    m.shape(nullptr, width, height, 1, 1.0f);
     return m;
 }
 
@@ -192,7 +273,57 @@ float TextureMips::fetch(const Lookup& at) const {
                                    at.u;
 }
 
+/// One level's bilinear sample at level-0 texel position (x, y) in [0, W) × [0, H), in float
+/// arithmetic. The position on the level is offset by one period, x · w / W - 0.5 + w, so that
+/// it is positive (truncation is floor) and wraps back by a subtraction: [w - 0.5, 2w - 0.5)
+/// minus w is [-0.5, w - 0.5), so only -1 needs w added; the right or lower neighbour of the
+/// last texel is the first.
+template <bool Dense>
+inline float TextureMips::bilinearWrapped(const FastLevel& l, float x, float y) {
+    const float sx = x * l.ratioX + l.offsetX;
+    const float sy = y * l.ratioY + l.offsetY;
+    int ix = static_cast<int>(sx);
+    int iy = static_cast<int>(sy);
+    const float ux = sx - static_cast<float>(ix);
+    const float uy = sy - static_cast<float>(iy);
+    ix -= l.width;
+    iy -= l.height;
+    if (ix < 0) ix += l.width;
+    if (iy < 0) iy += l.height;
+    const std::size_t x0 = static_cast<std::size_t>(ix);
+    const std::size_t x1 = ix + 1 < l.width ? x0 + 1 : 0;
+    const std::size_t r0 = static_cast<std::size_t>(iy) * static_cast<std::size_t>(l.width);
+    const std::size_t r1 =
+        iy + 1 < l.height ? r0 + static_cast<std::size_t>(l.width) : 0;
+    auto at = [&](std::size_t i) { return Dense ? l.data[i] : l.data[i * l.stride] * l.scale; };
+    const float top = at(r0 + x0) * (1.0f - ux) + at(r0 + x1) * ux;
+    const float bottom = at(r1 + x0) * (1.0f - ux) + at(r1 + x1) * ux;
+    return top * (1.0f - uy) + bottom * uy;
+}
+
+/// Trilinear: levels floor(lod) and the next, blended by the fraction (as fetch()).
+template <bool Dense>
+inline float TextureMips::trilinearWrapped(const FastLevel* levels, int count, float x, float y,
+                                           float lod) {
+    const int l0 = static_cast<int>(lod);  // lod >= 0
+    const float u = lod - static_cast<float>(l0);
+    // Levels above 0 are always dense; level 0 is when the pyramid owns it.
+    const float a = l0 == 0 ? bilinearWrapped<Dense>(levels[0], x, y)
+                            : bilinearWrapped<true>(levels[l0], x, y);
+    if (!(u > 0.0f) || l0 + 1 >= count) return a;
+    return a * (1.0f - u) + bilinearWrapped<true>(levels[l0 + 1], x, y) * u;
+}
+
 namespace {
+
+/// x reduced to [0, n) as a float (x - floor(x / n) · n can round to n, or below 0 by an ulp).
+float wrapToPeriod(double x, int n) {
+    const double r = x - std::floor(x / n) * n;
+    float f = static_cast<float>(r);
+    if (f < 0.0f) f += static_cast<float>(n);
+    if (f >= static_cast<float>(n)) f = 0.0f;
+    return f;
+}
 
 bool sameCamera(const Camera& a, const Camera& b) {
     return a.xform.translate == b.xform.translate && a.xform.rotateXYZ == b.xform.rotateXYZ &&
@@ -200,6 +331,14 @@ bool sameCamera(const Camera& a, const Camera& b) {
 }
 
 }  // namespace
+
+float TextureMips::sampleWrapped(float x, float y, float lod) const {
+    if (mFast.empty() || mFast[0].data == nullptr) return 0.0f;
+    const int count = static_cast<int>(mFast.size());
+    return mFast[0].stride == 1 && mFast[0].scale == 1.0f
+               ? trilinearWrapped<true>(mFast.data(), count, x, y, lod)
+               : trilinearWrapped<false>(mFast.data(), count, x, y, lod);
+}
 
 UnderwaterView::UnderwaterView(const Camera& camera, const UnderwaterLook& look,
                                int textureWidth, int textureHeight,
@@ -209,8 +348,9 @@ UnderwaterView::UnderwaterView(const Camera& camera, const UnderwaterLook& look,
     const Image& bgImage = *mBackground;
     const int w = bgImage.width;
     const int h = bgImage.height;
-    mRowStart.assign(static_cast<std::size_t>(std::max(h, 0)) + 1, 0);
     if (w <= 0 || h <= 0) return;
+    mPitch = (static_cast<std::size_t>(w) + 3) & ~std::size_t(3);
+    mPixels.assign(static_cast<std::size_t>(h) * kValues * mPitch, 0.0f);
     const TextureMips texture = TextureMips::layout(mTextureWidth, mTextureHeight);
     const int bgc = bgImage.channelCount();
     const glm::dmat3 rot = rotationXYZ(camera.xform.rotateXYZ);
@@ -228,12 +368,15 @@ UnderwaterView::UnderwaterView(const Camera& camera, const UnderwaterLook& look,
     const double resX = texture.width();
     const double resY = texture.height();
     const double maxLod = texture.empty() ? 0.0 : texture.levels() - 1;
-    std::vector<std::vector<Hit>> rows(static_cast<std::size_t>(h));
     tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& r) {
         for (int y = r.begin(); y != r.end(); ++y) {
             const float* bg = &bgImage.pixels[static_cast<std::size_t>(y) * w * bgc];
-            std::vector<Hit>& hits = rows[static_cast<std::size_t>(y)];
+            float* const p = mPixels.data() + static_cast<std::size_t>(y) * kValues * mPitch;
             for (int x = 0; x < w; ++x, bg += bgc) {
+                // Missing the plane: the background, f = 0 (no lines).
+                p[slot(0, x)] = bg[0];
+                p[slot(1, x)] = bg[1];
+                p[slot(2, x)] = bg[2];
                 const glm::dvec3 d = base + dx * (x + 0.5) + dy * (y + 0.5);
                 if (!(d.y > 1e-12 && rise > 0.0)) continue;
                 const double t = rise / d.y;
@@ -248,12 +391,10 @@ UnderwaterView::UnderwaterView(const Camera& camera, const UnderwaterLook& look,
                 const float as = static_cast<float>(look.surfaceOpacity * f);
                 const glm::vec3 c =
                     glm::vec3(bg[0], bg[1], bg[2]) * (1.0f - as) + look.surfaceColor * as;
-                Hit hit{};
-                hit.x = static_cast<std::uint32_t>(x);
-                hit.lineFog = static_cast<float>(f);
-                hit.color[0] = c.r;
-                hit.color[1] = c.g;
-                hit.color[2] = c.b;
+                p[slot(0, x)] = c.r;
+                p[slot(1, x)] = c.g;
+                p[slot(2, x)] = c.b;
+                p[slot(3, x)] = static_cast<float>(f);
                 if (!texture.empty()) {
                     // Texel coordinates here and one pixel right and down.
                     auto texel = [&](const glm::dvec3& dir, double& u, double& v) {
@@ -270,24 +411,14 @@ UnderwaterView::UnderwaterView(const Camera& camera, const UnderwaterLook& look,
                     if (ddy.y > 1e-12) texel(ddy, u2, v2);
                     const double lod = footprintLod((u1 - u0) * resX, (v1 - v0) * resY,
                                                     (u2 - u0) * resX, (v2 - v0) * resY, maxLod);
-                    hit.texel = texture.lookup(u0 * resX, v0 * resY, lod);
+                    // One period of the wrapped texture, so that floats hold it to ~1e-4
+                    // texel (the plane spans many periods).
+                    p[slot(4, x)] = wrapToPeriod(u0 * resX, texture.width());
+                    p[slot(5, x)] = wrapToPeriod(v0 * resY, texture.height());
+                    p[slot(6, x)] = static_cast<float>(lod);
                 }
-                hits.push_back(hit);
             }
         }
-    });
-    std::size_t total = 0;
-    for (int y = 0; y < h; ++y) {
-        mRowStart[static_cast<std::size_t>(y)] = total;
-        total += rows[static_cast<std::size_t>(y)].size();
-    }
-    mRowStart[static_cast<std::size_t>(h)] = total;
-    mHits.resize(total);
-    tbb::parallel_for(0, h, [&](int y) {
-        const std::vector<Hit>& row = rows[static_cast<std::size_t>(y)];
-        std::copy(row.begin(), row.end(),
-                  mHits.begin() +
-                      static_cast<std::ptrdiff_t>(mRowStart[static_cast<std::size_t>(y)]));
     });
 }
 
@@ -298,36 +429,236 @@ bool UnderwaterView::matches(const Camera& camera, int textureWidth, int texture
 }
 
 void UnderwaterView::compositeRow(const TextureMips& texture, int y, const float* sc, int scc,
-                                  float* px) const {
-    const Image& background = *mBackground;
-    const int w = background.width;
-    const int bgc = background.channelCount();
-    const bool lines = !texture.empty();
+                                  int scBegin, int scEnd, float* px) const {
+    const bool dense = !texture.mFast.empty() && texture.mFast[0].stride == 1 &&
+                       texture.mFast[0].scale == 1.0f;
+    if (dense)
+        compositeRowT<true>(texture, y, sc, scc, scBegin, scEnd, px);
+    else
+        compositeRowT<false>(texture, y, sc, scc, scBegin, scEnd, px);
+}
+
+#if defined(__SSE2__)
+namespace {
+
+/// a · b lane by lane, low 32 bits (SSE4.1's _mm_mullo_epi32 in SSE2).
+inline __m128i mullo4(__m128i a, __m128i b) {
+    const __m128i even = _mm_mul_epu32(a, b);
+    const __m128i odd = _mm_mul_epu32(_mm_srli_epi64(a, 32), _mm_srli_epi64(b, 32));
+    return _mm_unpacklo_epi32(_mm_shuffle_epi32(even, _MM_SHUFFLE(0, 0, 2, 0)),
+                              _mm_shuffle_epi32(odd, _MM_SHUFFLE(0, 0, 2, 0)));
+}
+
+/// bilinearWrapped for 4 positions on one level: the same float operations lane by lane (so
+/// the same bytes), the texel loads scalar (SSE2 has no gather).
+#if defined(__GNUC__)
+#define CELWATER_INLINE inline __attribute__((always_inline))
+#else
+#define CELWATER_INLINE inline
+#endif
+
+template <bool Dense>
+CELWATER_INLINE __m128 bilinear4(const TextureMips::FastLevel& l, __m128 x, __m128 y) {
+    const __m128 sx = _mm_add_ps(_mm_mul_ps(x, _mm_set1_ps(l.ratioX)), _mm_set1_ps(l.offsetX));
+    const __m128 sy = _mm_add_ps(_mm_mul_ps(y, _mm_set1_ps(l.ratioY)), _mm_set1_ps(l.offsetY));
+    __m128i ix = _mm_cvttps_epi32(sx);
+    __m128i iy = _mm_cvttps_epi32(sy);
+    const __m128 ux = _mm_sub_ps(sx, _mm_cvtepi32_ps(ix));
+    const __m128 uy = _mm_sub_ps(sy, _mm_cvtepi32_ps(iy));
+    const __m128i w = _mm_set1_epi32(l.width);
+    const __m128i h = _mm_set1_epi32(l.height);
+    const __m128i zero = _mm_setzero_si128();
+    ix = _mm_sub_epi32(ix, w);
+    iy = _mm_sub_epi32(iy, h);
+    ix = _mm_add_epi32(ix, _mm_and_si128(_mm_cmplt_epi32(ix, zero), w));
+    iy = _mm_add_epi32(iy, _mm_and_si128(_mm_cmplt_epi32(iy, zero), h));
+    // Row starts (a shift for a power-of-two width, else SSE2's 32-bit multiply as two
+    // 2-lane ones); the row below the last is row 0.
+    const __m128i r0 = l.shift >= 0 ? _mm_sll_epi32(iy, _mm_cvtsi32_si128(l.shift)) : mullo4(iy, w);
+    const __m128i last = _mm_sub_epi32(h, _mm_set1_epi32(1));
+    const __m128i r1 = _mm_andnot_si128(_mm_cmpeq_epi32(iy, last), _mm_add_epi32(r0, w));
+    alignas(16) std::int32_t i0[4], i1[4];
+    _mm_store_si128(reinterpret_cast<__m128i*>(i0), _mm_add_epi32(r0, ix));
+    _mm_store_si128(reinterpret_cast<__m128i*>(i1), _mm_add_epi32(r1, ix));
+    const __m128i lastColumn = _mm_cmpeq_epi32(ix, _mm_sub_epi32(w, _mm_set1_epi32(1)));
+    const bool wrapX = _mm_movemask_epi8(lastColumn) != 0;
+    __m128 t00, t10, t01, t11;
+    if (Dense && !wrapX) {
+        // Texels x and x + 1 are adjacent: one 8-byte load per lane and row, then split.
+        auto pairs = [&](const std::int32_t* i, __m128& left, __m128& right) {
+            auto at = [&](int k) { return reinterpret_cast<const __m64*>(l.data + i[k]); };
+            const __m128 p01 = _mm_loadh_pi(_mm_loadl_pi(_mm_setzero_ps(), at(0)), at(1));
+            const __m128 p23 = _mm_loadh_pi(_mm_loadl_pi(_mm_setzero_ps(), at(2)), at(3));
+            left = _mm_shuffle_ps(p01, p23, _MM_SHUFFLE(2, 0, 2, 0));
+            right = _mm_shuffle_ps(p01, p23, _MM_SHUFFLE(3, 1, 3, 1));
+        };
+        pairs(i0, t00, t10);
+        pairs(i1, t01, t11);
+    } else {
+        // Texel by texel, x + 1 wrapping to column 0 after the last.
+        alignas(16) std::int32_t dx[4];
+        _mm_store_si128(reinterpret_cast<__m128i*>(dx),
+                        _mm_sub_epi32(_mm_set1_epi32(1), _mm_and_si128(lastColumn, w)));
+        auto at = [&](std::int32_t i) {
+            const std::size_t k = static_cast<std::size_t>(i);
+            return Dense ? l.data[k] : l.data[k * l.stride] * l.scale;
+        };
+        auto gather = [&](const std::int32_t* i, int right) {
+            return _mm_setr_ps(at(i[0] + right * dx[0]), at(i[1] + right * dx[1]),
+                               at(i[2] + right * dx[2]), at(i[3] + right * dx[3]));
+        };
+        t00 = gather(i0, 0);
+        t10 = gather(i0, 1);
+        t01 = gather(i1, 0);
+        t11 = gather(i1, 1);
+    }
+    const __m128 vx = _mm_sub_ps(_mm_set1_ps(1.0f), ux);
+    const __m128 vy = _mm_sub_ps(_mm_set1_ps(1.0f), uy);
+    const __m128 top = _mm_add_ps(_mm_mul_ps(t00, vx), _mm_mul_ps(t10, ux));
+    const __m128 bottom = _mm_add_ps(_mm_mul_ps(t01, vx), _mm_mul_ps(t11, ux));
+    return _mm_add_ps(_mm_mul_ps(top, vy), _mm_mul_ps(bottom, uy));
+}
+
+/// a · (1 - u) + b · u, in the same order as the scalar code.
+inline __m128 mix4(__m128 a, __m128 b, __m128 u) {
+    return _mm_add_ps(_mm_mul_ps(a, _mm_sub_ps(_mm_set1_ps(1.0f), u)), _mm_mul_ps(b, u));
+}
+
+}  // namespace
+#endif
+
+template <bool Dense>
+void UnderwaterView::compositeRowT(const TextureMips& texture, int y, const float* sc, int scc,
+                                   int scBegin, int scEnd, float* px) const {
+    const int w = mBackground->width;
+    const bool lines = !texture.empty() && texture.mFast[0].data != nullptr;
+    const TextureMips::FastLevel* levels = texture.mFast.data();
+    const int count = static_cast<int>(texture.mFast.size());
     const glm::vec3 lineColor = mLook.lineColor;
-    const float* bg = &background.pixels[static_cast<std::size_t>(y) * w * bgc];
-    const Hit* hit = mHits.data() + mRowStart[static_cast<std::size_t>(y)];
-    const Hit* end = mHits.data() + mRowStart[static_cast<std::size_t>(y) + 1];
-    for (int x = 0; x < w; ++x, px += 4, bg += bgc) {
-        glm::vec3 c;
-        if (hit != end && hit->x == static_cast<std::uint32_t>(x)) {
-            c = glm::vec3(hit->color[0], hit->color[1], hit->color[2]);
-            if (lines) {
-                const float al = texture.fetch(hit->texel) * hit->lineFog;
-                c = c * (1.0f - al) + lineColor * al;
+    const float* const p = rowBlock(y);
+    // The lines' opacity at pixel x: f = 0 (no plane, or faded out) needs no texel.
+    auto lineAlpha = [&](int x) {
+        const float f = p[slot(3, x)];
+        if (!lines || !(f > 0.0f)) return 0.0f;
+        return TextureMips::trilinearWrapped<Dense>(levels, count, p[slot(4, x)],
+                                                    p[slot(5, x)], p[slot(6, x)]) *
+               f;
+    };
+    int x = 0;
+#if defined(__SSE2__)
+    // Four pixels at a time, the same operations as the scalar loop below, lane by lane. The
+    // frame is written once and not read back here: streamed past the cache when aligned.
+    const bool stream = reinterpret_cast<std::uintptr_t>(px) % 16 == 0;
+    // (Texel indices are 32-bit there.)
+    const bool small = static_cast<double>(texture.width()) * texture.height() < 2147483648.0;
+    if ((!sc || scc == 4) && small) {
+        const __m128 one = _mm_set1_ps(1.0f);
+        const __m128 lr = _mm_set1_ps(lineColor.r);
+        const __m128 lg = _mm_set1_ps(lineColor.g);
+        const __m128 lb = _mm_set1_ps(lineColor.b);
+        for (; x + 4 <= w; x += 4, px += 16) {
+            const float* const q = p + slot(0, x);
+            const std::size_t step = slot(1, x) - slot(0, x);
+            if (x % 16 == 0) {
+                // The 7 streams, a few cache lines ahead: they miss the cache every frame
+                // (28 MB), and the texel loads keep the hardware prefetcher behind.
+                for (std::size_t k = 0; k < kValues; ++k)
+                    _mm_prefetch(reinterpret_cast<const char*>(q + k * step + 128), _MM_HINT_T0);
             }
-            ++hit;
-        } else {
-            c = glm::vec3(bg[0], bg[1], bg[2]);
+            __m128 r = _mm_loadu_ps(q);
+            __m128 g = _mm_loadu_ps(q + step);
+            __m128 b = _mm_loadu_ps(q + 2 * step);
+            __m128 al = _mm_setzero_ps();
+            if (lines) {
+                const __m128 f = _mm_loadu_ps(q + 3 * step);
+                const int hit = _mm_movemask_ps(_mm_cmpgt_ps(f, _mm_setzero_ps()));
+                const __m128 lod = _mm_loadu_ps(q + 6 * step);
+                const __m128i level = _mm_cvttps_epi32(lod);
+                const int l0 = _mm_cvtsi128_si32(level);
+                const bool oneLevel =
+                    _mm_movemask_epi8(_mm_cmpeq_epi32(level, _mm_set1_epi32(l0))) == 0xFFFF;
+                if (hit == 0xF && oneLevel) {
+                    const __m128 u = _mm_sub_ps(lod, _mm_cvtepi32_ps(level));
+                    const __m128 lx = _mm_loadu_ps(q + 4 * step);
+                    const __m128 ly = _mm_loadu_ps(q + 5 * step);
+                    __m128 t = l0 == 0 ? bilinear4<Dense>(levels[0], lx, ly)
+                                       : bilinear4<true>(levels[l0], lx, ly);
+                    if (l0 + 1 < count) {
+                        // Lanes with u = 0 keep the first level alone, as the scalar code.
+                        const __m128 two = _mm_cmpgt_ps(u, _mm_setzero_ps());
+                        const __m128 t2 = mix4(t, bilinear4<true>(levels[l0 + 1], lx, ly), u);
+                        t = _mm_or_ps(_mm_and_ps(two, t2), _mm_andnot_ps(two, t));
+                    }
+                    al = _mm_mul_ps(t, f);
+                } else if (hit != 0) {
+                    // Lanes on different levels, or some off the plane: one by one.
+                    al = _mm_setr_ps(lineAlpha(x), lineAlpha(x + 1), lineAlpha(x + 2),
+                                     lineAlpha(x + 3));
+                }
+            }
+            r = mix4(r, lr, al);
+            g = mix4(g, lg, al);
+            b = mix4(b, lb, al);
+            if (sc && x + 4 > scBegin && x < scEnd) {
+                // ScatI is RGBA per pixel: transposed to planes, blended premultiplied.
+                __m128 s0 = _mm_loadu_ps(sc + static_cast<std::size_t>(x) * 4);
+                __m128 s1 = _mm_loadu_ps(sc + static_cast<std::size_t>(x) * 4 + 4);
+                __m128 s2 = _mm_loadu_ps(sc + static_cast<std::size_t>(x) * 4 + 8);
+                __m128 s3 = _mm_loadu_ps(sc + static_cast<std::size_t>(x) * 4 + 12);
+                _MM_TRANSPOSE4_PS(s0, s1, s2, s3);
+                const __m128 keep = _mm_sub_ps(one, s3);
+                r = _mm_add_ps(_mm_mul_ps(r, keep), s0);
+                g = _mm_add_ps(_mm_mul_ps(g, keep), s1);
+                b = _mm_add_ps(_mm_mul_ps(b, keep), s2);
+            }
+            __m128 a = one;
+            _MM_TRANSPOSE4_PS(r, g, b, a);
+            if (stream) {
+                _mm_stream_ps(px, r);
+                _mm_stream_ps(px + 4, g);
+                _mm_stream_ps(px + 8, b);
+                _mm_stream_ps(px + 12, a);
+            } else {
+                _mm_storeu_ps(px, r);
+                _mm_storeu_ps(px + 4, g);
+                _mm_storeu_ps(px + 8, b);
+                _mm_storeu_ps(px + 12, a);
+            }
         }
-        if (sc) {
+    }
+#endif
+    for (; x < w; ++x, px += 4) {
+        const float al = lineAlpha(x);
+        float r = p[slot(0, x)] * (1.0f - al) + lineColor.r * al;
+        float g = p[slot(1, x)] * (1.0f - al) + lineColor.g * al;
+        float b = p[slot(2, x)] * (1.0f - al) + lineColor.b * al;
+        if (sc && x >= scBegin && x < scEnd) {
             const float* s = sc + static_cast<std::size_t>(x) * scc;
-            c = c * (1.0f - s[3]) + glm::vec3(s[0], s[1], s[2]);
+            r = r * (1.0f - s[3]) + s[0];
+            g = g * (1.0f - s[3]) + s[1];
+            b = b * (1.0f - s[3]) + s[2];
         }
-        px[0] = c.r;
-        px[1] = c.g;
-        px[2] = c.b;
+        px[0] = r;
+        px[1] = g;
+        px[2] = b;
+        px[3] = 1.0f;
     }
 }
+
+namespace {
+
+/// `out` as a w × h RGBA image: its storage kept when it already is one (every pixel is then
+/// overwritten by the caller), else a fresh one.
+void shapeRgba(Image& out, int w, int h) {
+    static const std::vector<std::string> kRgba{"R", "G", "B", "A"};
+    const std::size_t n = static_cast<std::size_t>(std::max(w, 0)) *
+                          static_cast<std::size_t>(std::max(h, 0)) * 4;
+    if (out.width == w && out.height == h && out.channels == kRgba && out.pixels.size() == n)
+        return;
+    out = makeLargeImage(w, h, kRgba, 1.0f);
+}
+
+}  // namespace
 
 Image UnderwaterView::render(const TextureMips& texture, const Image& scatter) const {
     if (texture.width() != mTextureWidth || texture.height() != mTextureHeight)
@@ -344,35 +675,56 @@ Image UnderwaterView::render(const TextureMips& texture, const Image& scatter) c
             compositeRow(texture, y,
                          haveScatter ? &scatter.pixels[static_cast<std::size_t>(y) * w * scc]
                                      : nullptr,
-                         scc, &out.pixels[static_cast<std::size_t>(y) * w * 4]);
+                         scc, 0, w, &out.pixels[static_cast<std::size_t>(y) * w * 4]);
+#if defined(__SSE2__)
+        _mm_sfence();  // the streamed rows are complete before the task ends
+#endif
     });
     return out;
 }
 
 Image UnderwaterView::render(const TextureMips& texture, const ScatterPlan* scatter) const {
+    Image out;
+    renderInto(out, texture, scatter);
+    return out;
+}
+
+void UnderwaterView::renderInto(Image& out, const TextureMips& texture,
+                                const ScatterPlan* scatter) const {
     if (texture.width() != mTextureWidth || texture.height() != mTextureHeight)
         throw std::invalid_argument("UnderwaterView::render: texture size differs");
     const int w = mBackground->width;
     const int h = mBackground->height;
-    Image out = makeLargeImage(w, h, {"R", "G", "B", "A"}, 1.0f);
-    if (w <= 0 || h <= 0) return out;
+    shapeRgba(out, w, h);
+    if (w <= 0 || h <= 0) return;
     if (!scatter || scatter->width() != w || scatter->height() != h) scatter = nullptr;
-    const int band = scatter ? scatter->bandHeight() : 16;
-    const int bands = (h + band - 1) / band;
-    tbb::parallel_for(0, bands, [&](int b) {
-        thread_local std::vector<float> rows;
-        const int row0 = b * band;
-        const int row1 = std::min(h, row0 + band);
+    tbb::parallel_for(tbb::blocked_range<int>(0, h, 4), [&](const tbb::blocked_range<int>& r) {
+        // ScatI row by row into a transparent row: only its non-transparent span is written,
+        // and put back to transparent after the row is blended.
+        // (A plain pointer into the thread_local: in a shared library each access to it may be
+        // a __tls_get_addr call.)
+        thread_local std::vector<float> perThread;
+        float* row = nullptr;
+        const float* const clear = scatter ? scatter->transparent() : nullptr;
         if (scatter) {
-            rows.resize(static_cast<std::size_t>(row1 - row0) * w * 4);
-            scatter->renderBand(b, rows.data());
+            perThread.resize(static_cast<std::size_t>(w) * 4);
+            row = perThread.data();
+            for (int x = 0; x < w; ++x)
+                std::copy(clear, clear + 4, row + static_cast<std::size_t>(x) * 4);
         }
-        for (int y = row0; y < row1; ++y)
-            compositeRow(texture, y,
-                         scatter ? &rows[static_cast<std::size_t>(y - row0) * w * 4] : nullptr,
-                         4, &out.pixels[static_cast<std::size_t>(y) * w * 4]);
+        for (int y = r.begin(); y != r.end(); ++y) {
+            int begin = 0, end = 0;
+            if (scatter) scatter->renderRowSpan(y, row, begin, end);
+            // Outside ScatI's span its pixels are transparent: c · (1 - 0) + 0 = c, skipped.
+            compositeRow(texture, y, row, 4, begin, end,
+                         &out.pixels[static_cast<std::size_t>(y) * w * 4]);
+            for (int x = begin; x < end; ++x)
+                std::copy(clear, clear + 4, row + static_cast<std::size_t>(x) * 4);
+        }
+#if defined(__SSE2__)
+        _mm_sfence();  // the streamed rows are complete before the task ends
+#endif
     });
-    return out;
 }
 
 Image renderUnderwater(const Camera& camera, const UnderwaterLook& look,

@@ -16,8 +16,11 @@
 //     c = c · (1 - a_l) + lineColor · a_l,              a_l = coverage(st) · f
 //     c = c · (1 - A) + RGB                             (ScatI, premultiplied)
 // The texture is filtered with a box mip-map (trilinear, footprint from the analytic ray
-// derivatives), so the distant network fades smoothly instead of aliasing.
-// Rows are rendered in parallel; the result does not depend on the thread count.
+// derivatives), so the distant network fades smoothly instead of aliasing. The per-frame
+// composite addresses the texels in float arithmetic (TextureMips::sampleWrapped, within about
+// 2e-4 texel of sample()), four pixels at a time with SSE2 where available.
+// Rows are rendered in parallel; the result does not depend on the thread count, nor on SSE2
+// (the vector path does the scalar path's float operations lane by lane).
 #ifndef CELWATER_CORE_CAUSTICS_UNDERWATER_H
 #define CELWATER_CORE_CAUSTICS_UNDERWATER_H
 
@@ -62,6 +65,20 @@ public:
     TextureMips(const float* data, int width, int height, std::size_t stride, float scale);
     TextureMips(const TextureMips&) = delete;
     TextureMips& operator=(const TextureMips&) = delete;
+    TextureMips(TextureMips&&) = default;
+    TextureMips& operator=(TextureMips&&) = default;
+
+    /// Level 0 filled by the caller, for a pyramid reused frame after frame: makes the pyramid
+    /// own a dense width × height plane (row-major, row 0 first) and returns it. With the size
+    /// of the previous call the storage is reused as is (no allocation, no clearing): the
+    /// caller writes every texel, from any number of threads on disjoint rows, then calls
+    /// finishLevels(). Until then the pyramid must not be sampled. A size <= 0 empties the
+    /// pyramid and returns nullptr.
+    float* beginLevels(int width, int height);
+    /// Builds levels 1, 2, ... from level 0 (in parallel, the same bytes for any thread count,
+    /// in the storage of the previous frame when the size is unchanged). Afterwards the pyramid
+    /// samples exactly like one constructed from a CoverageImage of the same level-0 values.
+    void finishLevels();
     bool empty() const { return mLevels.empty(); }
     int levels() const { return static_cast<int>(mLevels.size()); }
     int width() const { return mLevels.empty() ? 0 : mLevels[0].width; }
@@ -82,12 +99,38 @@ public:
     };
     /// A pyramid of this size without texels, for lookup() only.
     static TextureMips layout(int width, int height);
-    TextureMips(TextureMips&&) = default;
     Lookup lookup(double x, double y, double lod) const;
     /// The sample a lookup describes (the same float as sample()).
     float fetch(const Lookup& at) const;
 
+    /// The fast form of sample() used by UnderwaterView, whose per-pixel input is 12 bytes
+    /// instead of a Lookup: (x, y) already reduced to one period, [0, width) × [0, height),
+    /// and lod in [0, levels() - 1], all floats; the trilinear addressing is recomputed in
+    /// float arithmetic, so it agrees with sample() to about 2e-4 texel (not to the bit).
+    float sampleWrapped(float x, float y, float lod) const;
+
+    /// What sampleWrapped() needs of a level, in floats, packed for the per-pixel loop
+    /// (an implementation detail, public for the vector path in underwater.cpp).
+    struct FastLevel {
+        const float* data = nullptr;
+        std::size_t stride = 1;
+        float scale = 1.0f;
+        int width = 0;
+        int height = 0;
+        float ratioX = 1.0f;  ///< width / level-0 width
+        float ratioY = 1.0f;
+        float offsetX = 0.5f;  ///< width - 0.5
+        float offsetY = 0.5f;
+        int shift = -1;  ///< log2(width) for a power-of-two width, else -1
+    };
+
 private:
+    template <bool Dense>
+    static float bilinearWrapped(const FastLevel& level, float x, float y);
+    template <bool Dense>
+    static float trilinearWrapped(const FastLevel* levels, int count, float x, float y,
+                                  float lod);
+    friend class UnderwaterView;
     struct Level {
         const float* data = nullptr;
         std::size_t stride = 1;
@@ -105,17 +148,23 @@ private:
         }
     };
     void build(const float* data, int width, int height, std::size_t stride, float scale);
+    /// The levels' sizes and addressing for a level 0 at `data` (nullptr: no texels), with
+    /// storage for levels 1.. (reused when its size is unchanged).
+    void shape(const float* data, int width, int height, std::size_t stride, float scale);
+    /// Levels 1.. as box averages of the level above.
+    void downsample();
     void locate(int level, double x, double y, std::uint32_t& x0, std::uint32_t& y0, float& ux,
                 float& uy) const;
     float bilinear(int level, std::uint32_t x0, std::uint32_t y0, float ux, float uy) const;
     CoverageImage mOwnBase;               ///< level 0 when copied
     std::vector<CoverageImage> mStorage;  ///< levels 1, 2, ...
     std::vector<Level> mLevels;
+    std::vector<FastLevel> mFast;         ///< mLevels for sampleWrapped()
 };
 
 /// The time-independent part of the underwater frame for one camera, look, texture size and
-/// background: per pixel the colour after the surface tint, the lines' fog factor and the
-/// texture lookup. render() then only fetches texels and blends, with the same bytes as
+/// background: per pixel the colour after the surface tint, the lines' fog factor and where
+/// the texture is sampled. render() then only fetches texels and blends, with the same bytes as
 /// renderUnderwater. Build it once and reuse it while matches() holds.
 class UnderwaterView {
 public:
@@ -126,26 +175,43 @@ public:
     /// `texture` must have the size given at construction (else std::invalid_argument);
     /// `scatter` the background's size (or be empty).
     Image render(const TextureMips& texture, const Image& scatter) const;
-    /// The same with ScatI drawn band by band as it is blended (no full-size ScatI image);
+    /// The same with ScatI drawn row by row as it is blended (no full-size ScatI image);
     /// `scatter` may be null (none) and is ignored unless it has the background's size.
     Image render(const TextureMips& texture, const ScatterPlan* scatter) const;
+    /// render(texture, scatter) into `out`, for a frame loop that keeps its image: when `out`
+    /// already is background-sized RGBA its storage is reused (no allocation, no clearing;
+    /// every pixel is overwritten, A = 1), else it is resized. The same bytes as render().
+    void renderInto(Image& out, const TextureMips& texture, const ScatterPlan* scatter) const;
 
 private:
+    /// Row y into `out`; ScatI's row (if any) is blended over pixels [scatterBegin,
+    /// scatterEnd) only, being transparent elsewhere.
     void compositeRow(const TextureMips& texture, int y, const float* scatterRow,
-                      int scatterChannels, float* out) const;
-    struct Hit {
-        std::uint32_t x;            ///< pixel column
-        float lineFog;              ///< f: the lines' opacity factor
-        float color[3];             ///< background tinted by the surface
-        TextureMips::Lookup texel;  ///< unused without a texture
-    };
+                      int scatterChannels, int scatterBegin, int scatterEnd, float* out) const;
+    template <bool Dense>
+    void compositeRowT(const TextureMips& texture, int y, const float* scatterRow,
+                       int scatterChannels, int scatterBegin, int scatterEnd, float* out) const;
+    /// Row y's block of per-pixel values (see mPixels).
+    const float* rowBlock(int y) const {
+        return mPixels.data() + static_cast<std::size_t>(y) * kValues * mPitch;
+    }
+    /// Where value k (0 R, 1 G, 2 B, 3 f, 4 x, 5 y, 6 lod) of pixel x lies in its row's block:
+    /// plane by plane, so that a pass that needs only some planes reads only those.
+    std::size_t slot(int k, int x) const {
+        return static_cast<std::size_t>(k) * mPitch + static_cast<std::size_t>(x);
+    }
+    static constexpr std::size_t kValues = 7;
     Camera mCamera;
     UnderwaterLook mLook;
     int mTextureWidth = 0;
     int mTextureHeight = 0;
     std::shared_ptr<const Image> mBackground;
-    std::vector<std::size_t> mRowStart;  ///< into mHits, height + 1 entries
-    std::vector<Hit> mHits;              ///< pixels whose ray reaches the plane, row by row
+    /// Per pixel, 28 bytes read once per frame (instead of a 60-byte Hit with its Lookup):
+    /// the background tinted by the surface, f (0 where the ray misses the plane) and the
+    /// texel position reduced to one period with its level of detail. Row by row, each row
+    /// plane by plane (slot()).
+    std::size_t mPitch = 0;  ///< pixels per plane row, rounded up to a multiple of 4
+    std::vector<float> mPixels;
 };
 
 /// The final underwater frame, RGBA (A = 1), background.width × background.height; `scatter`
