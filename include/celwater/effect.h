@@ -19,7 +19,7 @@
 namespace celwater {
 
 /// Bumped whenever a type in this header or in framedata.h / image.h / params.h changes layout.
-constexpr int kEffectApiVersion = 1;
+constexpr int kEffectApiVersion = 2;
 
 /// Polled by long computations; `true` means stop as soon as possible (OpenVDB's interrupter idea).
 class Interrupter {
@@ -43,6 +43,7 @@ struct OutputNeeds {
     bool surface = true;  ///< SurfaceMesh (USD mesh, shot render)
     bool layers = true;   ///< texture layers (EXR maps, USD material, shot render)
     bool fields = true;   ///< height fields (VDB, USD volume)
+    bool render = true;   ///< the shot render (Effect::render: render EXR, preview)
 };
 
 /// Everything an effect may know about its job. No file names, no environment: effects are pure.
@@ -72,7 +73,16 @@ public:
     virtual ~Effect() = default;
     /// Surface, texture layers, height fields, camera, ship and lights of one frame.
     virtual FrameData evaluate(double frame, const Interrupter* interrupt = nullptr) const = 0;
-    /// Fills `data.render` with the shot seen through `data.camera`. The default projects the
+    /// The same answer written into `data`, which holds an earlier answer of this effect (any
+    /// frame, from any thread) or is empty. An effect may reuse that storage (a frame's images
+    /// are tens of MB: fresh pages cost more than drawing them) but must leave in `data` exactly
+    /// what evaluate(frame) returns, whatever was there. The default assigns evaluate().
+    virtual void evaluateInto(double frame, FrameData& data,
+                              const Interrupter* interrupt = nullptr) const {
+        data = evaluate(frame, interrupt);
+    }
+    /// Fills `data.render` with the shot seen through `data.camera` (its storage may be reused,
+    /// as in evaluateInto). The default projects the
     /// displaced, textured surface over a sky (core renderer); effects with their own composite
     /// (e.g. underwater light scattering) override it.
     virtual void render(FrameData& data, const RenderSettings& settings) const;

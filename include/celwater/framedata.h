@@ -7,6 +7,7 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -90,6 +91,11 @@ struct FrameData {
     std::optional<Xform> ship;         ///< the ship's transform, if the effect has one
     std::vector<DistantLight> lights;
     Image render;                      ///< the shot through the camera, filled by Effect::render
+    /// Opaque to hosts and writers: what an effect hands from evaluate to render of the same
+    /// frame (e.g. a mip pyramid of a layer), and its buffers to the next evaluateInto. Hosts
+    /// keep it with the FrameData, never read it, never give one effect's FrameData to another,
+    /// and drop it before unloading the effect's module (its deleter is the module's code).
+    std::shared_ptr<void> effectState;
 };
 
 }  // namespace celwater

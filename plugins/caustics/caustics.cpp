@@ -139,6 +139,7 @@ class CausticsEffect : public Effect {
 public:
     explicit CausticsEffect(const EffectContext& context)
         : mResolution(context.resolution), mSeed(context.seed), mFps(context.frames.fps),
+          mNeedsRender(context.needs.render),
           mNetwork(readTexture(context.params), hashKeys(context.seed, {0xca057})) {
         const Params& p = context.params;
         auto colour = [&](const Params& q, const std::string& key, const glm::dvec3& def) {
@@ -231,65 +232,112 @@ public:
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
+        FrameData data;
+        evaluateInto(frame, data, interrupt);
+        return data;
+    }
+
+    /// Reuses the layers' images, the mip pyramid and the render image of the FrameData it is
+    /// given (each overwritten whole), so a steady run of frames allocates nothing large.
+    void evaluateInto(double frame, FrameData& data, const Interrupter* interrupt) const override {
         (void)interrupt;
         const double t = timeOf(frame);
-        FrameData data;
+        std::shared_ptr<FrameState> state = std::static_pointer_cast<FrameState>(data.effectState);
+        if (!state || state.use_count() > 2) state = std::make_shared<FrameState>();
+        // The last render's image is kept for the next render, out of sight: evaluate's answer
+        // has no render.
+        if (!data.render.pixels.empty()) state->spareRender = std::move(data.render);
+        data.render = Image();
+        state->mipsReady = false;
         data.frame = frame;
         data.surface = mSurface;
+        data.fields.clear();
         data.camera = mCamera;
-        data.lights.push_back(mSun);
+        data.ship.reset();
+        data.lights.assign(1, mSun);
+        data.layers.resize(2);
 
         // The two layers side by side: each thread picks up the other's work while one is in a
-        // serial step (allocation, set-up).
-        TextureLayer caustics;
-        TextureLayer scatter;
-        tbb::parallel_invoke([&] { caustics = causticsLayer(t); },
-                             [&] { scatter = scatterLayer(t); });
-        data.layers.push_back(std::move(caustics));
-        data.layers.push_back(std::move(scatter));
-        return data;
+        // serial step (set-up).
+        tbb::parallel_invoke([&] { causticsLayer(t, data.layers[0], *state); },
+                             [&] { scatterLayer(t, data.layers[1]); });
+        data.effectState = std::move(state);
     }
 
     void render(FrameData& data, const RenderSettings& settings) const override {
         const double t = timeOf(data.frame);
-        // The mips read A from the layer in place (times the line opacity), no copy.
-        std::unique_ptr<TextureMips> mips;
-        for (const TextureLayer& layer : data.layers) {
-            if (layer.name != "caustics") continue;
-            const int a = layer.image.channelIndex("A");
-            if (a < 0) break;
-            mips = std::make_unique<TextureMips>(
-                layer.image.pixels.data() + a, layer.image.width, layer.image.height,
-                static_cast<std::size_t>(layer.image.channelCount()),
-                static_cast<float>(mLineOpacity));
-        }
-        if (!mips) mips = std::make_unique<TextureMips>();
+        std::shared_ptr<FrameState> state = std::static_pointer_cast<FrameState>(data.effectState);
+        if (!state || (!state->mipsReady && state.use_count() > 2))
+            state = std::make_shared<FrameState>();
+        // Without a pyramid from evaluate (the job said no render, or no such state), it is made
+        // from the layer; without a layer, the plane is drawn without lines.
+        if (!state->mipsReady) state->mipsReady = mipsFromLayer(data, state->mips);
+        static const TextureMips kNoTexture;
+        const TextureMips& mips = state->mipsReady ? state->mips : kNoTexture;
         const std::shared_ptr<const Image> background = backgroundOf(settings);
         const ScatterPlan scatter(mScatter, mSky, mSeed, t, settings.width, settings.height);
         const std::shared_ptr<const UnderwaterView> view =
-            viewOf(data.camera, mips->width(), mips->height(), background);
-        data.render = view->render(*mips, &scatter);
+            viewOf(data.camera, mips.width(), mips.height(), background);
+        if (data.render.pixels.empty()) data.render = std::move(state->spareRender);
+        view->renderInto(data.render, mips, &scatter);
+        data.effectState = std::move(state);
     }
 
 private:
+    /// What one frame hands from evaluate to render, kept with its FrameData for the next one.
+    struct FrameState {
+        TextureMips mips;    ///< of the caustics layer's A times the line opacity
+        bool mipsReady = false;
+        Image spareRender;   ///< the previous render's storage
+    };
+
+    /// The render's mip pyramid from the layer itself (A × line opacity), when evaluate did not
+    /// build it. False without a caustics layer.
+    bool mipsFromLayer(const FrameData& data, TextureMips& mips) const {
+        for (const TextureLayer& layer : data.layers) {
+            if (layer.name != "caustics") continue;
+            const int a = layer.image.channelIndex("A");
+            if (a < 0 || layer.image.empty()) return false;
+            const Image& img = layer.image;
+            float* level0 = mips.beginLevels(img.width, img.height);
+            const std::size_t stride = static_cast<std::size_t>(img.channelCount());
+            const float opacity = static_cast<float>(mLineOpacity);
+            tbb::parallel_for(0, img.height, [&](int y) {
+                const std::size_t row = static_cast<std::size_t>(y) * img.width;
+                for (int x = 0; x < img.width; ++x)
+                    level0[row + x] = img.pixels[(row + x) * stride + a] * opacity;
+            });
+            mips.finishLevels();
+            return true;
+        }
+        return false;
+    }
+
     /// Layer "caustics": the texture's masks, band by band, interleaved into R, G, B, A, line,
-    /// corner, cellid.
-    TextureLayer causticsLayer(double t) const {
-        TextureLayer caustics;
+    /// corner, cellid; with a render to come, A × line opacity also goes to the level 0 of the
+    /// render's mip pyramid while the band is in cache.
+    void causticsLayer(double t, TextureLayer& caustics, FrameState& state) const {
         caustics.name = "caustics";
         caustics.hasColor = true;
         caustics.materialInput = "emissive";
         caustics.floatChannels = {"cellid"};  // ids above 2048 are not exact in half float
-        caustics.image = makeLargeImage(mResolution, mResolution,
-                                        {"R", "G", "B", "A", "line", "corner", "cellid"});
-        // The masks come band by band (cache-sized) and are interleaved straight into the layer.
+        reuseLargeImage(caustics.image, mResolution, mResolution,
+                        {"R", "G", "B", "A", "line", "corner", "cellid"});
         const std::size_t row = static_cast<std::size_t>(std::max(mResolution, 0));
         float* const out = caustics.image.pixels.data();
+        float* const level0 = mNeedsRender && mResolution > 0
+                                  ? state.mips.beginLevels(mResolution, mResolution)
+                                  : nullptr;
+        const float opacity = static_cast<float>(mLineOpacity);
         mNetwork.renderBands(t, mResolution,
                              [&](int row0, int row1, const float* line, const float* corner,
                                  const float* cellId) {
-            float* px = out + static_cast<std::size_t>(row0) * row * 7;
+            const std::size_t first = static_cast<std::size_t>(row0) * row;
+            float* px = out + first * 7;
             const std::size_t n = static_cast<std::size_t>(row1 - row0) * row;
+            if (level0)
+                for (std::size_t k = 0; k < n; ++k)
+                    level0[first + k] = std::max(line[k], corner[k]) * opacity;
             std::size_t i = 0;
 #if defined(__SSE2__)
             // Four pixels are seven aligned vectors: streamed past the cache (the layer is far
@@ -324,16 +372,19 @@ private:
                 px[6] = cellId[i];
             }
         });
-        return caustics;
+        if (level0) {
+            state.mips.finishLevels();
+            state.mipsReady = true;
+        }
     }
 
     /// Layer "scatter": ScatI at the texture's width.
-    TextureLayer scatterLayer(double t) const {
-        TextureLayer scatter;
+    void scatterLayer(double t, TextureLayer& scatter) const {
         scatter.name = "scatter";
         scatter.hasColor = true;
-        scatter.image = renderScatter(mScatter, mSky, mSeed, t, mResolution, mScatterHeight);
-        return scatter;
+        scatter.materialInput.clear();
+        scatter.floatChannels.clear();
+        renderScatterInto(scatter.image, mScatter, mSky, mSeed, t, mResolution, mScatterHeight);
     }
 
     /// The background image is static: drawn once per render size, shared by every frame.
@@ -413,6 +464,7 @@ private:
     int mResolution;
     std::uint64_t mSeed;
     double mFps;
+    bool mNeedsRender = true;
     double mLoopFrames = 0.0;
     CausticNetwork mNetwork;
     glm::vec3 mLineColor{1.0f};

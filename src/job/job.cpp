@@ -161,6 +161,7 @@ EffectContext effectContext(const Job& job, std::string workingSpace,
     ctx.needs.surface = out.writeUsd || shot;
     ctx.needs.layers = out.writeTextures || shot;
     ctx.needs.fields = out.writeVdb;
+    ctx.needs.render = shot;
     ctx.workingSpace = std::move(workingSpace);
     ctx.srgbToWorking = std::move(srgbToWorking);
     return ctx;

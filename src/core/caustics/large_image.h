@@ -6,7 +6,8 @@
 // faults in 2 MiB pages where the system allows (transparent huge pages in "madvise" or
 // "always" mode), and the pages are first touched from all threads (the kernel clears them
 // then, in parallel); elsewhere, or when the kernel declines, it is an ordinary allocation.
-// The image is the same either way: same size, same fill.
+// The image is the same either way: same size, same fill. Better still, reuseLargeImage keeps an
+// earlier frame's image when the caller overwrites every pixel anyway.
 #ifndef CELWATER_CORE_CAUSTICS_LARGE_IMAGE_H
 #define CELWATER_CORE_CAUSTICS_LARGE_IMAGE_H
 
@@ -59,6 +60,19 @@ inline Image makeLargeImage(int width, int height, std::vector<std::string> chan
     }
     img.pixels.resize(n, fill);
     return img;
+}
+
+/// Makes `img` a width × height image with these channels for a caller that overwrites every
+/// pixel: an image that already has that shape keeps its storage and its old values (no fresh
+/// pages, no fill); any other is replaced by makeLargeImage.
+inline void reuseLargeImage(Image& img, int width, int height,
+                            const std::vector<std::string>& channels) {
+    if (img.width == width && img.height == height && img.channels == channels &&
+        img.pixels.size() == static_cast<std::size_t>(width > 0 ? width : 0) *
+                                 static_cast<std::size_t>(height > 0 ? height : 0) *
+                                 channels.size())
+        return;
+    img = makeLargeImage(width, height, channels);
 }
 
 }  // namespace celwater
