@@ -10,6 +10,9 @@
 // One benchmark iteration is one frame; iterations walk the job's frames (1001..1024 in the
 // examples) in order and wrap, so a run of N iterations covers N distinct frames when N <= 24.
 // Setup (plugin load, effect construction, one untimed warm-up frame) is outside the timing.
+// As in `celwater render`, each frame is evaluated into the previous frame's FrameData
+// (Effect::evaluateInto), whose buffers the effect may reuse; an evaluate-only case tells the
+// effect that no shot will be rendered (EffectContext::needs.render), as a textures-only job does.
 //
 // Options of its own (the rest go to Google Benchmark, e.g. --benchmark_repetitions=3):
 //   --frames=N        iterations per run (default 24: the examples' whole frame range)
@@ -66,6 +69,7 @@ struct Prepared {
     EffectContext context;
     celwater::RenderSettings renderSettings;
     std::vector<int> frames;
+    celwater::FrameData data;  ///< the frame buffers, reused from frame to frame
 };
 
 /// Reads, overrides, validates and loads; does not create the effect (that may be heavy).
@@ -107,12 +111,13 @@ Prepared& effectFor(const Case& c, const Prepared& loaded) {
         auto p = std::make_unique<Prepared>();
         p->plugin = loaded.plugin;
         p->context = loaded.context;
+        p->context.needs.render = c.render;
         p->renderSettings = loaded.renderSettings;
         p->frames = loaded.frames;
         p->effect = p->plugin->create(p->context);
         // Warm-up: first-touch page faults and lazily built tables stay out of the timing.
-        celwater::FrameData warm = p->effect->evaluate(p->frames.front());
-        if (c.render) p->effect->render(warm, p->renderSettings);
+        p->effect->evaluateInto(p->frames.front(), p->data);
+        if (c.render) p->effect->render(p->data, p->renderSettings);
         cur.prepared = std::move(p);
         cur.name = c.name;
     }
@@ -131,7 +136,8 @@ void runCase(benchmark::State& state, const Case& c, const Prepared& loaded) {
     std::size_t i = 0;
     for (auto _ : state) {
         const double frame = p->frames[i++ % count];
-        celwater::FrameData data = p->effect->evaluate(frame);
+        celwater::FrameData& data = p->data;
+        p->effect->evaluateInto(frame, data);
         if (c.render) p->effect->render(data, p->renderSettings);
         benchmark::DoNotOptimize(data);
         benchmark::ClobberMemory();

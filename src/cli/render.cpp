@@ -63,6 +63,29 @@ public:
     bool wasInterrupted() const override { return gInterrupted.load(); }
 };
 
+/// Frame buffers kept between frames: a frame takes a FrameData (an earlier frame's answer, or
+/// a fresh one) and gives it back when written, so an effect's evaluateInto / render can reuse
+/// its tens of MB of images instead of faulting in new pages every frame. A pool, not one per
+/// thread: while a frame waits inside a parallel loop, its thread may start another frame.
+class FramePool {
+public:
+    std::unique_ptr<FrameData> take() {
+        std::lock_guard<std::mutex> lock(mMutex);
+        if (mFree.empty()) return std::make_unique<FrameData>();
+        std::unique_ptr<FrameData> data = std::move(mFree.back());
+        mFree.pop_back();
+        return data;
+    }
+    void give(std::unique_ptr<FrameData> data) {
+        std::lock_guard<std::mutex> lock(mMutex);
+        mFree.push_back(std::move(data));
+    }
+
+private:
+    std::mutex mMutex;
+    std::vector<std::unique_ptr<FrameData>> mFree;
+};
+
 }  // namespace
 
 void printErrors(const std::vector<std::string>& lines, const std::string& context) {
@@ -137,13 +160,15 @@ int runRender(const RenderOptions& o) {
         progress.note("--resume: no manifest of this job in " + outDir.string() + ", rendering all frames");
 
     const std::string effectName = job.effect;
-    auto evaluate = [&](int frame) {
+    auto evaluateInto = [&](int frame, FrameData& data) {
         try {
-            return effect->evaluate(static_cast<double>(frame), &interrupter);
+            effect->evaluateInto(static_cast<double>(frame), data, &interrupter);
         } catch (const std::exception& e) {
             throw std::runtime_error(fmt::format("effect '{}' failed at frame {}: {}", effectName, frame, e.what()));
         }
     };
+    // Declared after `effect`, so its buffers (and any effect state in them) go first.
+    FramePool pool;
 
     // The stage references only files this job writes: layers kept for the shot render but not
     // written as EXRs, or fields not written as VDBs, are dropped before the USD writer sees them.
@@ -153,12 +178,43 @@ int runRender(const RenderOptions& o) {
         return data;
     };
     std::unique_ptr<io::UsdStageWriter> usd;
+    std::unique_ptr<FrameData> first;  // jobFrames.front(), already evaluated
+    std::mutex firstMutex;
+    // A frame's data: the one evaluated up front, or an earlier frame's buffers re-evaluated.
+    auto frameData = [&](int frame) {
+        if (frame == jobFrames.front()) {
+            std::lock_guard<std::mutex> lock(firstMutex);
+            if (first) return std::move(first);
+        }
+        std::unique_ptr<FrameData> data = pool.take();
+        evaluateInto(frame, *data);
+        return data;
+    };
     if (job.output.writeUsd) {
         io::UsdStageInfo info{paths, jobFrames, job.frames.fps,
                               usdMode == "clips" ? io::UsdMode::Clips : io::UsdMode::Single,
                               p.color->workingSpace()};
-        FrameData structure = evaluate(jobFrames.front());
-        usd = std::make_unique<io::UsdStageWriter>(info, forStage(structure));
+        // The job's first frame gives the stage its structure, then goes on to be that frame
+        // (not evaluated twice). The writer sees a copy without texels: it reads only names.
+        first = pool.take();
+        evaluateInto(jobFrames.front(), *first);
+        FrameData structure;
+        structure.frame = first->frame;
+        structure.surface = first->surface;
+        structure.camera = first->camera;
+        structure.ship = first->ship;
+        structure.lights = first->lights;
+        if (job.output.writeVdb) structure.fields = first->fields;
+        if (job.output.writeTextures)
+            for (const TextureLayer& layer : first->layers) {
+                TextureLayer named;
+                named.name = layer.name;
+                named.hasColor = layer.hasColor;
+                named.materialInput = layer.materialInput;
+                named.floatChannels = layer.floatChannels;
+                structure.layers.push_back(std::move(named));
+            }
+        usd = std::make_unique<io::UsdStageWriter>(info, structure);
     }
     io::ExrOptions exrOptions;
     exrOptions.compression = job.output.compression;
@@ -174,11 +230,13 @@ int runRender(const RenderOptions& o) {
     // chunk, or complete by --resume) still give their samples, without files.
     const std::set<int> selected(frames.begin(), frames.end());
     const bool clips = usdMode == "clips";
-    auto recordSamplesOnly = [&](FrameData data) {
+    auto recordSamplesOnly = [&](int frame) {
+        std::unique_ptr<FrameData> data = frameData(frame);
         if (clips)
-            usd->addTransforms(forStage(data));
+            usd->addTransforms(forStage(*data));
         else
-            usd->addFrame(forStage(data));
+            usd->addFrame(forStage(*data));
+        pool.give(std::move(data));
     };
 
     progress.start(frames.size(), job.name);
@@ -188,16 +246,23 @@ int runRender(const RenderOptions& o) {
         StageClock clock;
         try {
             if (!selected.count(frame)) {
-                if (usd) recordSamplesOnly(evaluate(frame));
+                if (usd) recordSamplesOnly(frame);
                 return;
             }
             if (o.resume && manifest.frameComplete(frame)) {
-                if (usd) recordSamplesOnly(evaluate(frame));
+                if (usd) recordSamplesOnly(frame);
                 ++skipped;
                 progress.frameDone(frame, 0, 0, true, 0.0);
                 return;
             }
-            FrameData data = evaluate(frame);
+            // Given back to the pool when this frame is done (or has failed).
+            std::unique_ptr<FrameData> taken = frameData(frame);
+            struct GiveBack {
+                FramePool& pool;
+                std::unique_ptr<FrameData>& data;
+                ~GiveBack() { pool.give(std::move(data)); }
+            } giveBack{pool, taken};
+            FrameData& data = *taken;
             clock.lap("evaluate");
             if (gInterrupted.load()) return;
             std::vector<std::string> files;
