@@ -17,6 +17,11 @@ namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
 constexpr double kReference = 1024.0;  // widths and radii are pixels of a 1024 texture
+// Arc length between the samples of a curvy line, pixels. A chord of length h departs from a
+// curve of radius R by h² / (8 R): 4 px keeps that under 0.1 px for R above 20 px (the lines of
+// a 2048² texture with 500 cells bend no tighter), and the width sinusoid (one cycle per edge)
+// is followed as closely; shorter edges keep their 8 samples at least.
+constexpr double kSampleSpacing = 4.0;
 
 /// The edge's curve leaving one of its ends: points from that end (translated by `delta`),
 /// followed for arc length `r` at most; the last point is exactly at r (or the far end).
@@ -157,7 +162,8 @@ std::vector<CausticNetwork::Stroke> CausticNetwork::strokes(double time, int res
                                v1 + style.u2 * (v2 - v1) + delta, v2},
                               style.tension);
         const double total = spline.length();
-        const int count = std::clamp(static_cast<int>(std::ceil(total / 2.5)) + 1, 8, 128);
+        const int count =
+            std::clamp(static_cast<int>(std::ceil(total / kSampleSpacing)) + 1, 8, 128);
         const auto samples = spline.sampleByArcLength(count);
         s.points.reserve(samples.size());
         s.widths.reserve(samples.size());

@@ -145,11 +145,16 @@ double CardinalSpline::parameterAt(double s) const {
     double t = s1 > s0 ? t0 + (t1 - t0) * (s - s0) / (s1 - s0) : t0;
     const int seg = k / kSubdivisions;
     const double useg0 = t0 - seg;
-    for (int iter = 0; iter < 3; ++iter) {  // Newton on s(t) - s within the sub-interval
+    // Newton on s(t) - s within the sub-interval. It converges quadratically: once a step
+    // corrects less than 1e-7 of the sub-interval's length, the next error is far below the
+    // 1e-9 the samples need, so that step is the last.
+    const double settled = 1e-7 * (s1 - s0);
+    for (int iter = 0; iter < 4; ++iter) {
         const double speed = glm::length(tangent(std::min(t, seg + 0.999999999999)));
         if (speed <= 1e-300) break;
         const double err = s0 + integrate(seg, useg0, t - seg) - s;
         t = std::clamp(t - err / speed, t0, t1);
+        if (std::abs(err) <= settled) break;
     }
     return t;
 }
