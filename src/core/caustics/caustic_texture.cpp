@@ -10,6 +10,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <mutex>
 #include <stdexcept>
 
 namespace celwater {
@@ -281,11 +283,33 @@ void CausticNetwork::renderBands(double time, int resolution, const BandSink& em
     const Rasterizer::BandBins cornerBins = corners.binBands(false);
     const Rasterizer::BandBins labelBins = labels.binBands(true);
     const bool fillGaps = !mDiagram.cells.empty();
+    // Band buffers are reused from band to band (fresh ones cost a fill each): a few sets,
+    // each taken by one band at a time (a pool, not per thread: `emit` may run parallel work,
+    // during which its thread could start another band).
+    struct BandBuffers {
+        std::vector<float> line, corner, cellId;
+    };
+    std::mutex poolMutex;
+    std::vector<std::unique_ptr<BandBuffers>> pool;
     tbb::parallel_for(tbb::blocked_range<int>(0, bandCount, 1),
                       [&](const tbb::blocked_range<int>& r) {
-        std::vector<float> line(bandSize);
-        std::vector<float> corner(bandSize);
-        std::vector<float> cellId(bandSize);
+        std::unique_ptr<BandBuffers> buf;
+        {
+            std::lock_guard<std::mutex> lock(poolMutex);
+            if (!pool.empty()) {
+                buf = std::move(pool.back());
+                pool.pop_back();
+            }
+        }
+        if (!buf) {
+            buf = std::make_unique<BandBuffers>();
+            buf->line.resize(bandSize);
+            buf->corner.resize(bandSize);
+            buf->cellId.resize(bandSize);
+        }
+        std::vector<float>& line = buf->line;
+        std::vector<float>& corner = buf->corner;
+        std::vector<float>& cellId = buf->cellId;
         for (int b = r.begin(); b != r.end(); ++b) {
             const int row0 = b * bandHeight;
             const int row1 = std::min(resolution, row0 + bandHeight);
@@ -313,6 +337,8 @@ void CausticNetwork::renderBands(double time, int resolution, const BandSink& em
             }
             emit(row0, row1, line.data(), corner.data(), cellId.data());
         }
+        std::lock_guard<std::mutex> lock(poolMutex);
+        pool.push_back(std::move(buf));
     });
 }
 
