@@ -3,10 +3,17 @@
 
 #include <gtest/gtest.h>
 
+#include <glm/common.hpp>
+
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
+#include <random>
+#include <utility>
+#include <vector>
 
 using namespace celwater;
 
@@ -20,6 +27,98 @@ double column(const CoverageImage& img, int x) {
     double s = 0.0;
     for (int y = 0; y < img.height; ++y) s += img.at(x, y);
     return s;
+}
+
+/// The polygon scan conversion in its plainest form (what the rasteriser did before its active
+/// edge lists): every edge tested on every sub-scanline, crossings sorted as (x, direction) pairs,
+/// spans accumulated pixel by pixel, each wrapped copy on its own, rows combined by maximum.
+struct RefPolygon {
+    std::vector<std::vector<glm::dvec2>> rings;
+    FillRule rule;
+    float value;
+};
+void referencePolygons(const std::vector<RefPolygon>& polys, const RasterOptions& opt,
+                       bool labels, CoverageImage& img) {
+    const int w = img.width, h = img.height;
+    const int samples = labels ? 1 : opt.samples;
+    const double weight = 1.0 / samples;
+    struct E {
+        double x0, y0, x1, y1;
+        int dir;
+    };
+    std::vector<float> acc(static_cast<std::size_t>(w));
+    for (const RefPolygon& p : polys) {
+        std::vector<E> edges;
+        for (const auto& ring : p.rings) {
+            if (ring.size() < 3) continue;
+            for (std::size_t i = 0; i < ring.size(); ++i) {
+                const glm::dvec2 a = ring[i], b = ring[(i + 1) % ring.size()];
+                if (a.y == b.y) continue;
+                edges.push_back(a.y < b.y ? E{a.x, a.y, b.x, b.y, 1} : E{b.x, b.y, a.x, a.y, -1});
+            }
+        }
+        // Every copy that may reach the image.
+        glm::dvec2 lo(1e300), hi(-1e300);
+        for (const E& e : edges) {
+            lo = glm::min(lo, glm::dvec2(std::min(e.x0, e.x1), e.y0));
+            hi = glm::max(hi, glm::dvec2(std::max(e.x0, e.x1), e.y1));
+        }
+        const int kx0 = opt.wrapX ? static_cast<int>(std::floor(-hi.x / w)) - 1 : 0;
+        const int kx1 = opt.wrapX ? static_cast<int>(std::ceil((w - lo.x) / w)) + 1 : 0;
+        const int ky0 = opt.wrapY ? static_cast<int>(std::floor(-hi.y / h)) - 1 : 0;
+        const int ky1 = opt.wrapY ? static_cast<int>(std::ceil((h - lo.y) / h)) + 1 : 0;
+        for (int oy = ky0; oy <= ky1; ++oy)
+            for (int ox = kx0; ox <= kx1; ++ox) {
+                const glm::dvec2 off(ox * static_cast<double>(w), oy * static_cast<double>(h));
+                for (int y = 0; y < h; ++y) {
+                    float* row = &img.values[static_cast<std::size_t>(y) * w];
+                    std::fill(acc.begin(), acc.end(), 0.0f);
+                    for (int sub = 0; sub < samples; ++sub) {
+                        const double sy = y + (sub + 0.5) / samples - off.y;
+                        std::vector<std::pair<double, int>> xs;
+                        for (const E& e : edges)
+                            if (sy >= e.y0 && sy < e.y1)
+                                xs.emplace_back(e.x0 + (sy - e.y0) * (e.x1 - e.x0) / (e.y1 - e.y0) +
+                                                    off.x,
+                                                e.dir);
+                        std::sort(xs.begin(), xs.end());
+                        int winding = 0;
+                        for (std::size_t k = 0; k + 1 < xs.size(); ++k) {
+                            winding += p.rule == FillRule::EvenOdd ? 1 : xs[k].second;
+                            if (p.rule == FillRule::EvenOdd ? winding % 2 == 0 : winding == 0)
+                                continue;
+                            const double xa = std::max(xs[k].first, 0.0);
+                            const double xb = std::min(xs[k + 1].first, static_cast<double>(w));
+                            if (xb <= xa) continue;
+                            if (labels) {
+                                const int ia = std::max(0, static_cast<int>(std::ceil(xa - 0.5)));
+                                const int ib = std::min(w, static_cast<int>(std::ceil(xb - 0.5)));
+                                for (int x = ia; x < ib; ++x) row[x] = std::max(row[x], p.value);
+                                continue;
+                            }
+                            const int ia = static_cast<int>(std::floor(xa));
+                            const int ib = static_cast<int>(std::floor(xb));
+                            if (ia == ib) {
+                                acc[ia] += static_cast<float>((xb - xa) * weight);
+                                continue;
+                            }
+                            acc[ia] += static_cast<float>((ia + 1 - xa) * weight);
+                            for (int x = ia + 1; x < ib; ++x) acc[x] += static_cast<float>(weight);
+                            if (ib < w) acc[ib] += static_cast<float>((xb - ib) * weight);
+                        }
+                    }
+                    for (int x = 0; !labels && x < w; ++x) {
+                        const float c = std::min(acc[x], 1.0f) * p.value;
+                        if (acc[x] > 0.0f && c > row[x]) row[x] = c;
+                    }
+                }
+            }
+    }
+}
+
+bool sameBytes(const CoverageImage& a, const CoverageImage& b) {
+    return a.values.size() == b.values.size() &&
+           std::memcmp(a.values.data(), b.values.data(), a.values.size() * sizeof(float)) == 0;
 }
 }  // namespace
 
@@ -185,4 +284,105 @@ TEST_F(TestRaster, StrokeSimdAndScalarPathsGiveTheSameBytes) {
             sum += narrow.at(x, y);
         }
     EXPECT_GT(sum, 20.0);
+}
+
+TEST_F(TestRaster, PolygonsMatchThePlainScanConversionBitForBit) {
+    // Random polygons (convex, star-shaped, self-intersecting, with holes of either orientation;
+    // vertices on the half-pixel grid in some images, so that pixel centres fall exactly on
+    // edges and vertices) against the reference: the same bytes for coverage and for labels,
+    // whatever the sizes, band heights, sample counts and wrapping. Several rasterisers in a row
+    // on the same threads: the per-thread scratch must not carry anything over.
+    std::mt19937 rng(20261214);
+    double covered = 0.0;  // the trials draw something
+    auto uni = [&](double a, double b) {
+        return std::uniform_real_distribution<double>(a, b)(rng);
+    };
+    for (int trial = 0; trial < 60; ++trial) {
+        const int w = trial % 10 == 0 ? 3 : 20 + static_cast<int>(uni(0, 60));
+        const int h = 10 + static_cast<int>(uni(0, 50));
+        RasterOptions opt;
+        opt.wrapX = trial % 3 != 0;
+        opt.wrapY = trial % 4 != 0;
+        opt.samples = 1 + trial % 5;
+        opt.bandHeight = 1 + static_cast<int>(uni(0, 20));
+        const bool snap = trial % 2 == 1;
+        auto point = [&](glm::dvec2 c, double r, double t) {
+            glm::dvec2 q = c + r * glm::dvec2(std::cos(t), std::sin(t));
+            if (snap) q = glm::round(q * 2.0) * 0.5;
+            return q;
+        };
+        std::vector<RefPolygon> polys;
+        const int n = 1 + static_cast<int>(uni(0, 8));
+        for (int i = 0; i < n; ++i) {
+            const glm::dvec2 c(uni(-0.2 * w, 1.2 * w), uni(-0.2 * h, 1.2 * h));
+            const double r = uni(1.0, 0.6 * std::max(w, h));
+            const int m = 3 + static_cast<int>(uni(0, 40));
+            const int kind = static_cast<int>(uni(0, 4));
+            std::vector<glm::dvec2> ring;
+            for (int k = 0; k < m; ++k) {
+                const double t = kind == 2 ? uni(0, 6.3) : 6.283185307179586 * k / m;
+                ring.push_back(point(c, kind == 0 ? r : r * uni(0.3, 1.0), t));
+            }
+            RefPolygon p{{ring}, i % 2 ? FillRule::EvenOdd : FillRule::NonZero,
+                         static_cast<float>(i) + 0.5f * static_cast<float>(i % 3)};
+            if (kind == 3) {  // a hole
+                std::vector<glm::dvec2> hole;
+                const double turn = (i % 4 < 2 ? -1 : 1) * 6.283185307179586 / 12;
+                for (int k = 0; k < 12; ++k) hole.push_back(point(c, 0.25 * r, turn * k));
+                p.rings.push_back(hole);
+            }
+            polys.push_back(p);
+        }
+        for (bool labels : {false, true}) {
+            Rasterizer r(w, h, opt);
+            for (const RefPolygon& p : polys) r.addPolygon(p.rings, p.rule, p.value);
+            CoverageImage got, want(w, h, labels ? -1.0f : 0.0f);
+            if (labels)
+                r.renderLabels(got, -1.0f);
+            else
+                r.render(got);
+            referencePolygons(polys, opt, labels, want);
+            ASSERT_TRUE(sameBytes(got, want)) << "trial " << trial << " labels " << labels;
+            if (!labels) covered += total(got);
+            // Band by band in reverse order into one buffer: the same bytes.
+            const Rasterizer::BandBins bins = r.binBands(labels);
+            CoverageImage bands(w, h, labels ? -1.0f : 0.0f);
+            for (int b = r.bandCount(); b-- > 0;)
+                r.renderBand(bins, b,
+                             &bands.values[static_cast<std::size_t>(b) * opt.bandHeight * w],
+                             labels);
+            ASSERT_TRUE(sameBytes(bands, want)) << "trial " << trial << " labels " << labels;
+        }
+    }
+    EXPECT_GT(covered, 10000.0);
+}
+
+TEST_F(TestRaster, LabelTieRuleOnEdgesThroughPixelCentres) {
+    // A 4 x 3 grid of cells whose borders run exactly through pixel centres (x = 10.5, ...):
+    // a centre on a vertical border belongs to the cell on its right, on a horizontal border to
+    // the cell below (edges hold y0 <= y < y1, spans x0 <= x < x1), so every centre gets exactly
+    // one cell, the same as the reference.
+    RasterOptions opt;
+    opt.wrapX = opt.wrapY = true;
+    opt.bandHeight = 5;
+    const int w = 40, h = 30;
+    std::vector<RefPolygon> polys;
+    for (int j = 0; j < 3; ++j)
+        for (int i = 0; i < 4; ++i) {
+            const double xa = i * 10 + 0.5, xb = xa + 10, ya = j * 10 + 0.5, yb = ya + 10;
+            // Extra vertices mid-side, so that some crossings fall on vertices.
+            polys.push_back({{{{xa, ya}, {xa + 5, ya}, {xb, ya}, {xb, yb}, {xa, yb}, {xa, ya + 5}}},
+                             FillRule::NonZero, static_cast<float>(j * 4 + i)});
+        }
+    Rasterizer r(w, h, opt);
+    for (const RefPolygon& p : polys) r.addPolygon(p.rings, p.rule, p.value);
+    CoverageImage got, want(w, h, -1.0f);
+    r.renderLabels(got, -1.0f);
+    referencePolygons(polys, opt, true, want);
+    EXPECT_TRUE(sameBytes(got, want));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const int i = x / 10, j = y / 10;  // centre x + 0.5 >= 10 i + 0.5
+            ASSERT_EQ(got.at(x, y), static_cast<float>(j * 4 + i)) << x << "," << y;
+        }
 }

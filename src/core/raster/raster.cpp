@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 
 #if defined(__SSE2__)
@@ -25,6 +26,7 @@ void Rasterizer::clear() {
     mShapes.clear();
     mSegments.clear();
     mEdges.clear();
+    mEdgeRows.clear();
     mInstances.clear();
 }
 
@@ -94,8 +96,22 @@ void Rasterizer::addPolygon(const std::vector<std::vector<glm::dvec2>>& rings, F
         if (p.x1 != q.x1) return p.x1 < q.x1;
         return p.dir < q.dir;
     });
-    for (auto it = first; it != mEdges.end(); ++it)
-        shape.maxEdgeHeight = std::max(shape.maxEdgeHeight, it->y1 - it->y0);
+    // Row index: start[r] is the first edge reaching below edgeTop + r (y1 > edgeTop + r), so
+    // that a band starts its scan there without a search. Edges before it all end above.
+    shape.edgeTop = std::floor(first->y0);
+    shape.rowFirst = mEdgeRows.size();
+    std::uint32_t i = 0;
+    const auto reach = [&](std::uint32_t k) {  // rows r >= 0 with edgeTop + r < y1
+        return static_cast<std::size_t>(std::ceil(first[k].y1 - shape.edgeTop));
+    };
+    std::size_t m = reach(0);  // the largest reach of edges [0, i]
+    for (std::size_t r = 0;; ++r) {
+        while (i < shape.count && m <= r)
+            if (++i < shape.count) m = std::max(m, reach(i));
+        if (i == shape.count) break;
+        mEdgeRows.push_back(i);
+    }
+    shape.rowCount = mEdgeRows.size() - shape.rowFirst;
     shape.lo -= 1.0;
     shape.hi += 1.0;
     addShape(shape);
@@ -168,13 +184,27 @@ void Rasterizer::renderBand(const BandBins& bins, int band, float* rows, bool la
     thread_local Scratch scratch;
     const int row0 = band * mOptions.bandHeight;
     const int row1 = std::min(mHeight, row0 + mOptions.bandHeight);
-    for (std::size_t i : bins[static_cast<std::size_t>(band)]) {
+    const std::vector<std::size_t>& bin = bins[static_cast<std::size_t>(band)];
+#if defined(__SSE2__)
+    // Where each polygon's edges start, looked up for all of them first: independent loads whose
+    // cache misses overlap, rather than one after the other while drawing.
+    for (std::size_t i : bin) {
+        const Instance& in = mInstances[i];
+        const Shape& shape = mShapes[in.shape];
+        if (!shape.polygon) continue;
+        if (const Edge* e = firstEdge(shape, in, std::max(row0, in.y0)))
+            _mm_prefetch(reinterpret_cast<const char*>(e), _MM_HINT_T0);
+    }
+#endif
+    for (std::size_t i : bin) {
         const Instance& in = mInstances[i];
         const int y0 = std::max(row0, in.y0);
         const int y1 = std::min(row1, in.y1);
         if (y0 >= y1) continue;
-        if (mShapes[in.shape].polygon)
-            drawPolygon(rows, row0, in, y0, y1, labels, scratch);
+        if (mShapes[in.shape].polygon && labels)
+            drawPolygon<true>(rows, row0, in, y0, y1, scratch);
+        else if (mShapes[in.shape].polygon)
+            drawPolygon<false>(rows, row0, in, y0, y1, scratch);
         else if (!labels)
             drawStroke(rows, row0, in, y0, y1, scratch);
     }
@@ -322,131 +352,183 @@ void Rasterizer::drawStroke(float* rows, int rowBase, const Instance& in, int ro
     }
 }
 
+namespace {
+
+/// static_cast<int>(std::floor(v)) and std::ceil for v well inside the int range, without the
+/// general rounding sequence (no SSE4.1 round on plain x86-64).
+inline int floorInt(double v) {
+    const int t = static_cast<int>(v);  // towards zero
+    return t - (static_cast<double>(t) > v);
+}
+inline int ceilInt(double v) {
+    const int t = static_cast<int>(v);
+    return t + (static_cast<double>(t) < v);
+}
+
+/// row[x] = max(row[x], value) for x in [from, to).
+inline void fillMax(float* row, int from, int to, float value) {
+    int x = from;
+#if defined(__SSE2__)
+    if (to - from >= 4) {
+        // Groups of four, the last one flush with the end: max is idempotent, so a pixel may be
+        // done twice. maxps(v, r) = v > r ? v : r, the same as std::max(r, v).
+        const __m128 v = _mm_set1_ps(value);
+        for (; x < to - 4; x += 4)
+            _mm_storeu_ps(row + x, _mm_max_ps(v, _mm_loadu_ps(row + x)));
+        _mm_storeu_ps(row + to - 4, _mm_max_ps(v, _mm_loadu_ps(row + to - 4)));
+        return;
+    }
+#endif
+    for (; x < to; ++x) row[x] = std::max(row[x], value);
+}
+
+/// Padding of the polygon accumulator on either side: the SIMD paths touch whole groups of four
+/// pixels.
+constexpr int kAccPad = 4;
+
+/// Adds the span [xa, xb) (xa < xb, within the accumulator) of one sub-scanline to `a`: pixel x
+/// gets its overlap max(0, min(xb, x + 1) - max(xa, x)) times `weight`, rounded to float. That is
+/// the partial first and last pixel and exactly `weight` in between; pixels past the span get
+/// +0, which leaves the (non-negative) sums as they are, so whole groups of four may be added.
+inline void addSpan(float* a, double xa, double xb, double weight) {
+    const int ia = floorInt(xa);
+    const int ib = floorInt(xb);
+#if defined(__SSE2__)
+    const __m128d va = _mm_set1_pd(xa), vb = _mm_set1_pd(xb), vw = _mm_set1_pd(weight);
+    const __m128d zero = _mm_setzero_pd(), one = _mm_set1_pd(1.0), two = _mm_set1_pd(2.0);
+    // The scalar formula below, lane by lane, on pixels (x, x + 1) and (x + 2, x + 3).
+    auto overlap = [&](__m128d x) {
+        const __m128d d = _mm_sub_pd(_mm_min_pd(vb, _mm_add_pd(x, one)), _mm_max_pd(va, x));
+        return _mm_cvtpd_ps(_mm_mul_pd(_mm_max_pd(zero, d), vw));
+    };
+    __m128d x = _mm_add_pd(_mm_set1_pd(ia), _mm_set_pd(1.0, 0.0));
+    for (int i = ia; i <= ib; i += 4) {
+        const __m128d y = _mm_add_pd(x, two);
+        const __m128 c = _mm_movelh_ps(overlap(x), overlap(y));
+        _mm_storeu_ps(a + i, _mm_add_ps(_mm_loadu_ps(a + i), c));
+        x = _mm_add_pd(y, two);
+    }
+#else
+    for (int x = ia; x <= ib; ++x) {
+        const double d = std::min(xb, x + 1.0) - std::max(xa, static_cast<double>(x));
+        a[x] += static_cast<float>(std::max(0.0, d) * weight);
+    }
+#endif
+}
+
+}  // namespace
+
+const Rasterizer::Edge* Rasterizer::firstEdge(const Shape& shape, const Instance& in,
+                                              int row0) const {
+    // One row of slack for the rounding of ya.
+    const double ya = row0 - in.offset.y;
+    const long r = static_cast<long>(std::floor(ya - shape.edgeTop)) - 1;
+    if (r >= static_cast<long>(shape.rowCount)) return nullptr;
+    return mEdges.data() + shape.first +
+           (r < 0 ? 0 : mEdgeRows[shape.rowFirst + static_cast<std::size_t>(r)]);
+}
+
+template <bool labels>
 void Rasterizer::drawPolygon(float* rows, int rowBase, const Instance& in, int row0, int row1,
-                             bool labels, Scratch& scratch) const {
+                             Scratch& scratch) const {
     const Shape& shape = mShapes[in.shape];
     const int x0 = std::max(0, static_cast<int>(std::floor(shape.lo.x + in.offset.x)));
     const int x1 = std::min(mWidth, static_cast<int>(std::ceil(shape.hi.x + in.offset.x)) + 1);
     if (x0 >= x1) return;
+    // Labels: one scanline through the pixel centres, no accumulator.
     const int samples = labels ? 1 : mOptions.samples;
     const double weight = 1.0 / samples;
-    std::vector<float>& acc = scratch.acc;
-    std::vector<std::pair<double, int>>& xs = scratch.xs;
-    // Only the edges reaching these rows (sub-scanlines lie in [row0, row1)).
-    std::vector<std::size_t>& edges = scratch.edges;
-    edges.clear();
-    const double ya = row0 - in.offset.y;
-    const double yb = row1 - in.offset.y;
-    {
-        // Edges are sorted by y0 and at most maxEdgeHeight tall: those reaching [ya, yb] start
-        // in [ya - maxEdgeHeight, yb].
-        const auto begin = mEdges.begin() + static_cast<std::ptrdiff_t>(shape.first);
-        const auto end = begin + static_cast<std::ptrdiff_t>(shape.count);
-        const double from = ya - shape.maxEdgeHeight - 1.0;
-        auto it = std::lower_bound(begin, end, from,
-                                   [](const Edge& e, double v) { return e.y0 < v; });
-        for (; it != end && it->y0 <= yb; ++it)
-            if (it->y1 > ya) edges.push_back(static_cast<std::size_t>(it - mEdges.begin()));
-    }
-    if (edges.size() < 2) return;
-    // Bucket them by row (a row's list may hold a few extra edges; the exact test follows),
-    // keeping each row's edges in shape order.
-    const int nrows = row1 - row0;
-    std::vector<std::size_t>& rowStart = scratch.rowStart;
-    std::vector<std::size_t>& rowEdges = scratch.rowEdges;
-    std::vector<int>& edgeRows = scratch.edgeRows;
-    rowStart.assign(static_cast<std::size_t>(nrows) + 1, 0);
-    edgeRows.resize(edges.size() * 2);
-    for (std::size_t i = 0; i < edges.size(); ++i) {
-        const Edge& e = mEdges[edges[i]];
-        // Rows whose sub-scanlines may fall in [y0, y1); the 1e-6 margin covers the rounding
-        // of the sub-scanline heights (the exact test follows).
-        const double lo = std::max(e.y0 + in.offset.y - 1e-6, static_cast<double>(row0));
-        const double hi = std::min(e.y1 + in.offset.y + 1e-6, static_cast<double>(row1));
-        const int ra = std::max(row0, static_cast<int>(std::floor(lo)));
-        const int rb = std::min(row1 - 1, static_cast<int>(std::floor(hi)));
-        edgeRows[2 * i] = ra;
-        edgeRows[2 * i + 1] = rb;
-        for (int r = ra; r <= rb; ++r) ++rowStart[static_cast<std::size_t>(r - row0) + 1];
-    }
-    for (int r = 0; r < nrows; ++r)
-        rowStart[static_cast<std::size_t>(r) + 1] += rowStart[static_cast<std::size_t>(r)];
-    rowEdges.resize(rowStart.back());
-    std::vector<std::size_t>& cursor = scratch.cursor;
-    cursor.assign(rowStart.begin(), rowStart.end() - 1);
-    for (std::size_t i = 0; i < edges.size(); ++i)
-        for (int r = edgeRows[2 * i]; r <= edgeRows[2 * i + 1]; ++r)
-            rowEdges[cursor[static_cast<std::size_t>(r - row0)]++] = edges[i];
-    acc.assign(static_cast<std::size_t>(x1 - x0), 0.0f);
-    int touchLo = x1, touchHi = x0;  // pixels [touchLo, touchHi) of acc written this row
+    const bool evenOdd = shape.rule == FillRule::EvenOdd;
+    const Edge* next = firstEdge(shape, in, row0);
+    if (!next) return;
+    const Edge* const end = mEdges.data() + shape.first + shape.count;
+    // Active edges, kept in the order of their last crossings: the scanlines go down, so an edge
+    // enters once and leaves for good (crossed iff y0 <= sy < y1), and the next scanline's
+    // crossings are nearly sorted already.
+    if (scratch.active.size() < shape.count) scratch.active.resize(shape.count);
+    Crossing* const act = scratch.active.data();
+    std::size_t count = 0;
+    // Coverage of the current row, a[x] for x in [x0 - kAccPad, x1 + kAccPad); all zero between
+    // rows (and calls): a row's flush clears what it wrote.
+    const std::size_t accSize = static_cast<std::size_t>(x1 - x0 + 2 * kAccPad);
+    if (!labels && scratch.acc.size() < accSize) scratch.acc.resize(accSize, 0.0f);
+    float* const a = labels ? nullptr : scratch.acc.data() + kAccPad - x0;
     for (int y = row0; y < row1; ++y) {
-        bool any = false;
-        float* row = rows + static_cast<std::size_t>(y - rowBase) * mWidth;
-        const std::size_t* rowFirst =
-            rowEdges.data() + rowStart[static_cast<std::size_t>(y - row0)];
-        const std::size_t* rowLast =
-            rowEdges.data() + rowStart[static_cast<std::size_t>(y - row0) + 1];
+        if (count == 0 && next == end) break;  // below the polygon
+#if defined(__SSE2__)
+        // The edges still to come are read in order, a few per row: ask for them early.
+        if (end - next > 8) _mm_prefetch(reinterpret_cast<const char*>(next + 8), _MM_HINT_T0);
+#endif
+        float* const row = rows + static_cast<std::size_t>(y - rowBase) * mWidth;
+        int touchLo = x1, touchHi = x0;  // pixels [touchLo, touchHi) of acc written this row
         for (int sub = 0; sub < samples; ++sub) {
             const double sy = y + (sub + 0.5) / samples - in.offset.y;
-            xs.clear();
-            for (const std::size_t* it = rowFirst; it != rowLast; ++it) {
-                const std::size_t k = *it;
-                const Edge& e = mEdges[k];
-                if (sy < e.y0 || sy >= e.y1) continue;
+            std::size_t n = 0;
+            for (std::size_t i = 0; i < count; ++i)
+                if (sy < act[i].edge->y1) act[n++] = act[i];
+            count = n;
+            for (; next != end && next->y0 <= sy; ++next)
+                if (sy < next->y1) act[count++] = {0.0, next};
+            if (count < 2) continue;
+            for (std::size_t i = 0; i < count; ++i) {
+                const Edge& e = *act[i].edge;
                 const double x = e.x0 + (sy - e.y0) * (e.x1 - e.x0) / (e.y1 - e.y0);
-                xs.emplace_back(x + in.offset.x, e.dir);
+                act[i].x = x + in.offset.x;
             }
-            if (xs.size() < 2) continue;
-            // Few crossings per sub-scanline: insertion sort (the same order as std::sort, the
-            // pairs being totally ordered).
-            for (std::size_t i = 1; i < xs.size(); ++i) {
-                const std::pair<double, int> e = xs[i];
+            // Insertion sort: (nearly) sorted already. Crossings at the same x bound only empty
+            // spans and leave the same winding after them, so their order does not matter.
+            for (std::size_t i = 1; i < count; ++i) {
+                const Crossing c = act[i];
                 std::size_t j = i;
-                for (; j > 0 && e < xs[j - 1]; --j) xs[j] = xs[j - 1];
-                xs[j] = e;
+                for (; j > 0 && c.x < act[j - 1].x; --j) act[j] = act[j - 1];
+                act[j] = c;
             }
             int winding = 0;
-            for (std::size_t k = 0; k + 1 < xs.size(); ++k) {
-                winding += shape.rule == FillRule::EvenOdd ? 1 : xs[k].second;
-                const bool inside =
-                    shape.rule == FillRule::EvenOdd ? (winding & 1) != 0 : winding != 0;
-                if (!inside) continue;
-                double xa = std::max(xs[k].first, static_cast<double>(x0));
-                double xb = std::min(xs[k + 1].first, static_cast<double>(x1));
+            for (std::size_t k = 0; k + 1 < count; ++k) {
+                winding += evenOdd ? 1 : act[k].edge->dir;
+                if (evenOdd ? (winding & 1) == 0 : winding == 0) continue;
+                const double xa = std::max(act[k].x, static_cast<double>(x0));
+                const double xb = std::min(act[k + 1].x, static_cast<double>(x1));
                 if (xb <= xa) continue;
-                any = true;
                 if (labels) {
-                    const int ia = std::max(x0, static_cast<int>(std::ceil(xa - 0.5)));
-                    const int ib = std::min(x1, static_cast<int>(std::ceil(xb - 0.5)));
-                    for (int x = ia; x < ib; ++x) row[x] = std::max(row[x], shape.value);
+                    // Centres in [xa, xb).
+                    fillMax(row, std::max(x0, ceilInt(xa - 0.5)), std::min(x1, ceilInt(xb - 0.5)),
+                            shape.value);
                     continue;
                 }
-                const int ia = static_cast<int>(std::floor(xa));
-                const int ib = static_cast<int>(std::floor(xb));
-                touchLo = std::min(touchLo, ia);
-                touchHi = std::max(touchHi, ib + 1);
-                const float w = static_cast<float>(weight);
-                float* a = &acc[0] - x0;
-                if (ia == ib) {
-                    a[ia] += static_cast<float>((xb - xa) * weight);
-                    continue;
-                }
-                a[ia] += static_cast<float>((ia + 1 - xa) * weight);
-                for (int x = ia + 1; x < ib; ++x) a[x] += w;
-                if (ib < x1) a[ib] += static_cast<float>((xb - ib) * weight);
+                touchLo = std::min(touchLo, floorInt(xa));
+                touchHi = std::max(touchHi, floorInt(xb) + 1);
+                addSpan(a, xa, xb, weight);
             }
         }
-        if (labels || !any) continue;
-        // Only the pixels this row touched; branch-free, so that it vectorises.
-        float* a = &acc[0] - x0;
-        const float value = shape.value;
-        for (int x = std::max(x0, touchLo); x < std::min(x1, touchHi); ++x) {
-            const float c = std::min(a[x], 1.0f) * value;
-            row[x] = a[x] > 0.0f && c > row[x] ? c : row[x];
-            a[x] = 0.0f;
+        if (labels || touchLo >= touchHi) continue;
+        flushRow(row, a, std::max(x0, touchLo), std::min(x1, touchHi), shape.value);
+    }
+}
+
+void Rasterizer::flushRow(float* row, float* a, int from, int to, float value) const {
+    int x = from;
+#if defined(__SSE2__)
+    if (mWidth >= 4) {
+        // Groups of four inside the image; a pixel flushed twice has a zero sum the second time
+        // and keeps its value.
+        const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), v = _mm_set1_ps(value);
+        for (; x < to; x += 4) {
+            const int xq = std::min(x, mWidth - 4);
+            const __m128 s = _mm_loadu_ps(a + xq);
+            const __m128 c = _mm_mul_ps(_mm_min_ps(s, one), v);
+            const __m128 old = _mm_loadu_ps(row + xq);
+            const __m128 raise = _mm_and_ps(_mm_cmpgt_ps(s, zero), _mm_cmpgt_ps(c, old));
+            _mm_storeu_ps(row + xq, _mm_or_ps(_mm_and_ps(raise, c), _mm_andnot_ps(raise, old)));
+            _mm_storeu_ps(a + xq, zero);
         }
-        touchLo = x1;
-        touchHi = x0;
+        return;
+    }
+#endif
+    for (; x < to; ++x) {
+        const float c = std::min(a[x], 1.0f) * value;
+        row[x] = a[x] > 0.0f && c > row[x] ? c : row[x];
+        a[x] = 0.0f;
     }
 }
 

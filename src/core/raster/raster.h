@@ -13,7 +13,10 @@
 //   same bytes on the scalar path.
 // - Polygons: one or more rings (holes are rings of either orientation under even-odd, of the
 //   opposite orientation under non-zero), `samples` sub-scanlines per pixel row, each with exact
-//   horizontal span coverage (analytic in x, supersampled in y).
+//   horizontal span coverage (analytic in x, supersampled in y), scanned down a band with an
+//   active edge list. Labels sample one scanline through the pixel centres; an edge holds
+//   y0 <= y < y1 and a span x0 <= x < x1, so a centre on a border between two cells of a
+//   partition belongs to the cell below / to the right.
 // - Shapes combine by maximum, so the result is independent of the order of adding and of the
 //   thread count (rows are split into bands rendered in parallel with TBB, each pixel written by
 //   one task only): the same shapes give the same bytes.
@@ -26,6 +29,7 @@
 #include <glm/vec2.hpp>
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 namespace celwater {
@@ -116,7 +120,11 @@ private:
         glm::dvec2 hi{0.0};
         std::size_t first = 0;  ///< into mSegments or mEdges
         std::size_t count = 0;
-        double maxEdgeHeight = 0.0;  ///< polygons: tallest edge (edges sorted by y0)
+        // Polygons (edges sorted by y0): mEdgeRows[rowFirst + r] is the first edge reaching
+        // below edgeTop + r, for r < rowCount (beyond: none).
+        double edgeTop = 0.0;
+        std::size_t rowFirst = 0;
+        std::size_t rowCount = 0;
     };
     struct Instance {
         std::size_t shape;
@@ -127,20 +135,26 @@ private:
 
     void addShape(Shape shape);
     void draw(CoverageImage& target, bool labels, float background) const;
+    /// A polygon edge crossed by the current scanline, at x.
+    struct Crossing {
+        double x;
+        const Edge* edge;
+    };
     struct Scratch {
-        std::vector<float> acc;
-        std::vector<std::pair<double, int>> xs;
-        std::vector<std::size_t> edges;
-        std::vector<std::size_t> rowStart;  ///< per row of the call: start into rowEdges
-        std::vector<std::size_t> rowEdges;  ///< edges that may cross each row, row by row
-        std::vector<int> edgeRows;          ///< first and last row per culled edge
-        std::vector<std::size_t> cursor;
+        std::vector<float> acc;          ///< coverage of the current row (polygons)
+        std::vector<Crossing> active;    ///< polygon edges crossing the current scanline
     };
     /// `rows` holds image rows from `rowBase` on.
     void drawStroke(float* rows, int rowBase, const Instance& in, int row0, int row1,
                     Scratch& scratch) const;
+    /// The first edge of `shape` that may reach rows from row0 on, or null if none does.
+    const Edge* firstEdge(const Shape& shape, const Instance& in, int row0) const;
+    /// Coverage, or (labels) point-sampled values.
+    template <bool labels>
     void drawPolygon(float* rows, int rowBase, const Instance& in, int row0, int row1,
-                     bool labels, Scratch& scratch) const;
+                     Scratch& scratch) const;
+    /// Combines a polygon's row coverage a[from, to) into `row` by maximum and clears it.
+    void flushRow(float* row, float* a, int from, int to, float value) const;
 
     int mWidth;
     int mHeight;
@@ -148,6 +162,7 @@ private:
     std::vector<Shape> mShapes;
     std::vector<Segment> mSegments;
     std::vector<Edge> mEdges;
+    std::vector<std::uint32_t> mEdgeRows;
     std::vector<Instance> mInstances;
 };
 
