@@ -5,7 +5,8 @@ One command (about 6 minutes of both cores; `--quick` under 1 minute):
     blender -b --factory-startup -noaudio --python-exit-code 1 \\
         -P bench/cycles_convergence.py -- [--quick] [--only CASE] [--out DIR]
 
-(DIR defaults to /tmp/celwater-cycles-convergence: the EXRs are kept there for a look.)
+(DIR defaults to celwater-cycles-convergence in the system's temporary folder: the EXRs are
+kept there for a look.)
 
 It builds exactly the scene of bench/blender_voronoi_cycles.py and renders, with Cycles' render
 border, a centred crop at full density (same pixels per cell as the bench) of:
@@ -38,6 +39,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 import time
 
 import bpy
@@ -57,7 +59,7 @@ CONVERGED_RMSE = 0.5  # of 255, display-referred
 def parse_args():
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
     p = argparse.ArgumentParser(prog="cycles_convergence.py")
-    p.add_argument("--out", default="/tmp/celwater-cycles-convergence")
+    p.add_argument("--out", default=os.path.join(tempfile.gettempdir(), "celwater-cycles-convergence"))
     p.add_argument("--only", metavar="CASE", help="one case, e.g. 1920x1080/cells:500")
     p.add_argument("--quick", action="store_true",
                    help="only the 2048²/100-cell case, reference at 256 spp, no factory run, "
