@@ -148,18 +148,18 @@ void Rasterizer::addShape(Shape shape) {
 
 void Rasterizer::render(CoverageImage& out) const {
     out = CoverageImage(mWidth, mHeight, 0.0f);
-    draw(out, false, 0.0f);
+    draw(out, false);
 }
 
 void Rasterizer::renderMax(CoverageImage& target) const {
     if (target.width != mWidth || target.height != mHeight)
         throw std::invalid_argument("Rasterizer::renderMax: target size differs");
-    draw(target, false, 0.0f);
+    draw(target, false);
 }
 
 void Rasterizer::renderLabels(CoverageImage& out, float background) const {
     out = CoverageImage(mWidth, mHeight, background);
-    draw(out, true, background);
+    draw(out, true);
 }
 
 int Rasterizer::bandCount() const {
@@ -206,12 +206,11 @@ void Rasterizer::renderBand(const BandBins& bins, int band, float* rows, bool la
         else if (mShapes[in.shape].polygon)
             drawPolygon<false>(rows, row0, in, y0, y1, scratch);
         else if (!labels)
-            drawStroke(rows, row0, in, y0, y1, scratch);
+            drawStroke(rows, row0, in, y0, y1);
     }
 }
 
-void Rasterizer::draw(CoverageImage& target, bool labels, float background) const {
-    (void)background;
+void Rasterizer::draw(CoverageImage& target, bool labels) const {
     if (mWidth == 0 || mHeight == 0) return;
     const BandBins bins = binBands(labels);
     const int band = mOptions.bandHeight;
@@ -304,9 +303,8 @@ void strokeSpan(const StrokeRow& r, float* row, int width, int from, int to) {
 
 }  // namespace
 
-void Rasterizer::drawStroke(float* rows, int rowBase, const Instance& in, int row0, int row1,
-                            Scratch& scratch) const {
-    (void)scratch;
+void Rasterizer::drawStroke(float* rows, int rowBase, const Instance& in, int row0,
+                            int row1) const {
     const Shape& shape = mShapes[in.shape];
     for (std::size_t k = shape.first; k < shape.first + shape.count; ++k) {
         const Segment& s = mSegments[k];

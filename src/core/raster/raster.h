@@ -134,7 +134,7 @@ private:
     };
 
     void addShape(Shape shape);
-    void draw(CoverageImage& target, bool labels, float background) const;
+    void draw(CoverageImage& target, bool labels) const;
     /// A polygon edge crossed by the current scanline, at x.
     struct Crossing {
         double x;
@@ -145,8 +145,7 @@ private:
         std::vector<Crossing> active;    ///< polygon edges crossing the current scanline
     };
     /// `rows` holds image rows from `rowBase` on.
-    void drawStroke(float* rows, int rowBase, const Instance& in, int row0, int row1,
-                    Scratch& scratch) const;
+    void drawStroke(float* rows, int rowBase, const Instance& in, int row0, int row1) const;
     /// The first edge of `shape` that may reach rows from row0 on, or null if none does.
     const Edge* firstEdge(const Shape& shape, const Instance& in, int row0) const;
     /// Coverage, or (labels) point-sampled values.
