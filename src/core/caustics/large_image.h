@@ -64,15 +64,15 @@ inline Image makeLargeImage(int width, int height, std::vector<std::string> chan
 
 /// Makes `img` a width × height image with these channels for a caller that overwrites every
 /// pixel: an image that already has that shape keeps its storage and its old values (no fresh
-/// pages, no fill); any other is replaced by makeLargeImage.
+/// pages, no fill); any other is replaced by makeLargeImage(..., fill).
 inline void reuseLargeImage(Image& img, int width, int height,
-                            const std::vector<std::string>& channels) {
+                            const std::vector<std::string>& channels, float fill = 0.0f) {
     if (img.width == width && img.height == height && img.channels == channels &&
         img.pixels.size() == static_cast<std::size_t>(width > 0 ? width : 0) *
                                  static_cast<std::size_t>(height > 0 ? height : 0) *
                                  channels.size())
         return;
-    img = makeLargeImage(width, height, channels);
+    img = makeLargeImage(width, height, channels, fill);
 }
 
 }  // namespace celwater

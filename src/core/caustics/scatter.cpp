@@ -352,11 +352,7 @@ void ScatterPlan::renderBand(int band, float* rgba) const {
 void renderScatterInto(Image& out, const ScatterParams& params, const SkyParams& sky,
                        std::uint64_t seed, double time, int width, int height) {
     static const std::vector<std::string> kRgba{"R", "G", "B", "A"};
-    const std::size_t n = static_cast<std::size_t>(std::max(width, 0)) *
-                          static_cast<std::size_t>(std::max(height, 0)) * 4;
-    if (out.width != width || out.height != height || out.channels != kRgba ||
-        out.pixels.size() != n)
-        out = makeLargeImage(width, height, kRgba, 0.0f);
+    reuseLargeImage(out, width, height, kRgba);
     if (width <= 0 || height <= 0) return;
     const ScatterPlan plan(params, sky, seed, time, width, height);
     const std::size_t rowFloats = static_cast<std::size_t>(width) * 4;

@@ -645,21 +645,6 @@ void UnderwaterView::compositeRowT(const TextureMips& texture, int y, const floa
     }
 }
 
-namespace {
-
-/// `out` as a w × h RGBA image: its storage kept when it already is one (every pixel is then
-/// overwritten by the caller), else a fresh one.
-void shapeRgba(Image& out, int w, int h) {
-    static const std::vector<std::string> kRgba{"R", "G", "B", "A"};
-    const std::size_t n = static_cast<std::size_t>(std::max(w, 0)) *
-                          static_cast<std::size_t>(std::max(h, 0)) * 4;
-    if (out.width == w && out.height == h && out.channels == kRgba && out.pixels.size() == n)
-        return;
-    out = makeLargeImage(w, h, kRgba, 1.0f);
-}
-
-}  // namespace
-
 Image UnderwaterView::render(const TextureMips& texture, const Image& scatter) const {
     if (texture.width() != mTextureWidth || texture.height() != mTextureHeight)
         throw std::invalid_argument("UnderwaterView::render: texture size differs");
@@ -695,7 +680,8 @@ void UnderwaterView::renderInto(Image& out, const TextureMips& texture,
         throw std::invalid_argument("UnderwaterView::render: texture size differs");
     const int w = mBackground->width;
     const int h = mBackground->height;
-    shapeRgba(out, w, h);
+    static const std::vector<std::string> kRgba{"R", "G", "B", "A"};
+    reuseLargeImage(out, w, h, kRgba, 1.0f);
     if (w <= 0 || h <= 0) return;
     if (!scatter || scatter->width() != w || scatter->height() != h) scatter = nullptr;
     tbb::parallel_for(tbb::blocked_range<int>(0, h, 4), [&](const tbb::blocked_range<int>& r) {
