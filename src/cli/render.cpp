@@ -4,6 +4,7 @@
 #include "cli/prepare.h"
 
 #include "core/framespec/framespec.h"
+#include "core/memory/pool.h"
 #include "io/atomic_file.h"
 #include "io/exr/exr_writer.h"
 #include "io/manifest/manifest.h"
@@ -61,29 +62,6 @@ private:
 class SignalInterrupter : public Interrupter {
 public:
     bool wasInterrupted() const override { return gInterrupted.load(); }
-};
-
-/// Frame buffers kept between frames: a frame takes a FrameData (an earlier frame's answer, or
-/// a fresh one) and gives it back when written, so an effect's evaluateInto / render can reuse
-/// its tens of MB of images instead of faulting in new pages every frame. A pool, not one per
-/// thread: while a frame waits inside a parallel loop, its thread may start another frame.
-class FramePool {
-public:
-    std::unique_ptr<FrameData> take() {
-        std::lock_guard<std::mutex> lock(mMutex);
-        if (mFree.empty()) return std::make_unique<FrameData>();
-        std::unique_ptr<FrameData> data = std::move(mFree.back());
-        mFree.pop_back();
-        return data;
-    }
-    void give(std::unique_ptr<FrameData> data) {
-        std::lock_guard<std::mutex> lock(mMutex);
-        mFree.push_back(std::move(data));
-    }
-
-private:
-    std::mutex mMutex;
-    std::vector<std::unique_ptr<FrameData>> mFree;
 };
 
 }  // namespace
@@ -167,8 +145,11 @@ int runRender(const RenderOptions& o) {
             throw std::runtime_error(fmt::format("effect '{}' failed at frame {}: {}", effectName, frame, e.what()));
         }
     };
-    // Declared after `effect`, so its buffers (and any effect state in them) go first.
-    FramePool pool;
+    // Frame buffers kept between frames: a frame takes an earlier frame's FrameData (or a fresh
+    // one) and gives it back when written, so that an effect's evaluateInto / render can reuse
+    // its tens of MB of images. Declared after `effect`, so its buffers (and any effect state
+    // in them) go first.
+    Pool<FrameData> pool;
 
     // The stage references only files this job writes: layers kept for the shot render but not
     // written as EXRs, or fields not written as VDBs, are dropped before the USD writer sees them.
@@ -204,17 +185,16 @@ int runRender(const RenderOptions& o) {
         structure.camera = first->camera;
         structure.ship = first->ship;
         structure.lights = first->lights;
-        if (job.output.writeVdb) structure.fields = first->fields;
-        if (job.output.writeTextures)
-            for (const TextureLayer& layer : first->layers) {
-                TextureLayer named;
-                named.name = layer.name;
-                named.hasColor = layer.hasColor;
-                named.materialInput = layer.materialInput;
-                named.floatChannels = layer.floatChannels;
-                structure.layers.push_back(std::move(named));
-            }
-        usd = std::make_unique<io::UsdStageWriter>(info, structure);
+        structure.fields = first->fields;
+        for (const TextureLayer& layer : first->layers) {
+            TextureLayer named;
+            named.name = layer.name;
+            named.hasColor = layer.hasColor;
+            named.materialInput = layer.materialInput;
+            named.floatChannels = layer.floatChannels;
+            structure.layers.push_back(std::move(named));
+        }
+        usd = std::make_unique<io::UsdStageWriter>(info, forStage(structure));
     }
     io::ExrOptions exrOptions;
     exrOptions.compression = job.output.compression;
@@ -231,12 +211,11 @@ int runRender(const RenderOptions& o) {
     const std::set<int> selected(frames.begin(), frames.end());
     const bool clips = usdMode == "clips";
     auto recordSamplesOnly = [&](int frame) {
-        std::unique_ptr<FrameData> data = frameData(frame);
+        const Pool<FrameData>::Lease data(pool, frameData(frame));
         if (clips)
             usd->addTransforms(forStage(*data));
         else
             usd->addFrame(forStage(*data));
-        pool.give(std::move(data));
     };
 
     progress.start(frames.size(), job.name);
@@ -256,12 +235,7 @@ int runRender(const RenderOptions& o) {
                 return;
             }
             // Given back to the pool when this frame is done (or has failed).
-            std::unique_ptr<FrameData> taken = frameData(frame);
-            struct GiveBack {
-                FramePool& pool;
-                std::unique_ptr<FrameData>& data;
-                ~GiveBack() { pool.give(std::move(data)); }
-            } giveBack{pool, taken};
+            const Pool<FrameData>::Lease taken(pool, frameData(frame));
             FrameData& data = *taken;
             clock.lap("evaluate");
             if (gInterrupted.load()) return;

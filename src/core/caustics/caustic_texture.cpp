@@ -1,6 +1,7 @@
 #include "core/caustics/caustic_texture.h"
 
 #include "core/geometry/spline.h"
+#include "core/memory/pool.h"
 #include "core/math/random.h"
 
 #include <tbb/blocked_range.h>
@@ -10,8 +11,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <memory>
-#include <mutex>
 #include <stdexcept>
 
 namespace celwater {
@@ -283,33 +282,21 @@ void CausticNetwork::renderBands(double time, int resolution, const BandSink& em
     const Rasterizer::BandBins cornerBins = corners.binBands(false);
     const Rasterizer::BandBins labelBins = labels.binBands(true);
     const bool fillGaps = !mDiagram.cells.empty();
-    // Band buffers are reused from band to band (fresh ones cost a fill each): a few sets,
-    // each taken by one band at a time (a pool, not per thread: `emit` may run parallel work,
-    // during which its thread could start another band).
+    // Band buffers are reused from band to band (fresh ones cost a fill each), from a pool:
+    // `emit` may run parallel work, during which its thread could start another band.
     struct BandBuffers {
         std::vector<float> line, corner, cellId;
     };
-    std::mutex poolMutex;
-    std::vector<std::unique_ptr<BandBuffers>> pool;
+    Pool<BandBuffers> pool;
     tbb::parallel_for(tbb::blocked_range<int>(0, bandCount, 1),
                       [&](const tbb::blocked_range<int>& r) {
-        std::unique_ptr<BandBuffers> buf;
-        {
-            std::lock_guard<std::mutex> lock(poolMutex);
-            if (!pool.empty()) {
-                buf = std::move(pool.back());
-                pool.pop_back();
-            }
-        }
-        if (!buf) {
-            buf = std::make_unique<BandBuffers>();
-            buf->line.resize(bandSize);
-            buf->corner.resize(bandSize);
-            buf->cellId.resize(bandSize);
-        }
+        const Pool<BandBuffers>::Lease buf = pool.lease();
         std::vector<float>& line = buf->line;
         std::vector<float>& corner = buf->corner;
         std::vector<float>& cellId = buf->cellId;
+        line.resize(bandSize);
+        corner.resize(bandSize);
+        cellId.resize(bandSize);
         for (int b = r.begin(); b != r.end(); ++b) {
             const int row0 = b * bandHeight;
             const int row1 = std::min(resolution, row0 + bandHeight);
@@ -337,8 +324,6 @@ void CausticNetwork::renderBands(double time, int resolution, const BandSink& em
             }
             emit(row0, row1, line.data(), corner.data(), cellId.data());
         }
-        std::lock_guard<std::mutex> lock(poolMutex);
-        pool.push_back(std::move(buf));
     });
 }
 
