@@ -1,0 +1,626 @@
+/**
+ * .. _effect-longshore:
+ *
+ * Longshore currents (:monosp:`longshore`)
+ * ----------------------------------------
+ *
+ * Waves that run up a beach as foamy bands and wash back, again and again: section 6 of the
+ * paper (Figs. 9 and 12) on the pieces the wake uses — Voronoi holes by eq. 3, cardinal
+ * splines, the ShipB-style height profile of section 5.2 — over the FFT ocean offshore. Each
+ * incoming wave is the band between two parallel sinusoidal-like curves, its front C_f and the
+ * back C_b of the foamy water behind it, whose lobes change their amplitude stochastically in
+ * time. The band is filled with foam: Voronoi cells with holes growing from C_f to C_b (eq. 3).
+ * A height ridge follows C_f with the peak of eq. 7, H_m(u) = u/0.7 (u ≤ 0.7), (1 − u)/0.3
+ * (u > 0.7), u = 0 where the wave is triggered and 1 at the limit. When the crests reach the
+ * limit the wave stops and washes back out to sea while its holes grow further and its foam is
+ * left on the sand, which is wet and dries (darker sand fading back). Everything is closed form
+ * in t = frame / fps (src/core/longshore/swash.h has the formulas): any frame alone gives the
+ * same bytes as a full run, whatever the thread count.
+ *
+ * | parameter | type | units | default | range |
+ * |---|---|---|---|---|
+ * | shore | number[2][] | m, points [x, z], beach on the left | [[−30, 0], [30, 0]] | 2 – 1000 points, ≥ 2 distinct |
+ * | shore_tension | number | – | 0 | −1 – 1 |
+ * | limit | number | m up the beach from the shore line | 6 | 0.01 – 10000 |
+ * | trigger | number | m out to sea from the shore line | 14 | 0.01 – 100000 |
+ * | speed | number | m/s | 2.5 | 0.01 – 1000 |
+ * | spacing | number | m between succeeding fronts | 12 | 0.01 – 100000 |
+ * | waves | integer | waves per set (in flight) | 2 | 1 – 64 |
+ * | wave.width_start | number | m | 1.2 | 0 – 1000 |
+ * | wave.width_end | number | m | 3.5 | 0.01 – 1000 |
+ * | wave.amplitude | number | m (lobes of C_f) | 1.2 | 0 – 1000 |
+ * | wave.amplitude_jitter | number | – (relative, in time) | 0.35 | 0 – 1 |
+ * | wave.lobe_length | number | m | 7 | 0.1 – 100000 |
+ * | wave.drift | number | m/s along the shore | 0.3 | −100 – 100 |
+ * | wave.height | number | m (peak at H_m = 1) | 0.6 | 0 – 100 |
+ * | wave.ridge_radius | number | m (seaward of C_f) | 3 | 0.01 – 1000 |
+ * | wave.ridge_front | number | m (beach side of C_f) | 0.6 | 0.01 – 1000 |
+ * | wave.sheet | number | m (swash water depth) | 0.04 | 0 – 10 |
+ * | foam.cell_size | number | m | 0.45 | 0.02 – 1000 |
+ * | foam.hole_min | number | – (eq. 3 u at C_f) | 0.15 | 0 – 1 |
+ * | foam.hole_max | number | – (eq. 3 u at C_b) | 0.8 | 0 – 1, ≥ hole_min |
+ * | foam.hole_growth | number | – (factor when triggered) | 0.55 | 0 – 1 |
+ * | foam.tension | number | – | 0 | −1 – 1 |
+ * | foam.color | number[3] | sRGB | [0.97, 0.98, 1.0] | 0 – 1 each |
+ * | beach.slope | number | rise per m | 0.08 | 0 – 10 |
+ * | beach.width | number | m beyond the limit | 8 | 0 – 100000 |
+ * | beach.color | number[3] | sRGB (dry sand) | [0.87, 0.76, 0.55] | 0 – 1 each |
+ * | beach.wet_darkening | number | – | 0.4 | 0 – 1 |
+ * | beach.dry_time | number | s | 3 | 0.01 – 100000 |
+ * | beach.residue | number | – (backwash foam on sand) | 0.85 | 0 – 1 |
+ * | water.sea_extent | number | m beyond the trigger line | 60 | 0 – 100000 |
+ * | water.mesh_spacing | number | m | 0.25 | 0.01 – 1000 |
+ * | water.margin | number | m | 2 | 0 – 1000 |
+ * | water.voxel_size | number | m | 0.1 | 0.005 – 1000 |
+ * | water.ocean_fade | number | m (0 = trigger) | 0 | 0 – 100000 |
+ * | ocean.* | – | – | as the ocean effect | as the ocean effect (grid, patch_size, wind_speed, ...) |
+ * | camera.mode | string | – | "fixed" | "fixed", "moving" |
+ * | camera.position / target | number[3] | m | [−14, 7, −9] / [2, 0, 3] | target ≠ position |
+ * | camera.end_position / end_target | number[3] | m (moving) | [14, 5, −7] / [−2, 0, 3] | ≠ |
+ * | camera.focal_length | number | mm | 24 | 1 – 2000 |
+ * | camera.horizontal_aperture / vertical_aperture | number | mm | 36 / 20.25 | 0.1 – 1000 |
+ * | sun.elevation / azimuth | number | degrees | 40 / 200 | −90 – 90 / −360 – 360 |
+ * | sun.color | number[3] | sRGB | [1.0, 0.96, 0.88] | 0 – 1 each |
+ * | sun.intensity | number | – | 1 | 0 – 100000 |
+ * | look.water_deep / water_shallow / sky_zenith / sky_horizon | number[3] | sRGB | see schema | 0 – 1 |
+ * | look.cel_bands | integer | – | 3 | 0 – 16 |
+ * | look.map_resolution | integer | texels | 1024 | 16 – 8192 |
+ *
+ * Timing: wave k = m·waves + i is triggered at t_k = m·T_set + i·spacing/speed; it comes in for
+ * T_in = (trigger + limit)/speed, washes back for T_back = (limit + width_end)/speed;
+ * T_set = (waves − 1)·spacing/speed + T_in + T_back. The beach texture is procedural sand (a
+ * beach image file would be a file the effect reads itself, which effects may not do).
+ *
+ * Outputs per frame
+ * - `surface`: the water mesh over the world rectangle around shore space
+ *   [0, L] × [−(trigger + sea_extent), limit + beach.width], vertices mesh_spacing apart: the
+ *   FFT ocean (faded out towards the shore line), the ridges of the incoming waves and the swash
+ *   sheet on the beach; normals from the displaced grid; velocities the ocean's (faded) plus the
+ *   vertical rate of the longshore heights (a central difference of the closed form).
+ *   st = rest / patch_size + ½ (the ocean's).
+ * - `meshes`: "Beach", the sand over shore space [0, L] × [−limit, limit + beach.width] at
+ *   y = slope · w, st = (s / L, (w + limit) / (2 limit + beach.width)); static.
+ * - `layers`: "foam" (water; R, G, B premultiplied, A, and data masks `incoming`, `backwash`,
+ *   `foam`) over the swash zone, placed on the water's st by `placement`, repeat off;
+ *   "beach" (target "Beach"; R, G, B, A = 1 sand with wetness and backwash foam blended in, data
+ *   mask `wet`). Both resolution².
+ * - `fields`: "height" (water surface y, m) and "mask" (foam on the water) over the swash zone,
+ *   voxel_size apart.
+ * - `camera` (fixed or moving), one distant light "Sun".
+ * - `render`: the core shot renderer on a render-only mesh y = max(water, beach) with a colour
+ *   map of sand, swash and foam.
+ *
+ * Checks before any work: a shore with two distinct points, foam.hole_min ≤ foam.hole_max,
+ * camera targets away from their positions, meshes and height field of at most 16M samples.
+ *
+ * Example job (examples/longshore.json): a straight shore along X (z = 0, beach at z > 0),
+ * two succeeding waves; examples/longshore_moving.json is the same with a moving camera.
+ */
+#include <celwater/effect.h>
+
+#include "core/longshore/maps.h"
+#include "core/longshore/swash.h"
+#include "core/math/srgb.h"
+#include "core/math/xform.h"
+#include "core/ocean/ocean.h"
+#include "core/ocean/ocean_frame.h"
+#include "core/ocean/ocean_params.h"
+#include "core/render/shot.h"
+
+#include <glm/geometric.hpp>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+
+extern const char* const celwater_schema_longshore;
+
+namespace celwater {
+namespace {
+
+constexpr double kMaxSamples = 16.0 * 1024 * 1024;
+
+double smoothstep(double a, double b, double x) {
+    const double t = std::min(1.0, std::max(0.0, (x - a) / (b - a)));
+    return t * t * (3.0 - 2.0 * t);
+}
+
+/// Vertex normals of a grid mesh from central differences of its points.
+void gridNormals(SurfaceMesh& m) {
+    m.normals.resize(m.points.size());
+    tbb::parallel_for(0, m.nv, [&](int j) {
+        for (int i = 0; i < m.nu; ++i) {
+            auto at = [&](int a, int b) {
+                return m.points[static_cast<std::size_t>(std::clamp(b, 0, m.nv - 1)) * m.nu +
+                                std::clamp(a, 0, m.nu - 1)];
+            };
+            const glm::vec3 du = at(i + 1, j) - at(i - 1, j);
+            const glm::vec3 dv = at(i, j + 1) - at(i, j - 1);
+            glm::vec3 n = glm::cross(dv, du);
+            const float len = glm::length(n);
+            m.normals[static_cast<std::size_t>(j) * m.nu + i] =
+                len > 0.0f ? n / len : glm::vec3(0.0f, 1.0f, 0.0f);
+        }
+    });
+}
+
+int gridCount(double extent, double spacing, const std::string& what) {
+    const double n = std::ceil(extent / spacing) + 1.0;
+    if (n > 65536.0) throw ParamError(what + ": too many samples (" + std::to_string(n) + ")");
+    return std::max(2, static_cast<int>(n));
+}
+
+}  // namespace
+
+class LongshoreEffect : public Effect {
+public:
+    explicit LongshoreEffect(const EffectContext& context)
+        : mFps(context.frames.fps), mFrames(context.frames), mNeeds(context.needs),
+          mResolution(context.resolution) {
+        const Params& p = context.params;
+        auto toWorking = [&](const Params& q, const std::string& key) {
+            const glm::vec3 c(q.getVec3(key));
+            return context.srgbToWorking ? context.srgbToWorking(c) : srgbToLinear(c);
+        };
+        if (!(mFps > 0.0)) throw ParamError("frames.fps: expected a number > 0");
+        longshore::SwashSettings s = readSwash(p);
+        mSwash = std::make_unique<longshore::Swash>(s, context.seed);
+        const longshore::Shore& shore = mSwash->shore();
+
+        const Params water = p.child("water");
+        const double seaExtent = water.get<double>("sea_extent");
+        const double spacing = water.get<double>("mesh_spacing");
+        const double margin = water.get<double>("margin");
+        const double voxel = water.get<double>("voxel_size");
+        const double fade = water.get<double>("ocean_fade");
+        mOceanFade = fade > 0.0 ? fade : s.trigger;
+        const Params beach = p.child("beach");
+        const double beachWidth = beach.get<double>("width");
+
+        mOcean = std::make_unique<ocean::Ocean>(ocean::readWaveSettings(p.child("ocean"), context.seed));
+        mPatch = mOcean->settings().patchSize;
+
+        // Where things lie: the water mesh, the swash-zone maps, the beach.
+        mWaterRect = longshore::shoreBounds(shore, -(s.trigger + seaExtent), s.limit + beachWidth, 0.0);
+        mSwashRect = longshore::shoreBounds(
+            shore, -(s.trigger + s.amplitude * (1.0 + s.amplitudeJitter) + s.widthEnd), s.limit,
+            margin);
+        mBeachW0 = -s.limit;
+        mBeachW1 = s.limit + beachWidth;
+        buildWaterGrid(spacing);
+        buildBeachMesh(spacing);
+        buildHeightGrid(voxel);
+        mBeachGrid = longshore::BeachGrid(shore, mBeachW0, mBeachW1, mResolution, context.seed);
+
+        mFoamColor = toWorking(p.child("foam"), "color");
+        mBeachLook.sand = toWorking(beach, "color");
+        mBeachLook.wetDarkening = static_cast<float>(beach.get<double>("wet_darkening"));
+        mBeachLook.residue = static_cast<float>(beach.get<double>("residue"));
+        mBeachLook.foam = mFoamColor;
+        readCamera(p.child("camera"));
+        readLook(p, toWorking);
+    }
+
+    FrameData evaluate(double frame, const Interrupter* interrupt) const override {
+        FrameData data;
+        evaluateInto(frame, data, interrupt);
+        return data;
+    }
+
+    /// Reuses the two large map images of `data` (each overwritten whole).
+    void evaluateInto(double frame, FrameData& data, const Interrupter* interrupt) const override {
+        const double t = frame / mFps;
+        const std::vector<longshore::WaveState> waves = mSwash->wavesInFlight(t);
+        const std::vector<longshore::WaveState> recent = mSwash->wavesSince(t, mSwash->dryHorizon());
+        const bool maps = mNeeds.layers || mNeeds.render || mNeeds.fields;
+        const bool surface = mNeeds.surface || mNeeds.render;
+        data.frame = frame;
+        data.render = Image();
+        data.effectState.reset();
+        data.props.clear();
+        if (maps) {
+            data.layers.resize(2);
+        } else {
+            data.layers.clear();
+        }
+        tbb::this_task_arena::isolate([&] {
+            ocean::OceanFrame& f = mScratch.local();
+            unsigned outputs = ocean::kDisplacement;
+            if (surface) outputs |= ocean::kNormals | ocean::kVelocity;
+            mOcean->evaluateInto(t, f, outputs, interrupt);
+            tbb::parallel_invoke(
+                [&] {
+                    if (surface) buildSurface(f, t, waves, data.surface);
+                    else data.surface = SurfaceMesh();
+                },
+                [&] {
+                    if (!maps) return;
+                    foamLayer(waves, data.layers[0]);
+                    beachLayer(t, recent, data.layers[0].image, data.layers[1]);
+                    if (mNeeds.fields) heightFields(f, waves, data.layers[0].image, data.fields);
+                });
+        });
+        if (!mNeeds.fields) data.fields.clear();
+        data.meshes.clear();
+        if (mNeeds.surface || mNeeds.layers) data.meshes.push_back(mBeach);
+        data.camera = cameraAt(frame);
+        data.lights.assign(1, mSun);
+    }
+
+    void render(FrameData& data, const RenderSettings& settings) const override;
+
+private:
+    static longshore::SwashSettings readSwash(const Params& p) {
+        longshore::SwashSettings s;
+        const nlohmann::json& shore = p.json().at("shore");
+        for (const auto& pt : shore) s.shore.emplace_back(pt.at(0).get<double>(), pt.at(1).get<double>());
+        bool distinct = false;
+        for (const glm::dvec2& q : s.shore) distinct |= glm::length(q - s.shore.front()) > 1e-9;
+        if (!distinct) throw ParamError(p.path() + ".shore: needs at least two distinct points");
+        s.shoreTension = p.get<double>("shore_tension");
+        s.limit = p.get<double>("limit");
+        s.trigger = p.get<double>("trigger");
+        s.speed = p.get<double>("speed");
+        s.spacing = p.get<double>("spacing");
+        s.waves = p.get<int>("waves");
+        for (const char* key : {"limit", "trigger", "speed", "spacing"})
+            if (!(p.get<double>(key) > 0.0)) throw ParamError(p.path() + "." + key + ": must be > 0");
+        const Params wave = p.child("wave");
+        s.widthStart = wave.get<double>("width_start");
+        s.widthEnd = wave.get<double>("width_end");
+        s.amplitude = wave.get<double>("amplitude");
+        s.amplitudeJitter = wave.get<double>("amplitude_jitter");
+        s.lobeLength = wave.get<double>("lobe_length");
+        s.drift = wave.get<double>("drift");
+        s.height = wave.get<double>("height");
+        s.ridgeRadius = wave.get<double>("ridge_radius");
+        s.ridgeFront = wave.get<double>("ridge_front");
+        s.sheet = wave.get<double>("sheet");
+        const Params foam = p.child("foam");
+        s.cellSize = foam.get<double>("cell_size");
+        s.holeMin = foam.get<double>("hole_min");
+        s.holeMax = foam.get<double>("hole_max");
+        s.holeGrowth = foam.get<double>("hole_growth");
+        s.holeTension = foam.get<double>("tension");
+        if (s.holeMin > s.holeMax)
+            throw ParamError(foam.path() + ".hole_min: must not exceed hole_max");
+        const Params beach = p.child("beach");
+        s.slope = beach.get<double>("slope");
+        s.dryTime = beach.get<double>("dry_time");
+        return s;
+    }
+
+    void readCamera(const Params& cam) {
+        mMoving = cam.get<std::string>("mode") == "moving";
+        mCamPos[0] = cam.getVec3("position");
+        mCamTarget[0] = cam.getVec3("target");
+        mCamPos[1] = mMoving ? cam.getVec3("end_position") : mCamPos[0];
+        mCamTarget[1] = mMoving ? cam.getVec3("end_target") : mCamTarget[0];
+        for (int i = 0; i < 2; ++i)
+            if (!(glm::length(mCamTarget[i] - mCamPos[i]) > 0.0))
+                throw ParamError(cam.path() + (i ? ".end_target" : ".target") +
+                                 ": must differ from the camera position");
+        mCamera.focalLength = static_cast<float>(cam.get<double>("focal_length"));
+        mCamera.horizontalAperture = static_cast<float>(cam.get<double>("horizontal_aperture"));
+        mCamera.verticalAperture = static_cast<float>(cam.get<double>("vertical_aperture"));
+    }
+
+    template <typename F>
+    void readLook(const Params& p, F&& toWorking) {
+        const Params sun = p.child("sun");
+        mSun.name = "Sun";
+        mSun.xform.rotateXYZ = rotateXYZLookingAlong(
+            -ocean::sunDirection(sun.get<double>("elevation"), sun.get<double>("azimuth")));
+        mSun.color = toWorking(sun, "color");
+        mSun.intensity = static_cast<float>(sun.get<double>("intensity"));
+        const Params look = p.child("look");
+        mLook.waterDeep = toWorking(look, "water_deep");
+        mLook.waterShallow = toWorking(look, "water_shallow");
+        mLook.skyZenith = toWorking(look, "sky_zenith");
+        mLook.skyHorizon = toWorking(look, "sky_horizon");
+        mLook.celBands = look.get<int>("cel_bands");
+        mLook.colorLayer = "look";
+        mLook.tileRepeat = 0;
+        mLook.hazeDistance = 400.0f;
+        mMapResolution = look.get<int>("map_resolution");
+        buildLookTable();
+    }
+
+    Camera cameraAt(double frame) const {
+        double a = 0.0;
+        if (mMoving && mFrames.end > mFrames.start)
+            a = smoothstep(0.0, 1.0, (frame - mFrames.start) / double(mFrames.end - mFrames.start));
+        const glm::dvec3 pos = glm::mix(mCamPos[0], mCamPos[1], a);
+        const glm::dvec3 target = glm::mix(mCamTarget[0], mCamTarget[1], a);
+        Camera c = mCamera;
+        c.xform.translate = pos;
+        c.xform.rotateXYZ = rotateXYZLookAt(pos, target);
+        c.focusDistance = static_cast<float>(glm::length(target - pos));
+        return c;
+    }
+
+    // ---- set-up: shore-space coordinates of every fixed sample, computed once ----
+
+    void buildWaterGrid(double spacing) {
+        const glm::dvec2 size = mWaterRect.hi - mWaterRect.lo;
+        mNu = gridCount(size.x, spacing, "params.water.mesh_spacing");
+        mNv = gridCount(size.y, spacing, "params.water.mesh_spacing");
+        if (double(mNu) * mNv > kMaxSamples)
+            throw ParamError("params.water.mesh_spacing: the water mesh would have more than 16M vertices");
+        const std::size_t n = static_cast<std::size_t>(mNu) * mNv;
+        mVertexShore.resize(n);
+        mVertexFade.resize(n);
+        tbb::parallel_for(0, mNv, [&](int j) {
+            for (int i = 0; i < mNu; ++i) {
+                const glm::dvec2 rest = mWaterRect.lo + glm::dvec2(double(i) / (mNu - 1),
+                                                                   double(j) / (mNv - 1)) * size;
+                const std::size_t k = static_cast<std::size_t>(j) * mNu + i;
+                mVertexShore[k] = mSwash->shore().shoreSpace(rest);
+                mVertexFade[k] = static_cast<float>(smoothstep(0.0, mOceanFade, -mVertexShore[k].y));
+            }
+        });
+    }
+
+    void buildBeachMesh(double spacing) {
+        const longshore::Shore& shore = mSwash->shore();
+        SurfaceMesh& m = mBeach.mesh;
+        mBeach.name = "Beach";
+        m.nu = gridCount(shore.length(), spacing, "params.water.mesh_spacing");
+        m.nv = gridCount(mBeachW1 - mBeachW0, spacing, "params.water.mesh_spacing");
+        if (double(m.nu) * m.nv > kMaxSamples)
+            throw ParamError("params.water.mesh_spacing: the beach mesh would have more than 16M vertices");
+        const double slope = mSwash->settings().slope;
+        for (int j = 0; j < m.nv; ++j)
+            for (int i = 0; i < m.nu; ++i) {
+                const double a = double(i) / (m.nu - 1), b = double(j) / (m.nv - 1);
+                const double w = mBeachW0 + b * (mBeachW1 - mBeachW0);
+                const glm::dvec2 p = shore.world(a * shore.length(), w);
+                m.points.emplace_back(float(p.x), float(slope * w), float(p.y));
+                m.st.emplace_back(float(a), float(b));
+            }
+        gridNormals(m);
+    }
+
+    void buildHeightGrid(double voxel) {
+        const glm::dvec2 size = mSwashRect.hi - mSwashRect.lo;
+        mFieldNx = gridCount(size.x, voxel, "params.water.voxel_size");
+        mFieldNz = gridCount(size.y, voxel, "params.water.voxel_size");
+        if (double(mFieldNx) * mFieldNz > kMaxSamples)
+            throw ParamError("params.water.voxel_size: the height field would have more than 16M samples");
+        mVoxel = voxel;
+        mFieldShore.resize(static_cast<std::size_t>(mFieldNx) * mFieldNz);
+        tbb::parallel_for(0, mFieldNz, [&](int k) {
+            for (int i = 0; i < mFieldNx; ++i)
+                mFieldShore[static_cast<std::size_t>(k) * mFieldNx + i] = mSwash->shore().shoreSpace(
+                    mSwashRect.lo + glm::dvec2(i, k) * voxel);
+        });
+    }
+
+    void buildLookTable() {
+        const int n = mMapResolution;
+        mLookShore.resize(static_cast<std::size_t>(n) * n);
+        const glm::dvec2 size = mWaterRect.hi - mWaterRect.lo;
+        tbb::parallel_for(0, n, [&](int y) {
+            for (int x = 0; x < n; ++x) {
+                const glm::dvec2 p = mWaterRect.lo + glm::dvec2((x + 0.5) / n, 1.0 - (y + 0.5) / n) * size;
+                mLookShore[static_cast<std::size_t>(y) * n + x] = glm::vec2(mSwash->shore().shoreSpace(p));
+            }
+        });
+    }
+
+    // ---- per frame ----
+
+    void buildSurface(const ocean::OceanFrame& f, double t,
+                      const std::vector<longshore::WaveState>& waves, SurfaceMesh& m) const {
+        m = ocean::buildRegionMesh(f, mWaterRect.lo, mWaterRect.hi, mNu, mNv);
+        const double h = 1e-3;  // s: the vertical rate of the closed-form heights
+        const std::vector<longshore::WaveState> before = mSwash->wavesInFlight(t - h);
+        const std::vector<longshore::WaveState> after = mSwash->wavesInFlight(t + h);
+        const glm::dvec2 size = mWaterRect.hi - mWaterRect.lo;
+        const bool vel = m.velocities.size() == m.points.size();
+        tbb::parallel_for(0, mNv, [&](int j) {
+            for (int i = 0; i < mNu; ++i) {
+                const std::size_t k = static_cast<std::size_t>(j) * mNu + i;
+                const glm::dvec2 rest = mWaterRect.lo + glm::dvec2(double(i) / (mNu - 1),
+                                                                   double(j) / (mNv - 1)) * size;
+                const float fade = mVertexFade[k];
+                glm::vec3& p = m.points[k];
+                const glm::vec3 r(float(rest.x), 0.0f, float(rest.y));
+                p = r + (p - r) * fade;
+                const glm::dvec2 sw = mVertexShore[k];
+                p.y = float(mSwash->waterHeight(sw.x, sw.y, p.y, waves));
+                if (vel) {
+                    const double up = mSwash->waterHeight(sw.x, sw.y, 0.0, after) -
+                                      mSwash->waterHeight(sw.x, sw.y, 0.0, before);
+                    m.velocities[k] = m.velocities[k] * fade + glm::vec3(0.0f, float(up / (2 * h)), 0.0f);
+                }
+            }
+        });
+        m.accelerations.clear();
+        gridNormals(m);
+    }
+
+    void foamLayer(const std::vector<longshore::WaveState>& waves, TextureLayer& layer) const {
+        layer.name = "foam";
+        layer.hasColor = true;
+        layer.materialInput = "diffuse";
+        layer.floatChannels.clear();
+        layer.target.clear();
+        layer.repeat = false;
+        // The water's st is rest / L + ½; the map covers mSwashRect.
+        const glm::dvec2 size = mSwashRect.hi - mSwashRect.lo;
+        layer.placement.scale = glm::vec2(glm::dvec2(mPatch) / size);
+        layer.placement.rotation = 0.0f;
+        layer.placement.translation = glm::vec2((glm::dvec2(-0.5 * mPatch) - mSwashRect.lo) / size);
+        longshore::renderWaterFoam(*mSwash, waves, toRect(mSwashRect), mResolution, mFoamColor,
+                                   layer.image);
+    }
+
+    void beachLayer(double t, const std::vector<longshore::WaveState>& recent,
+                    const Image& waterFoam, TextureLayer& layer) const {
+        layer.name = "beach";
+        layer.hasColor = true;
+        layer.materialInput = "diffuse";
+        layer.floatChannels.clear();
+        layer.target = "Beach";
+        layer.repeat = false;
+        layer.placement = Transform2d();
+        longshore::renderBeach(*mSwash, recent, t, mBeachGrid, mBeachLook, waterFoam,
+                               toRect(mSwashRect), layer.image);
+    }
+
+    void heightFields(const ocean::OceanFrame& f, const std::vector<longshore::WaveState>& waves,
+                      const Image& foam, std::vector<HeightField>& out) const {
+        out = ocean::regionHeightFields(f, mSwashRect.lo, mVoxel, mFieldNx, mFieldNz);
+        HeightField* height = nullptr;
+        for (HeightField& h : out)
+            if (h.name == "height") height = &h;
+        if (!height) return;
+        HeightField mask = *height;
+        mask.name = "mask";
+        const int a = foam.channelIndex("foam");
+        tbb::parallel_for(0, mFieldNz, [&](int k) {
+            for (int i = 0; i < mFieldNx; ++i) {
+                const std::size_t idx = static_cast<std::size_t>(k) * mFieldNx + i;
+                const glm::dvec2 sw = mFieldShore[idx];
+                const double fade = smoothstep(0.0, mOceanFade, -sw.y);
+                height->values[idx] = float(mSwash->waterHeight(sw.x, sw.y, fade * height->values[idx], waves));
+                const glm::dvec2 px = toRect(mSwashRect).toPixel(mSwashRect.lo + glm::dvec2(i, k) * mVoxel,
+                                                                  foam.width);
+                mask.values[idx] = a >= 0 ? longshore::sampleClamped(foam, a, px.x, px.y) : 0.0f;
+            }
+        });
+        std::vector<HeightField> fields{std::move(*height), std::move(mask)};
+        out = std::move(fields);
+    }
+
+    static longshore::WorldRect toRect(const longshore::WorldRect& r) { return r; }
+
+    double mFps;
+    FrameRange mFrames;
+    OutputNeeds mNeeds;
+    int mResolution;
+    std::unique_ptr<longshore::Swash> mSwash;
+    std::unique_ptr<ocean::Ocean> mOcean;
+    double mPatch = 200.0;
+    double mOceanFade = 1.0;
+    longshore::WorldRect mWaterRect, mSwashRect;
+    double mBeachW0 = 0.0, mBeachW1 = 1.0;
+    int mNu = 2, mNv = 2;
+    std::vector<glm::dvec2> mVertexShore;
+    std::vector<float> mVertexFade;
+    int mFieldNx = 2, mFieldNz = 2;
+    double mVoxel = 1.0;
+    std::vector<glm::dvec2> mFieldShore;
+    SceneMesh mBeach;
+    longshore::BeachGrid mBeachGrid;
+    longshore::BeachLook mBeachLook;
+    glm::vec3 mFoamColor{1.0f};
+    bool mMoving = false;
+    glm::dvec3 mCamPos[2], mCamTarget[2];
+    Camera mCamera;
+    DistantLight mSun;
+    ShotLook mLook;
+    int mMapResolution = 1024;
+    std::vector<glm::vec2> mLookShore;
+    mutable tbb::enumerable_thread_specific<ocean::OceanFrame> mScratch;
+};
+
+// The shot: the core renderer draws one mesh, so the water and the beach are merged into a
+// render-only mesh y = max(water, beach) over the water's grid, whose st spans a colour map of
+// sand (beach layer), swash and foam (foam layer) made here.
+void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) const {
+    FrameData shot;
+    shot.frame = data.frame;
+    shot.camera = data.camera;
+    shot.lights = data.lights;
+    SurfaceMesh& m = shot.surface;
+    m = data.surface;
+    const double slope = mSwash->settings().slope;
+    if (m.points.size() == mVertexShore.size()) {
+        m.st.resize(m.points.size());
+        for (int j = 0; j < m.nv; ++j)
+            for (int i = 0; i < m.nu; ++i) {
+                const std::size_t k = static_cast<std::size_t>(j) * m.nu + i;
+                const float beach = float(slope * mVertexShore[k].y);
+                if (beach > m.points[k].y) {
+                    m.points[k].y = beach;
+                    m.normals[k] = glm::vec3(0.0f, 1.0f, 0.0f);  // refined below
+                }
+                m.st[k] = glm::vec2(float(i) / (m.nu - 1), float(j) / (m.nv - 1));
+            }
+        gridNormals(m);
+    }
+    const Image* foam = nullptr;
+    const Image* beach = nullptr;
+    for (const TextureLayer& l : data.layers) {
+        if (l.name == "foam") foam = &l.image;
+        if (l.name == "beach") beach = &l.image;
+    }
+    const double t = data.frame / mFps;
+    const std::vector<longshore::WaveState> waves = mSwash->wavesInFlight(t);
+    // The highest water on the beach along the shore, in bins of s.
+    const int bins = 2048;
+    const double length = mSwash->shore().length();
+    std::vector<double> reach(bins, -1e300);
+    for (int b = 0; b < bins; ++b)
+        for (const longshore::WaveState& w : waves)
+            if (w.beta < 1.0) reach[b] = std::max(reach[b], mSwash->front(w, (b + 0.5) * length / bins));
+
+    TextureLayer look;
+    look.name = "look";
+    look.hasColor = true;
+    const int n = mMapResolution;
+    look.image = Image(n, n, {"R", "G", "B", "A"});
+    const longshore::WorldRect swash = mSwashRect;
+    tbb::parallel_for(0, n, [&](int y) {
+        for (int x = 0; x < n; ++x) {
+            const glm::vec2 sw = mLookShore[static_cast<std::size_t>(y) * n + x];
+            const glm::dvec2 world = mWaterRect.lo + glm::dvec2((x + 0.5) / n, 1.0 - (y + 0.5) / n) *
+                                                         (mWaterRect.hi - mWaterRect.lo);
+            glm::vec3 sand(0.0f);
+            if (beach && sw.y > mBeachW0) {
+                const double bx = sw.x / length * beach->width;
+                const double by = (mBeachW1 - sw.y) / (mBeachW1 - mBeachW0) * beach->height;
+                for (int c = 0; c < 3; ++c) sand[c] = longshore::sampleClamped(*beach, c, bx, by);
+            }
+            float f = 0.0f;
+            if (foam) {
+                const glm::dvec2 px = swash.toPixel(world, foam->width);
+                f = std::min(1.0f, longshore::sampleClamped(*foam, 3, px.x, px.y));
+            }
+            const int b = std::clamp(int(sw.x / length * bins), 0, bins - 1);
+            const bool onBeach = sw.y > 0.0f;
+            const bool wetBySwash = onBeach && sw.y <= reach[b];
+            float* px = &look.image.at(x, y, 0);
+            glm::vec3 rgb;
+            float a;
+            if (onBeach && !wetBySwash) {
+                rgb = sand;
+                a = 1.0f;
+            } else {
+                // Water: the foam, and on the beach the sand seen through the thin sheet.
+                const float sheet = onBeach ? 0.5f : 0.0f;
+                a = f + (1.0f - f) * sheet;
+                rgb = a > 0.0f ? (mFoamColor * f + sand * ((1.0f - f) * sheet)) / a : glm::vec3(0.0f);
+            }
+            px[0] = rgb.r;
+            px[1] = rgb.g;
+            px[2] = rgb.b;
+            px[3] = a;
+        }
+    });
+    shot.layers.push_back(std::move(look));
+    data.render = renderShot(shot, settings, mLook);
+}
+
+}  // namespace celwater
+
+CELWATER_EXPORT_EFFECT(longshore,
+                       "Longshore currents: foamy waves running up a beach and washing back",
+                       celwater_schema_longshore, celwater::LongshoreEffect)

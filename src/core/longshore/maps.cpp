@@ -1,0 +1,244 @@
+// celwater — longshore texture maps: see maps.h.
+#include "core/longshore/maps.h"
+
+#include "core/foam/foam.h"
+#include "core/math/random.h"
+#include "core/raster/raster.h"
+
+#include <glm/common.hpp>
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace celwater {
+namespace longshore {
+
+namespace {
+
+float clampf(float x, float lo, float hi) { return std::min(hi, std::max(lo, x)); }
+
+/// Smooth value noise on a lattice of `cell` meters, in [0, 1].
+double valueNoise(std::uint64_t seed, double x, double y, double cell) {
+    const double fx = x / cell, fy = y / cell;
+    const double ix = std::floor(fx), iy = std::floor(fy);
+    double tx = fx - ix, ty = fy - iy;
+    tx = tx * tx * (3.0 - 2.0 * tx);
+    ty = ty * ty * (3.0 - 2.0 * ty);
+    auto v = [&](double a, double b) {
+        return toUniform(hashKeys(seed, {static_cast<std::int64_t>(a), static_cast<std::int64_t>(b)}));
+    };
+    const double a = v(ix, iy) + (v(ix + 1, iy) - v(ix, iy)) * tx;
+    const double b = v(ix, iy + 1) + (v(ix + 1, iy + 1) - v(ix, iy + 1)) * tx;
+    return a + (b - a) * ty;
+}
+
+/// The outline of a shore-space curve w = f(s) over [0, L], sampled every ds, in pixels.
+template <typename F>
+void appendCurve(const Swash& swash, const WorldRect& rect, int size, int count, bool reverse,
+                 F&& f, std::vector<glm::dvec2>& ring) {
+    const double length = swash.shore().length();
+    for (int j = 0; j <= count; ++j) {
+        const int i = reverse ? count - j : j;
+        const double s = length * i / count;
+        ring.push_back(rect.toPixel(swash.shore().world(s, f(s)), size));
+    }
+}
+
+/// The band polygon and the hole rings of one wave, in pixels.
+void addWave(const Swash& swash, const WaveState& wave, const WorldRect& rect, int size,
+             Rasterizer& band, Rasterizer& holes) {
+    const SwashSettings& st = swash.settings();
+    const double length = swash.shore().length();
+    const int count = std::max(8, static_cast<int>(std::ceil(length / (0.25 * st.cellSize))));
+    std::vector<glm::dvec2> ring;
+    ring.reserve(2 * static_cast<std::size_t>(count) + 2);
+    appendCurve(swash, rect, size, count, false, [&](double s) { return swash.front(wave, s); },
+                ring);
+    appendCurve(swash, rect, size, count, true,
+                [&](double s) { return swash.front(wave, s) - wave.width; }, ring);
+    band.addPolygon(ring, FillRule::NonZero, static_cast<float>(wave.fade));
+
+    const std::shared_ptr<const VoronoiDiagram> diagram = swash.cells(wave.k);
+    const std::size_t n = diagram->cells.size();
+    std::vector<foam::Ring> rings(n);
+    tbb::parallel_for(std::size_t(0), n, [&](std::size_t c) {
+        const VoronoiCell& cell = diagram->cells[c];
+        if (cell.corners.size() < 3) return;
+        foam::Ring corners;
+        for (std::size_t k = 0; k < cell.corners.size(); ++k)
+            corners.push_back(diagram->corner(static_cast<int>(c), static_cast<int>(k)));
+        const glm::dvec2 site = diagram->sites[c];
+        const double u = swash.holeSize(wave, site.y / st.widthEnd);
+        foam::Ring hole = foam::holeOutline(corners, site, u, st.holeTension, 0.2 * st.cellSize);
+        for (glm::dvec2& p : hole) {
+            const glm::dvec2 sw = swash.bandToShore(wave, p);
+            p = rect.toPixel(swash.shore().world(sw.x, sw.y), size);
+        }
+        rings[c] = std::move(hole);
+    });
+    for (const foam::Ring& hole : rings)
+        if (hole.size() >= 3) holes.addPolygon(hole);
+}
+
+}  // namespace
+
+WorldRect shoreBounds(const Shore& shore, double w0, double w1, double margin) {
+    WorldRect r{glm::dvec2(1e300), glm::dvec2(-1e300)};
+    const int count = 512;
+    for (int i = 0; i <= count; ++i) {
+        const double s = shore.length() * i / count;
+        for (double w : {w0, w1}) {
+            const glm::dvec2 p = shore.world(s, w);
+            r.lo = glm::min(r.lo, p);
+            r.hi = glm::max(r.hi, p);
+        }
+    }
+    r.lo -= glm::dvec2(margin);
+    r.hi += glm::dvec2(margin);
+    return r;
+}
+
+float sampleClamped(const Image& image, int c, double x, double y) {
+    const double fx = x - 0.5, fy = y - 0.5;
+    const int x0 = static_cast<int>(std::floor(fx)), y0 = static_cast<int>(std::floor(fy));
+    const float tx = static_cast<float>(fx - x0), ty = static_cast<float>(fy - y0);
+    auto at = [&](int px, int py) {
+        if (px < 0 || py < 0 || px >= image.width || py >= image.height) return 0.0f;
+        return image.at(px, py, c);
+    };
+    const float a = at(x0, y0) + (at(x0 + 1, y0) - at(x0, y0)) * tx;
+    const float b = at(x0, y0 + 1) + (at(x0 + 1, y0 + 1) - at(x0, y0 + 1)) * tx;
+    return a + (b - a) * ty;
+}
+
+void renderWaterFoam(const Swash& swash, const std::vector<WaveState>& waves,
+                     const WorldRect& rect, int size, glm::vec3 color, Image& out) {
+    Rasterizer bandIn(size, size), holesIn(size, size), bandBack(size, size),
+        holesBack(size, size);
+    for (const WaveState& wave : waves) {
+        if (wave.beta >= 1.0 || wave.fade <= 0.0) continue;
+        if (wave.incoming) addWave(swash, wave, rect, size, bandIn, holesIn);
+        else addWave(swash, wave, rect, size, bandBack, holesBack);
+    }
+    if (out.width != size || out.height != size || out.channels != waterFoamChannels())
+        out = Image(size, size, waterFoamChannels());
+    const Rasterizer* rs[4] = {&bandIn, &holesIn, &bandBack, &holesBack};
+    Rasterizer::BandBins bins[4];
+    for (int i = 0; i < 4; ++i) bins[i] = rs[i]->binBands(false);
+    const int rowsPerBand = RasterOptions{}.bandHeight;
+    tbb::parallel_for(0, bandIn.bandCount(), [&](int b) {
+        const int row0 = b * rowsPerBand, row1 = std::min(size, row0 + rowsPerBand);
+        const std::size_t n = static_cast<std::size_t>(row1 - row0) * size;
+        std::vector<float> cov[4];
+        for (int i = 0; i < 4; ++i) {
+            cov[i].assign(n, 0.0f);
+            rs[i]->renderBand(bins[i], b, cov[i].data(), false);
+        }
+        float* px = out.pixels.data() + static_cast<std::size_t>(row0) * size * 7;
+        for (std::size_t k = 0; k < n; ++k, px += 7) {
+            const float in = cov[0][k] * (1.0f - cov[1][k]);
+            const float back = cov[2][k] * (1.0f - cov[3][k]);
+            const float f = std::max(in, back);
+            px[0] = color.r * f;
+            px[1] = color.g * f;
+            px[2] = color.b * f;
+            px[3] = f;
+            px[4] = in;
+            px[5] = back;
+            px[6] = f;
+        }
+    });
+}
+
+BeachGrid::BeachGrid(const Shore& shore, double w0, double w1, int size, std::uint64_t seed)
+    : mSize(size), mW0(w0), mW1(w1) {
+    const std::size_t n = static_cast<std::size_t>(size);
+    mS.resize(n);
+    mPoint.resize(n);
+    mNormal.resize(n);
+    for (int x = 0; x < size; ++x) {
+        const double s = (x + 0.5) * shore.length() / size;
+        mS[x] = s;
+        mPoint[x] = shore.world(s, 0.0);
+        mNormal[x] = shore.normal(s);
+    }
+    mGrain.resize(n * n);
+    const std::uint64_t a = hashKeys(seed, {0x5a4d, 1}), b = hashKeys(seed, {0x5a4d, 2});
+    tbb::parallel_for(0, size, [&](int y) {
+        const double w = this->w(y);
+        for (int x = 0; x < size; ++x) {
+            const double s = mS[x];
+            const double g = 0.07 * (2.0 * valueNoise(a, s, w, 0.9) - 1.0) +
+                             0.035 * (2.0 * valueNoise(b, s, w, 0.13) - 1.0);
+            mGrain[static_cast<std::size_t>(y) * n + x] = static_cast<float>(1.0 + g);
+        }
+    });
+}
+
+void renderBeach(const Swash& swash, const std::vector<WaveState>& recent, double t,
+                 const BeachGrid& grid, const BeachLook& look, const Image& waterFoam,
+                 const WorldRect& waterRect, Image& out) {
+    const int size = grid.size();
+    const SwashSettings& st = swash.settings();
+    // Wetness after the backwash is exp(−(t − t_leave(w)) / dry), t_leave linear in w: a
+    // product of a column factor E and a row factor F, exact, one multiply per pixel.
+    const double c = swash.backwashTime() / (st.limit + st.widthEnd);
+    struct Column {
+        bool incoming;
+        std::vector<double> edge;  ///< C_f (incoming) or the stop front
+        std::vector<double> e;     ///< column factor (backwash)
+        double fRate;              ///< F = exp(fRate · w)
+    };
+    std::vector<Column> cols(recent.size());
+    tbb::parallel_for(std::size_t(0), recent.size(), [&](std::size_t i) {
+        const WaveState& wave = recent[i];
+        Column& col = cols[i];
+        col.incoming = wave.incoming;
+        col.edge.resize(static_cast<std::size_t>(size));
+        col.e.resize(static_cast<std::size_t>(size));
+        col.fRate = -c / st.dryTime;
+        for (int x = 0; x < size; ++x) {
+            const double s = grid.s(x);
+            if (wave.incoming) {
+                col.edge[x] = swash.front(wave, s);
+            } else {
+                const double cs = swash.stopFront(wave, s);
+                col.edge[x] = cs;
+                col.e[x] = std::exp((-(t - wave.t0 - swash.incomingTime()) + c * cs) / st.dryTime);
+            }
+        }
+    });
+    if (out.width != size || out.height != size || out.channels != beachChannels())
+        out = Image(size, size, beachChannels());
+    const int back = 5;  // waterFoam's "backwash"
+    const int wfSize = waterFoam.width;
+    tbb::parallel_for(0, size, [&](int y) {
+        const double w = grid.w(y);
+        std::vector<double> f(cols.size());
+        for (std::size_t i = 0; i < cols.size(); ++i) f[i] = std::exp(cols[i].fRate * w);
+        float* px = out.pixels.data() + static_cast<std::size_t>(y) * size * 5;
+        for (int x = 0; x < size; ++x, px += 5) {
+            double wet = w <= 0.0 ? 1.0 : 0.0;
+            for (std::size_t i = 0; i < cols.size() && wet < 1.0; ++i) {
+                const Column& col = cols[i];
+                if (w > col.edge[x]) continue;
+                wet = col.incoming ? 1.0 : std::max(wet, std::min(1.0, col.e[x] * f[i]));
+            }
+            float residue = 0.0f;
+            if (wfSize > 0) {
+                const glm::dvec2 p = waterRect.toPixel(grid.world(x, w), wfSize);
+                residue = clampf(sampleClamped(waterFoam, back, p.x, p.y), 0.0f, 1.0f) * look.residue;
+            }
+            const float g = grid.grain(x, y) * (1.0f - look.wetDarkening * static_cast<float>(wet));
+            for (int k = 0; k < 3; ++k)
+                px[k] = look.sand[k] * g + (look.foam[k] - look.sand[k] * g) * residue;
+            px[3] = 1.0f;
+            px[4] = static_cast<float>(wet);
+        }
+    });
+}
+
+}  // namespace longshore
+}  // namespace celwater
