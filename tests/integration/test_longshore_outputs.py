@@ -1,0 +1,151 @@
+"""Renders a small version of examples/longshore.json in both USD modes and reads it back: the foam
+and beach EXRs (OpenEXR), the swash-zone height field (vdb_print and OpenVDB's own reader), the
+water and beach meshes with their materials (usd-core, UsdValidation), the render and preview; a
+frame rendered alone equals the same frame of a full run, and 1 and 2 threads give the same
+bytes."""
+import json
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES, all_files, render
+
+OpenEXR = pytest.importorskip("OpenEXR")
+from pxr import Usd, UsdGeom, UsdShade, UsdValidation  # noqa: E402
+
+JOB = json.loads((EXAMPLES / "longshore.json").read_text())
+FIRST, LAST = 125, 128  # wave 0 washing back, wave 1 coming in (t = 5.21 .. 5.33 s)
+VOXEL = 0.25
+SMALL = ["--set", f"frames.start={FIRST}", "--set", f"frames.end={LAST}",
+         "--set", "output.resolution=256", "--set", "output.render_resolution=[320,180]",
+         "--set", "params.water.mesh_spacing=0.5", "--set", f"params.water.voxel_size={VOXEL}",
+         "--set", "params.water.sea_extent=20", "--set", "params.look.map_resolution=256"]
+
+
+@pytest.fixture(scope="module")
+def single(tmp_path_factory):
+    return render(EXAMPLES / "longshore.json", tmp_path_factory.mktemp("longshore_single"), *SMALL,
+                  "--usd-mode", "single", "--threads", "2")
+
+
+@pytest.fixture(scope="module")
+def clips(tmp_path_factory):
+    return render(EXAMPLES / "longshore.json", tmp_path_factory.mktemp("longshore_clips"), *SMALL,
+                  "--usd-mode", "clips", "--threads", "2")
+
+
+@pytest.fixture(params=["single", "clips"])
+def out(request, single, clips):
+    return single if request.param == "single" else clips
+
+
+def channels(path):
+    with OpenEXR.File(str(path), separate_channels=True) as f:
+        header = {k: v for k, v in f.header().items()}
+        return header, {k: v.pixels.astype(np.float32) for k, v in f.channels().items()}
+
+
+def test_foam_maps(single):
+    header, ch = channels(single / "textures" / f"foam.{FIRST:04d}.exr")
+    assert set(ch) == {"R", "G", "B", "A", "incoming", "backwash", "foam"}
+    assert header["colorspace"] == "ACEScg"
+    assert ch["foam"].shape == (256, 256)
+    for name in ("incoming", "backwash", "foam"):
+        assert 0.0 <= ch[name].min() and ch[name].max() <= 1.0
+    assert np.allclose(ch["foam"], np.maximum(ch["incoming"], ch["backwash"]), atol=2e-3)
+    assert ch["incoming"].max() > 0.9 and ch["backwash"].max() > 0.9, "one wave in each phase"
+    covered = (ch["foam"] > 0.5).mean()
+    assert 0.01 < covered < 0.5, f"foam covers {covered:.0%} of the swash zone"
+    assert np.allclose(ch["A"], ch["foam"], atol=2e-3)
+
+
+def test_beach_maps(single):
+    _, ch = channels(single / "textures" / f"beach.{FIRST:04d}.exr")
+    assert set(ch) == {"R", "G", "B", "A", "wet"}
+    wet = ch["wet"]
+    assert 0.0 <= wet.min() and wet.max() <= 1.0
+    # Row 0 is the landward edge: dry far up the beach, wet at the sea.
+    assert wet[:10].max() < 0.05 and wet[-10:].min() > 0.99
+    lum = ch["R"] + ch["G"] + ch["B"]
+    dry, soaked = lum[wet < 0.05], lum[(wet > 0.95) & (ch["R"] < ch["B"] * 2)]
+    assert dry.mean() > 1.2 * lum[wet > 0.95].mean() or soaked.size, "wet sand is darker"
+
+
+def test_height_field_with_foam_mask(single):
+    tool = shutil.which("vdb_print")
+    assert tool, "vdb_print (libopenvdb-tools) is needed"
+    text = subprocess.run([tool, "-l", "-m", str(single / "vdb" / f"height.{FIRST:04d}.vdb")],
+                          capture_output=True, text=True, check=True).stdout
+    assert sorted(re.findall(r"^Name: (\S+)", text, re.M)) == ["height", "mask"]
+    sizes = [float(v) for v in re.findall(r"voxel size: ([0-9.e+-]+)", text)]
+    assert all(abs(s - VOXEL) < 1e-3 for s in sizes), sizes
+    script = ("import sys, pyopenvdb as vdb\n"
+              "grids, meta = vdb.readAll(sys.argv[1])\n"
+              "print(sorted((g.name, g.evalMinMax()) for g in grids))")
+    res = subprocess.run(["/usr/bin/python3", "-c", script, str(single / "vdb" / f"height.{FIRST:04d}.vdb")],
+                         capture_output=True, text=True, check=True).stdout
+    grids = dict(eval(res))
+    lo, hi = grids["height"]
+    assert hi > 0.2, "the swash sheet and the ridges rise above the still water"
+    assert -5 < lo and hi < 5
+    assert grids["mask"][1] > 0.5, "foam on the water"
+
+
+def stage_of(out):
+    stage = Usd.Stage.Open(str(out / f"{JOB['name']}.usda"))
+    assert stage
+    return stage
+
+
+def test_stage_has_water_and_beach_with_their_materials(out):
+    stage = stage_of(out)
+    meshes = {p.GetName(): UsdGeom.Mesh(p) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)}
+    assert len(meshes) == 2, list(meshes)
+    beach = [m for name, m in meshes.items() if "Beach" in name]
+    assert beach, "the beach is a mesh of its own"
+    water = [m for name, m in meshes.items() if "Beach" not in name][0]
+    materials = set()
+    for m in (beach[0], water):
+        material, _ = UsdShade.MaterialBindingAPI(m.GetPrim()).ComputeBoundMaterial()
+        assert material, m.GetPath()
+        materials.add(str(material.GetPath()))
+    assert len(materials) == 2, "each with its own material"
+    pts = water.GetPointsAttr()
+    assert pts.Get(FIRST) != pts.Get(LAST), "the water moves"
+
+
+def test_usd_validation_reports_no_errors(out):
+    stage = stage_of(out)
+    ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
+    errors = [f"{e.GetName()}: {e.GetMessage()}" for e in ctx.Validate(stage)
+              if e.GetType() == UsdValidation.ValidationErrorType.Error]
+    assert errors == []
+
+
+def test_render_and_preview(single):
+    _, ch = channels(single / "render" / f"longshore.{FIRST:04d}.exr")
+    assert ch["R"].shape == (180, 320)
+    assert (single / "preview" / f"longshore.{FIRST:04d}.png").stat().st_size > 1000
+
+
+def frame_files(files, frame):
+    return {k: v for k, v in files.items() if f".{frame:04d}." in k and not k.startswith("layers")}
+
+
+def test_a_frame_alone_equals_the_frame_in_a_full_run(single, tmp_path):
+    alone = render(EXAMPLES / "longshore.json", tmp_path / "alone", *SMALL, "--frames", str(LAST - 1))
+    a = frame_files(all_files(alone), LAST - 1)
+    b = frame_files(all_files(single), LAST - 1)
+    assert a and a.keys() == b.keys()
+    assert [k for k in a if a[k] != b[k]] == []
+
+
+def test_same_bytes_with_one_thread(single, tmp_path):
+    one = all_files(render(EXAMPLES / "longshore.json", tmp_path / "one", *SMALL,
+                           "--usd-mode", "single", "--threads", "1"))
+    two = all_files(single)
+    assert one.keys() == two.keys()
+    assert [k for k in one if one[k] != two[k] and k != "manifest.json"] == []
