@@ -60,21 +60,19 @@ void addWave(const Swash& swash, const WaveState& wave, const WorldRect& rect, i
                 [&](double s) { return swash.front(wave, s) - wave.width; }, ring);
     band.addPolygon(ring, FillRule::NonZero, static_cast<float>(wave.fade));
 
-    const std::shared_ptr<const VoronoiDiagram> diagram = swash.cells(wave.k);
-    const std::size_t n = diagram->cells.size();
+    const std::shared_ptr<const WaveCells> cells = swash.cells(wave.k);
+    const VoronoiDiagram& diagram = cells->diagram;
+    const std::size_t n = diagram.cells.size();
     std::vector<foam::Ring> rings(n);
     tbb::parallel_for(std::size_t(0), n, [&](std::size_t c) {
-        const VoronoiCell& cell = diagram->cells[c];
-        if (cell.corners.size() < 3) return;
-        foam::Ring corners;
-        for (std::size_t k = 0; k < cell.corners.size(); ++k)
-            corners.push_back(diagram->corner(static_cast<int>(c), static_cast<int>(k)));
-        const glm::dvec2 site = diagram->sites[c];
+        const foam::Ring& unit = cells->unitHoles[c];
+        const glm::dvec2 site = diagram.sites[c];
         const double u = swash.holeSize(wave, site.y / st.widthEnd);
-        foam::Ring hole = foam::holeOutline(corners, site, u, st.holeTension, 0.2 * st.cellSize);
-        for (glm::dvec2& p : hole) {
-            const glm::dvec2 sw = swash.bandToShore(wave, p);
-            p = rect.toPixel(swash.shore().world(sw.x, sw.y), size);
+        if (unit.size() < 3 || !(u > 0.0)) return;
+        foam::Ring hole(unit.size());
+        for (std::size_t j = 0; j < unit.size(); ++j) {
+            const glm::dvec2 sw = swash.bandToShore(wave, site + u * (unit[j] - site));  // eq. 3
+            hole[j] = rect.toPixel(swash.shore().world(sw.x, sw.y), size);
         }
         rings[c] = std::move(hole);
     });

@@ -4,6 +4,7 @@
 #include "core/math/random.h"
 
 #include <glm/geometric.hpp>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -84,7 +85,7 @@ glm::dvec2 Shore::shoreSpace(glm::dvec2 p) const {
 
 struct Swash::Cache {
     std::mutex mutex;
-    std::map<std::int64_t, std::shared_ptr<const VoronoiDiagram>> cells;
+    std::map<std::int64_t, std::shared_ptr<const WaveCells>> cells;
     std::map<std::int64_t, std::shared_ptr<const foam::SinusoidalUnits>> lobes;
 };
 
@@ -133,7 +134,7 @@ std::shared_ptr<const foam::SinusoidalUnits> Swash::lobesOf(std::int64_t k) cons
     return mCache->lobes.emplace(k, std::move(units)).first->second;
 }
 
-std::shared_ptr<const VoronoiDiagram> Swash::cells(std::int64_t k) const {
+std::shared_ptr<const WaveCells> Swash::cells(std::int64_t k) const {
     {
         std::lock_guard<std::mutex> lock(mCache->mutex);
         auto it = mCache->cells.find(k);
@@ -142,12 +143,21 @@ std::shared_ptr<const VoronoiDiagram> Swash::cells(std::int64_t k) const {
     const glm::dvec2 hi(mShore.length(), mS.widthEnd);
     const int count = std::max(
         1, static_cast<int>(std::lround(hi.x * hi.y / (mS.cellSize * mS.cellSize))));
-    auto diagram = std::make_shared<const VoronoiDiagram>(
-        buildVoronoi(uniformSites(hashKeys(mSeed, {0xce11, k}), count, {0.0, 0.0}, hi),
-                     {0.0, 0.0}, hi));
+    auto cells = std::make_shared<WaveCells>();
+    cells->diagram =
+        buildVoronoi(uniformSites(hashKeys(mSeed, {0xce11, k}), count, {0.0, 0.0}, hi), {0.0, 0.0}, hi);
+    const VoronoiDiagram& d = cells->diagram;
+    cells->unitHoles.resize(d.cells.size());
+    tbb::parallel_for(std::size_t(0), d.cells.size(), [&](std::size_t c) {
+        foam::Ring corners;
+        for (std::size_t j = 0; j < d.cells[c].corners.size(); ++j)
+            corners.push_back(d.corner(static_cast<int>(c), static_cast<int>(j)));
+        cells->unitHoles[c] = foam::holeOutline(corners, d.sites[c], 1.0, mS.holeTension,
+                                                0.12 * mS.cellSize);
+    });
     std::lock_guard<std::mutex> lock(mCache->mutex);
     if (mCache->cells.size() >= kCacheSize) mCache->cells.erase(mCache->cells.begin());
-    return mCache->cells.emplace(k, std::move(diagram)).first->second;
+    return mCache->cells.emplace(k, std::shared_ptr<const WaveCells>(std::move(cells))).first->second;
 }
 
 WaveState Swash::wave(std::int64_t k, double t) const {

@@ -95,6 +95,15 @@ private:
     double mLength = 0.0;
 };
 
+/// The foam cells of one wave in its band space: the Voronoi diagram and, per cell, the eq. 3
+/// hole outline at u = 1 (the closed spline through the corners). Eq. 3 scales the corners
+/// about the site by u and a cardinal spline commutes with that scaling, so the hole at any u
+/// is site + u (outline − site): the splines are made once per wave, not once per frame.
+struct WaveCells {
+    VoronoiDiagram diagram;
+    std::vector<std::vector<glm::dvec2>> unitHoles;
+};
+
 /// One wave at one instant.
 struct WaveState {
     std::int64_t k = 0;
@@ -157,8 +166,8 @@ public:
     /// Whether water from any of `waves` covers beach point (s, w > 0).
     bool covered(double s, double w, const std::vector<WaveState>& waves) const;
 
-    /// The Voronoi diagram of wave k's band space [0, L] × [0, W1] (cached; same for every call).
-    std::shared_ptr<const VoronoiDiagram> cells(std::int64_t k) const;
+    /// The cells of wave k's band space [0, L] × [0, W1] (cached; the same for every call).
+    std::shared_ptr<const WaveCells> cells(std::int64_t k) const;
     /// Band-space (s, q) of wave `wave` to shore space.
     glm::dvec2 bandToShore(const WaveState& wave, glm::dvec2 sq) const;
 
