@@ -212,8 +212,12 @@ void renderBeach(const Swash& swash, const std::vector<WaveState>& recent, doubl
         out = Image(size, size, beachChannels());
     const int back = 5;  // waterFoam's "backwash"
     const int wfSize = waterFoam.width;
+    bool backwash = false;
+    for (const WaveState& wave : recent) backwash |= !wave.incoming && wave.beta < 1.0;
     tbb::parallel_for(0, size, [&](int y) {
         const double w = grid.w(y);
+        // Backwash foam lies below the limit; under the water it is not seen on the sand.
+        const bool foamRow = backwash && wfSize > 0 && w > -0.5 && w <= st.limit + 0.5;
         std::vector<double> f(cols.size());
         for (std::size_t i = 0; i < cols.size(); ++i) f[i] = std::exp(cols[i].fRate * w);
         float* px = out.pixels.data() + static_cast<std::size_t>(y) * size * 5;
@@ -225,7 +229,7 @@ void renderBeach(const Swash& swash, const std::vector<WaveState>& recent, doubl
                 wet = col.incoming ? 1.0 : std::max(wet, std::min(1.0, col.e[x] * f[i]));
             }
             float residue = 0.0f;
-            if (wfSize > 0) {
+            if (foamRow) {
                 const glm::dvec2 p = waterRect.toPixel(grid.world(x, w), wfSize);
                 residue = clampf(sampleClamped(waterFoam, back, p.x, p.y), 0.0f, 1.0f) * look.residue;
             }
