@@ -29,6 +29,18 @@ struct SurfaceMesh {
     bool empty() const { return nu < 2 || nv < 2; }
 };
 
+/// UsdTransform2d's mapping of texture coordinates, applied in its order: scale, then rotate
+/// (degrees, counter-clockwise), then translate: out = R(rotation) · (st ⊙ scale) + translation.
+struct Transform2d {
+    glm::vec2 scale{1.0f};
+    float rotation = 0.0f;  ///< degrees
+    glm::vec2 translation{0.0f};
+
+    bool identity() const {
+        return scale == glm::vec2(1.0f) && rotation == 0.0f && translation == glm::vec2(0.0f);
+    }
+};
+
 /// One texture map, written as `textures/<name>.####.exr`.
 struct TextureLayer {
     std::string name;  ///< file stem and USD shader name stem, e.g. "foam", "caustics"
@@ -40,6 +52,15 @@ struct TextureLayer {
     /// Channels stored as 32-bit float (exact integers such as cell ids above 2048); every
     /// other channel is half float.
     std::vector<std::string> floatChannels;
+    /// Where the layer lies on its mesh: the texture is looked up at placement(st) (a layer that
+    /// follows a ship is placed anew every frame). Identity for layers in the mesh's st space.
+    Transform2d placement;
+    /// true: the texture repeats (periodic maps); false: outside [0, 1]² it is 0 (black), as a
+    /// map that covers only part of the mesh must be.
+    bool repeat = true;
+    /// The mesh whose material the layer feeds: "" = the water surface, else the name of one of
+    /// FrameData::meshes.
+    std::string target;
     Image image;
 };
 
@@ -81,6 +102,21 @@ struct DistantLight {
     float angle = 0.53f;  ///< degrees, angular diameter
 };
 
+/// An asset placed in the scene and moved every frame: a ship, a fish. Written as an Xform at
+/// `/World/<path>` referencing `asset` (celwater never reads it), with sampled transforms.
+struct Prop {
+    std::string path;   ///< prim path below /World, e.g. "Ship" or "Props/Fish_1"
+    std::string asset;  ///< as the job gives it (relative to the job file, or absolute)
+    Xform xform;
+};
+
+/// A mesh of the scene that does not move (e.g. the beach), with its own material fed by the
+/// layers whose TextureLayer::target is `name`. Its points and st must be the same every frame.
+struct SceneMesh {
+    std::string name;  ///< e.g. "Beach": /World/FX/Beach/Geom/BeachSurface, material BeachMat
+    SurfaceMesh mesh;  ///< normals required; velocities may be empty (static)
+};
+
 /// The whole answer of `Effect::evaluate(frame)`.
 struct FrameData {
     double frame = 0.0;                ///< the frame number (USD time code)
@@ -88,7 +124,8 @@ struct FrameData {
     std::vector<TextureLayer> layers;  ///< texture maps
     std::vector<HeightField> fields;   ///< height fields (same grid for all of one frame)
     Camera camera;                     ///< the shot camera
-    std::optional<Xform> ship;         ///< the ship's transform, if the effect has one
+    std::vector<Prop> props;           ///< ship, fish, ... (same paths every frame)
+    std::vector<SceneMesh> meshes;     ///< static meshes besides the water (the beach)
     std::vector<DistantLight> lights;
     Image render;                      ///< the shot through the camera, filled by Effect::render
     /// Opaque to hosts and writers: what an effect hands from evaluate to render of the same

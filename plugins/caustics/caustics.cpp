@@ -253,7 +253,8 @@ public:
         data.surface = mSurface;
         data.fields.clear();
         data.camera = mCamera;
-        data.ship.reset();
+        data.props.clear();
+        data.meshes.clear();
         data.lights.assign(1, mSun);
         data.layers.resize(2);
 

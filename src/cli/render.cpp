@@ -19,6 +19,7 @@
 #include <tbb/parallel_for.h>
 
 #include <atomic>
+#include <filesystem>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -174,7 +175,9 @@ int runRender(const RenderOptions& o) {
     if (job.output.writeUsd) {
         io::UsdStageInfo info{paths, jobFrames, job.frames.fps,
                               usdMode == "clips" ? io::UsdMode::Clips : io::UsdMode::Single,
-                              p.color->workingSpace()};
+                              p.color->workingSpace(),
+                              // Relative prop assets are relative to the job file.
+                              std::filesystem::absolute(o.common.jobFile).parent_path().string()};
         // The job's first frame gives the stage its structure, then goes on to be that frame
         // (not evaluated twice). The writer sees a copy without texels: it reads only names.
         first = pool.take();
@@ -183,7 +186,8 @@ int runRender(const RenderOptions& o) {
         structure.frame = first->frame;
         structure.surface = first->surface;
         structure.camera = first->camera;
-        structure.ship = first->ship;
+        structure.props = first->props;
+        structure.meshes = first->meshes;
         structure.lights = first->lights;
         structure.fields = first->fields;
         for (const TextureLayer& layer : first->layers) {
@@ -192,6 +196,8 @@ int runRender(const RenderOptions& o) {
             named.hasColor = layer.hasColor;
             named.materialInput = layer.materialInput;
             named.floatChannels = layer.floatChannels;
+            named.repeat = layer.repeat;
+            named.target = layer.target;
             structure.layers.push_back(std::move(named));
         }
         usd = std::make_unique<io::UsdStageWriter>(info, forStage(structure));

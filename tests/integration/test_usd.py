@@ -93,7 +93,7 @@ def test_stage_metadata_and_sublayers(out, mode):
     assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (1001, 1004)
     root = stage.GetRootLayer()
     assert list(root.subLayerPaths) == [
-        "./layers/camera.usda", "./layers/lights.usda", "./layers/ship.usda",
+        "./layers/camera.usda", "./layers/lights.usda", "./layers/props.usda",
         "./layers/water_height.usda", "./layers/water_look.usda", "./layers/water_mesh.usda"]
     assert len(root.rootPrims) == 0  # metadata and subLayers only
 

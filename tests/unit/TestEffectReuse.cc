@@ -66,7 +66,8 @@ void expectSameFrame(const FrameData& a, const FrameData& b) {
     for (std::size_t i = 0; i < a.fields.size(); ++i)
         EXPECT_TRUE(a.fields[i].values == b.fields[i].values) << a.fields[i].name;
     EXPECT_EQ(a.lights.size(), b.lights.size());
-    EXPECT_EQ(a.ship.has_value(), b.ship.has_value());
+    EXPECT_EQ(a.props.size(), b.props.size());
+    EXPECT_EQ(a.meshes.size(), b.meshes.size());
     expectSameImage(a.render, b.render, "render");
 }
 

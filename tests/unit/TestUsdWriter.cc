@@ -93,7 +93,9 @@ FrameData makeFrame(int frame, int size = 16) {
     d.camera.xform.translate = glm::dvec3(4.0, 3.0 + 0.1 * (frame - 1001), 12.0);
     d.camera.xform.rotateXYZ = glm::vec3(-15.0f, 0.0f, 0.0f);
     d.camera.focalLength = 35.0f;
-    d.ship = Xform{glm::dvec3(0.5 * (frame - 1001), 0.0, 2.0), glm::vec3(0.0f, 10.0f, 0.0f)};
+    d.props.push_back(Prop{"Ship", "",
+                           Xform{glm::dvec3(0.5 * (frame - 1001), 0.0, 2.0),
+                                 glm::vec3(0.0f, 10.0f, 0.0f)}});
     DistantLight sun;
     sun.xform.rotateXYZ = glm::vec3(-40.0f, 30.0f, 0.0f);
     sun.intensity = 3.0f;
@@ -141,7 +143,7 @@ std::string readAll(const fs::path& p) {
 }
 
 std::vector<std::string> expectedCommon() {
-    return {"layers/camera.usda", "layers/lights.usda",     "layers/ship.usda",
+    return {"layers/camera.usda", "layers/lights.usda",     "layers/props.usda",
             "layers/water_height.usda", "layers/water_look.usda", "layers/water_mesh.usda",
             "shot.usda"};
 }

@@ -46,6 +46,19 @@ TextureLayer foamLayer(const OceanFrame& frame, int resolution);
 /// displacement samples the rest point itself; one without height gives an empty vector.
 std::vector<HeightField> worldHeightFields(const OceanFrame& frame, int fixedPointSteps = 4);
 
+/// A grid mesh over the world rectangle [lo, hi] of rest positions (x, z), nu × nv vertices
+/// (nu, nv >= 2), sampling the periodic patch bilinearly (wrapping), so one patch tiles a region
+/// of any size: the ocean under a ship's whole path or off a beach. st = rest / L + ½ (beyond
+/// [0, 1]: the patch's layers repeat). Points, normals, st always; velocities and accelerations
+/// when the frame has them.
+SurfaceMesh buildRegionMesh(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 hi, int nu, int nv);
+
+/// worldHeightFields over any world grid: nx × nz samples, sample (i, k) at world
+/// origin + (i, k) · voxelSize, the patch repeating periodically.
+std::vector<HeightField> regionHeightFields(const OceanFrame& frame, glm::dvec2 origin,
+                                            double voxelSize, int nx, int nz,
+                                            int fixedPointSteps = 4);
+
 /// Unit vector towards the sun: elevation above the horizon and azimuth in degrees, azimuth 0
 /// towards −Z, 90 towards +X: (cos e sin a, sin e, −cos e cos a).
 glm::dvec3 sunDirection(double elevationDeg, double azimuthDeg);

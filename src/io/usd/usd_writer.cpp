@@ -10,6 +10,7 @@
 #include <pxr/sdf/listOp.h>
 #include <pxr/sdf/path.h>
 #include <pxr/sdf/primSpec.h>
+#include <pxr/sdf/reference.h>
 #include <pxr/sdf/relationshipSpec.h>
 #include <pxr/sdf/types.h>
 #include <pxr/tf/errorMark.h>
@@ -46,7 +47,6 @@ const SdfPath kLooks("/World/FX/Water/Looks");
 const SdfPath kMaterial("/World/FX/Water/Looks/WaterMat");
 const SdfPath kHeight("/World/FX/WaterHeight");
 const SdfPath kVolume("/World/FX/WaterHeight/HeightVolume");
-const SdfPath kShip("/World/Ship");
 const SdfPath kCameras("/World/Cameras");
 const SdfPath kCamera("/World/Cameras/ShotCam");
 const SdfPath kLights("/World/Lights");
@@ -65,6 +65,15 @@ struct CameraSample {
     XformSample xform;
     float focalLength, horizontalAperture, verticalAperture, focusDistance, fStop;
     GfVec2f clippingRange;
+};
+
+struct PlacementSample {
+    GfVec2f scale;
+    float rotation;
+    GfVec2f translation;
+    bool operator==(const PlacementSample& o) const {
+        return scale == o.scale && rotation == o.rotation && translation == o.translation;
+    }
 };
 
 struct LightSample {
@@ -94,7 +103,8 @@ struct Bounds {
 // What finish() needs of every frame: a few hundred bytes.
 struct SmallSamples {
     CameraSample camera;
-    std::optional<XformSample> ship;
+    std::map<std::string, XformSample> props;           // by prim path below /World
+    std::map<std::string, PlacementSample> placements;  // by texture layer name (placed ones)
     std::map<std::string, LightSample> lights;
     Bounds meshBounds;
     Bounds fieldBounds;
@@ -110,6 +120,13 @@ struct TextureInfo {
     std::string shader;      // "FoamTex"
     std::string connectTo;   // Surface input name or ""
     bool hasColor = false;
+    bool placed = false;     // repeat == false: a UsdTransform2d places it (sampled), black outside
+    std::string target;      // "" = the water material, else a scene mesh's name
+};
+
+struct PropInfo {
+    std::string path;   // below /World
+    std::string asset;  // as authored in the reference (resolved, layer-relative or absolute)
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -237,6 +254,70 @@ void authorMaybeAnimated(const SdfLayerHandle& layer, const SdfPrimSpecHandle& p
     for (const auto& [frame, v] : samples) layer->SetTimeSample(a->GetPath(), frame, v);
 }
 
+// Quads and texture coordinates of a grid mesh. Vertex (i, j) sits at +X i, +Z j;
+// (i,j) (i+1,j) (i+1,j+1) (i,j+1) winds clockwise seen from +Y, i.e. faces -Y under USD's
+// rightHanded orientation: author the reverse order.
+struct GridTopology {
+    VtIntArray faceVertexCounts, faceVertexIndices;
+    VtVec2fArray st;
+};
+
+GridTopology gridTopology(const SurfaceMesh& m) {
+    GridTopology t;
+    const int nu = m.nu, nv = m.nv;
+    const std::size_t quads = static_cast<std::size_t>(nu - 1) * (nv - 1);
+    t.faceVertexCounts.assign(quads, 4);
+    t.faceVertexIndices.reserve(quads * 4);
+    for (int j = 0; j + 1 < nv; ++j) {
+        for (int i = 0; i + 1 < nu; ++i) {
+            t.faceVertexIndices.push_back(j * nu + i);
+            t.faceVertexIndices.push_back((j + 1) * nu + i);
+            t.faceVertexIndices.push_back((j + 1) * nu + i + 1);
+            t.faceVertexIndices.push_back(j * nu + i + 1);
+        }
+    }
+    t.st.resize(m.st.size());
+    for (std::size_t k = 0; k < m.st.size(); ++k) t.st[k] = GfVec2f(m.st[k].x, m.st[k].y);
+    return t;
+}
+
+// Topology, st, subdivision, sidedness and (with a material) the binding of a grid Mesh.
+SdfPrimSpecHandle authorGridStatics(const SdfLayerHandle& layer, const SdfPath& path,
+                                    const GridTopology& t, const SdfPath& material) {
+    SdfPrimSpecHandle mesh = definePrim(layer, path, "Mesh");
+    SdfTokenListOp schemas;
+    schemas.SetPrependedItems({TfToken("MaterialBindingAPI")});
+    layer->SetField(path, TfToken("apiSchemas"), VtValue(schemas));
+    attr(mesh, "faceVertexCounts", SdfValueTypeNames->IntArray, t.faceVertexCounts);
+    attr(mesh, "faceVertexIndices", SdfValueTypeNames->IntArray, t.faceVertexIndices);
+    attr(mesh, "subdivisionScheme", SdfValueTypeNames->Token, TfToken("none"),
+         SdfVariabilityUniform);
+    attr(mesh, "doubleSided", SdfValueTypeNames->Bool, true, SdfVariabilityUniform);
+    setInterpolation(layer, attr(mesh, "primvars:st", SdfValueTypeNames->TexCoord2fArray, t.st));
+    if (!material.IsEmpty())
+        target(SdfRelationshipSpec::New(mesh, "material:binding", false), material);
+    return mesh;
+}
+
+// The prim paths of a static scene mesh named N: /World/FX/N/{Geom/NSurface, Looks/NMat}.
+struct SceneMeshPaths {
+    SdfPath root, geom, surface, looks, material;
+    std::string stem;  // layer file stem: lower-case identifier
+};
+
+SceneMeshPaths sceneMeshPaths(const std::string& name) {
+    const std::string id = identifier(name);
+    SceneMeshPaths p;
+    p.root = kFx.AppendChild(TfToken(id));
+    p.geom = p.root.AppendChild(TfToken("Geom"));
+    p.surface = p.geom.AppendChild(TfToken(id + "Surface"));
+    p.looks = p.root.AppendChild(TfToken("Looks"));
+    p.material = p.looks.AppendChild(TfToken(id + "Mat"));
+    p.stem = id;
+    for (char& c : p.stem) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return p;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -246,13 +327,13 @@ struct UsdStageWriter::Impl {
     // Structure (constant over the job).
     bool hasMesh = false;
     int nu = 0, nv = 0;
-    VtIntArray faceVertexCounts, faceVertexIndices;
-    VtVec2fArray st;
+    GridTopology topology;
     bool hasAccelerations = false;
     std::vector<TextureInfo> textures;
     std::vector<std::string> fields;  // grid names, structure order
     std::vector<std::string> lightNames;
-    bool hasShip = false;
+    std::vector<PropInfo> props;
+    std::vector<SceneMesh> sceneMeshes;  // static: authored from the structure frame
     CameraSample fallbackCamera;
     std::map<std::string, LightSample> fallbackLights;
     Bounds fallbackMeshBounds, fallbackFieldBounds;
@@ -279,11 +360,17 @@ struct UsdStageWriter::Impl {
 
     void writeClip(int frame, const MeshSamples& s) const;
     std::vector<std::string> writeMeshLayers();
+    void authorMaterial(const SdfLayerHandle& layer, const SdfPath& material,
+                        const std::string& target) const;
+    SdfPath authorPlacement(const SdfLayerHandle& layer, const SdfPath& material,
+                            const TextureInfo& t, const SdfPath& in) const;
     void writeLook() const;
+    std::vector<std::string> writeSceneMesh(const SceneMesh& m) const;
+    std::string resolveAsset(const std::string& asset) const;
     void writeHeight() const;
     void writeCamera() const;
     void writeLights() const;
-    void writeShip() const;
+    void writeProps() const;
     void writeRoot(const std::vector<std::string>& subLayers) const;
 };
 
@@ -304,21 +391,27 @@ UsdStageWriter::Impl::Impl(UsdStageInfo i, const FrameData& structure) : info(st
             throw std::runtime_error("USD stage: surface arrays do not match its " +
                                      std::to_string(nu) + "x" + std::to_string(nv) + " grid");
         hasAccelerations = !m.accelerations.empty();
-        const std::size_t quads = static_cast<std::size_t>(nu - 1) * (nv - 1);
-        faceVertexCounts.assign(quads, 4);
-        faceVertexIndices.reserve(quads * 4);
-        // Vertex (i, j) sits at +X i, +Z j. (i,j) (i+1,j) (i+1,j+1) (i,j+1) winds clockwise seen
-        // from +Y, i.e. faces -Y under USD's rightHanded orientation: author the reverse order.
-        for (int j = 0; j + 1 < nv; ++j) {
-            for (int i = 0; i + 1 < nu; ++i) {
-                faceVertexIndices.push_back(j * nu + i);
-                faceVertexIndices.push_back((j + 1) * nu + i);
-                faceVertexIndices.push_back((j + 1) * nu + i + 1);
-                faceVertexIndices.push_back(j * nu + i + 1);
-            }
-        }
-        st.resize(n);
-        for (std::size_t k = 0; k < n; ++k) st[k] = GfVec2f(m.st[k].x, m.st[k].y);
+        topology = gridTopology(m);
+    }
+    std::set<std::string> meshNames;
+    for (const SceneMesh& sm : structure.meshes) {
+        const SurfaceMesh& g = sm.mesh;
+        const std::size_t n = static_cast<std::size_t>(std::max(0, g.nu)) * std::max(0, g.nv);
+        if (sm.name.empty() || g.empty() || g.points.size() != n || g.normals.size() != n ||
+            g.st.size() != n)
+            throw std::runtime_error("USD stage: scene mesh '" + sm.name +
+                                     "' has no name or arrays that do not match its grid");
+        if (identifier(sm.name) == "Water" || !meshNames.insert(identifier(sm.name)).second)
+            throw std::runtime_error("USD stage: two meshes named " + sm.name);
+        sceneMeshes.push_back(sm);
+    }
+    std::set<std::string> propPaths;
+    for (const Prop& prop : structure.props) {
+        const std::string path = "/World/" + prop.path;
+        if (prop.path.empty() || !SdfPath::IsValidPathString(path) ||
+            !SdfPath(path).IsPrimPath() || !propPaths.insert(prop.path).second)
+            throw std::runtime_error("USD stage: bad or repeated prop path '" + prop.path + "'");
+        props.push_back({prop.path, resolveAsset(prop.asset)});
     }
 
     std::set<std::string> seen;
@@ -331,6 +424,11 @@ UsdStageWriter::Impl::Impl(UsdStageInfo i, const FrameData& structure) : info(st
         if (layer.name.empty()) throw std::runtime_error("USD stage: a texture layer has no name");
         if (!seen.insert(t.shader).second)
             throw std::runtime_error("USD stage: two texture layers map to shader " + t.shader);
+        t.placed = !layer.repeat;
+        t.target = layer.target;
+        if (!t.target.empty() && !meshNames.count(identifier(t.target)))
+            throw std::runtime_error("USD stage: texture layer '" + layer.name +
+                                     "' targets unknown mesh '" + t.target + "'");
         const std::string& in = layer.materialInput;
         if (in == "diffuse") t.connectTo = "diffuseColor";
         else if (in == "emissive") t.connectTo = "emissiveColor";
@@ -339,7 +437,8 @@ UsdStageWriter::Impl::Impl(UsdStageInfo i, const FrameData& structure) : info(st
             throw std::runtime_error("USD stage: texture layer '" + layer.name +
                                      "' has unknown materialInput '" + in + "'");
         // One source per Surface input: the first layer wins, later ones stay unconnected.
-        if (!t.connectTo.empty() && !connected.insert(t.connectTo).second) t.connectTo.clear();
+        if (!t.connectTo.empty() && !connected.insert(t.target + "/" + t.connectTo).second)
+            t.connectTo.clear();
         textures.push_back(t);
     }
     std::set<std::string> fieldSeen;
@@ -352,7 +451,6 @@ UsdStageWriter::Impl::Impl(UsdStageInfo i, const FrameData& structure) : info(st
             throw std::runtime_error("USD stage: two lights named " + l.name);
         lightNames.push_back(identifier(l.name));
     }
-    hasShip = structure.ship.has_value();
 
     SmallSamples fallback = smallSamples(structure);
     fallbackCamera = fallback.camera;
@@ -392,7 +490,12 @@ SmallSamples UsdStageWriter::Impl::smallSamples(const FrameData& frame) const {
     s.camera = {toSample(c.xform), c.focalLength * mmToTenths, c.horizontalAperture * mmToTenths,
                 c.verticalAperture * mmToTenths, c.focusDistance, c.fStop,
                 GfVec2f(c.clippingRange.x, c.clippingRange.y)};
-    if (frame.ship) s.ship = toSample(*frame.ship);
+    for (const Prop& prop : frame.props) s.props[prop.path] = toSample(prop.xform);
+    for (const TextureLayer& l : frame.layers)
+        if (!l.repeat)
+            s.placements[l.name] = {GfVec2f(l.placement.scale.x, l.placement.scale.y),
+                                    l.placement.rotation,
+                                    GfVec2f(l.placement.translation.x, l.placement.translation.y)};
     for (const DistantLight& l : frame.lights)
         s.lights[identifier(l.name)] = {toSample(l.xform), GfVec3f(l.color.x, l.color.y, l.color.z),
                                         l.intensity, l.angle};
@@ -472,21 +575,9 @@ Bounds UsdStageWriter::Impl::meshBoundsUnion() const {
 void UsdStageWriter::Impl::authorMeshStatics(const SdfLayerHandle& layer) const {
     defineWater(layer);
     definePrim(layer, kGeom, "Scope");
-    SdfPrimSpecHandle mesh = definePrim(layer, kSurface, "Mesh");
-    SdfTokenListOp schemas;
-    schemas.SetPrependedItems({TfToken("MaterialBindingAPI")});
-    layer->SetField(kSurface, TfToken("apiSchemas"), VtValue(schemas));
-
-    attr(mesh, "faceVertexCounts", SdfValueTypeNames->IntArray, faceVertexCounts);
-    attr(mesh, "faceVertexIndices", SdfValueTypeNames->IntArray, faceVertexIndices);
-    attr(mesh, "subdivisionScheme", SdfValueTypeNames->Token, TfToken("none"),
-         SdfVariabilityUniform);
-    attr(mesh, "doubleSided", SdfValueTypeNames->Bool, true, SdfVariabilityUniform);
-    auto stAttr = attr(mesh, "primvars:st", SdfValueTypeNames->TexCoord2fArray, st);
-    setInterpolation(layer, stAttr);
-    if (!textures.empty()) {
-        target(SdfRelationshipSpec::New(mesh, "material:binding", false), kMaterial);
-    }
+    const bool hasLook = std::any_of(textures.begin(), textures.end(),
+                                     [](const TextureInfo& t) { return t.target.empty(); });
+    authorGridStatics(layer, kSurface, topology, hasLook ? kMaterial : SdfPath());
     authorMeshSampleSpecs(layer, true);
     layer->GetAttributeAtPath(kSurface.AppendProperty(TfToken("extent")))
         ->SetDefaultValue(VtValue(meshBoundsUnion().extent()));
@@ -586,73 +677,148 @@ std::vector<std::string> UsdStageWriter::Impl::writeMeshLayers() {
     return written;
 }
 
+// A UsdPreviewSurface material at `material` fed by the texture layers aimed at `target`
+// ("" = the water). Placed layers get a UsdTransform2d between the st reader and the texture,
+// sampled per frame (a map that follows a ship), and are black outside their map.
+void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const SdfPath& material,
+                                          const std::string& target) const {
+    SdfPrimSpecHandle mat = definePrim(layer, material, "Material");
+    const SdfPath surfacePath = material.AppendChild(TfToken("Surface"));
+    const SdfPath readerPath = material.AppendChild(TfToken("StReader"));
+    std::vector<const TextureInfo*> mine;
+    for (const TextureInfo& t : textures)
+        if (t.target == target) mine.push_back(&t);
+
+    connect(attr(mat, "outputs:surface", SdfValueTypeNames->Token),
+            surfacePath.AppendProperty(TfToken("outputs:surface")));
+    const bool displaced = std::any_of(mine.begin(), mine.end(), [](const TextureInfo* t) {
+        return t->connectTo == "displacement";
+    });
+    if (displaced)
+        connect(attr(mat, "outputs:displacement", SdfValueTypeNames->Token),
+                surfacePath.AppendProperty(TfToken("outputs:displacement")));
+
+    SdfPrimSpecHandle surface = definePrim(layer, surfacePath, "Shader");
+    attr(surface, "info:id", SdfValueTypeNames->Token, TfToken("UsdPreviewSurface"),
+         SdfVariabilityUniform);
+    for (const TextureInfo* t : mine) {
+        if (t->connectTo.empty()) continue;
+        const SdfPath tex = material.AppendChild(TfToken(t->shader));
+        if (t->connectTo == "displacement")
+            connect(attr(surface, "inputs:displacement", SdfValueTypeNames->Float),
+                    tex.AppendProperty(TfToken("outputs:g")));  // dy: the height
+        else
+            connect(attr(surface, "inputs:" + t->connectTo, SdfValueTypeNames->Color3f),
+                    tex.AppendProperty(TfToken("outputs:rgb")));
+    }
+    // Effects give no shading parameters; a glossy water default.
+    attr(surface, "inputs:roughness", SdfValueTypeNames->Float, 0.1f);
+    attr(surface, "outputs:surface", SdfValueTypeNames->Token);
+    if (displaced) attr(surface, "outputs:displacement", SdfValueTypeNames->Token);
+
+    for (const TextureInfo* t : mine) {
+        SdfPrimSpecHandle tex = definePrim(layer, material.AppendChild(TfToken(t->shader)),
+                                           "Shader");
+        attr(tex, "info:id", SdfValueTypeNames->Token, TfToken("UsdUVTexture"),
+             SdfVariabilityUniform);
+        // One path per frame (USD has no frame token); default = first frame for importers
+        // that read the default only.
+        auto file = attr(tex, "inputs:file", SdfValueTypeNames->Asset,
+                         SdfAssetPath(fromLayers(info.paths.texture(t->name, info.frames.front()))));
+        for (int f : info.frames)
+            layer->SetTimeSample(file->GetPath(), f,
+                                 SdfAssetPath(fromLayers(info.paths.texture(t->name, f))));
+        // Colour EXRs are scene-linear: "raw" keeps Storm from decoding sRGB; colorSpace
+        // names their working space for colour-managed renderers.
+        if (t->hasColor && !info.workingSpace.empty())
+            file->SetColorSpace(TfToken(info.workingSpace));
+        SdfPath stSource = readerPath.AppendProperty(TfToken("outputs:result"));
+        if (t->placed) stSource = authorPlacement(layer, material, *t, stSource);
+        connect(attr(tex, "inputs:st", SdfValueTypeNames->Float2), stSource);
+        attr(tex, "inputs:sourceColorSpace", SdfValueTypeNames->Token, TfToken("raw"));
+        const TfToken wrap(t->placed ? "black" : "repeat");
+        attr(tex, "inputs:wrapS", SdfValueTypeNames->Token, wrap);
+        attr(tex, "inputs:wrapT", SdfValueTypeNames->Token, wrap);
+        attr(tex, "outputs:rgb", SdfValueTypeNames->Float3);
+        if (t->connectTo == "displacement") attr(tex, "outputs:g", SdfValueTypeNames->Float);
+    }
+
+    SdfPrimSpecHandle reader = definePrim(layer, readerPath, "Shader");
+    attr(reader, "info:id", SdfValueTypeNames->Token, TfToken("UsdPrimvarReader_float2"),
+         SdfVariabilityUniform);
+    attr(reader, "inputs:varname", SdfValueTypeNames->String, std::string("st"));
+    attr(reader, "outputs:result", SdfValueTypeNames->Float2);
+}
+
+// <Tex>Placement: UsdTransform2d of the reader's st, its inputs sampled at every frame.
+SdfPath UsdStageWriter::Impl::authorPlacement(const SdfLayerHandle& layer, const SdfPath& material,
+                                              const TextureInfo& t, const SdfPath& in) const {
+    const std::string name = t.shader.substr(0, t.shader.size() - 3) + "Placement";
+    SdfPrimSpecHandle xf = definePrim(layer, material.AppendChild(TfToken(name)), "Shader");
+    attr(xf, "info:id", SdfValueTypeNames->Token, TfToken("UsdTransform2d"),
+         SdfVariabilityUniform);
+    connect(attr(xf, "inputs:in", SdfValueTypeNames->Float2), in);
+    std::map<int, GfVec2f> scale, translation;
+    std::map<int, float> rotation;
+    for (const auto& [frame, s] : small) {
+        auto it = s.placements.find(t.name);
+        if (it == s.placements.end()) continue;
+        scale[frame] = it->second.scale;
+        rotation[frame] = it->second.rotation;
+        translation[frame] = it->second.translation;
+    }
+    authorMaybeAnimated(layer, xf, "inputs:scale", SdfValueTypeNames->Float2, scale,
+                        GfVec2f(1.0f));
+    authorMaybeAnimated(layer, xf, "inputs:rotation", SdfValueTypeNames->Float, rotation, 0.0f);
+    authorMaybeAnimated(layer, xf, "inputs:translation", SdfValueTypeNames->Float2, translation,
+                        GfVec2f(0.0f));
+    attr(xf, "outputs:result", SdfValueTypeNames->Float2);
+    return xf->GetPath().AppendProperty(TfToken("outputs:result"));
+}
+
 void UsdStageWriter::Impl::writeLook() const {
     writeLayer(info.paths.layer("water_look.usda"), [&](const SdfLayerHandle& layer) {
         defineWater(layer);
         definePrim(layer, kLooks, "Scope");
-        SdfPrimSpecHandle mat = definePrim(layer, kMaterial, "Material");
-        const SdfPath surfacePath = kMaterial.AppendChild(TfToken("Surface"));
-        const SdfPath readerPath = kMaterial.AppendChild(TfToken("StReader"));
-
-        connect(attr(mat, "outputs:surface", SdfValueTypeNames->Token),
-                surfacePath.AppendProperty(TfToken("outputs:surface")));
-        const bool displaced =
-            std::any_of(textures.begin(), textures.end(),
-                        [](const TextureInfo& t) { return t.connectTo == "displacement"; });
-        if (displaced)
-            connect(attr(mat, "outputs:displacement", SdfValueTypeNames->Token),
-                    surfacePath.AppendProperty(TfToken("outputs:displacement")));
-
-        SdfPrimSpecHandle surface = definePrim(layer, surfacePath, "Shader");
-        attr(surface, "info:id", SdfValueTypeNames->Token, TfToken("UsdPreviewSurface"),
-             SdfVariabilityUniform);
-        for (const TextureInfo& t : textures) {
-            if (t.connectTo.empty()) continue;
-            const SdfPath tex = kMaterial.AppendChild(TfToken(t.shader));
-            if (t.connectTo == "displacement")
-                connect(attr(surface, "inputs:displacement", SdfValueTypeNames->Float),
-                        tex.AppendProperty(TfToken("outputs:g")));  // dy: the height
-            else
-                connect(attr(surface, "inputs:" + t.connectTo, SdfValueTypeNames->Color3f),
-                        tex.AppendProperty(TfToken("outputs:rgb")));
-        }
-        // Effects give no shading parameters; a glossy water default.
-        attr(surface, "inputs:roughness", SdfValueTypeNames->Float, 0.1f);
-        attr(surface, "outputs:surface", SdfValueTypeNames->Token);
-        if (displaced) attr(surface, "outputs:displacement", SdfValueTypeNames->Token);
-
-        for (const TextureInfo& t : textures) {
-            SdfPrimSpecHandle tex = definePrim(layer, kMaterial.AppendChild(TfToken(t.shader)),
-                                               "Shader");
-            attr(tex, "info:id", SdfValueTypeNames->Token, TfToken("UsdUVTexture"),
-                 SdfVariabilityUniform);
-            // One path per frame (USD has no frame token); default = first frame for importers
-            // that read the default only.
-            auto file = attr(tex, "inputs:file", SdfValueTypeNames->Asset,
-                             SdfAssetPath(fromLayers(info.paths.texture(t.name,
-                                                                        info.frames.front()))));
-            for (int f : info.frames)
-                layer->SetTimeSample(file->GetPath(), f,
-                                     SdfAssetPath(fromLayers(info.paths.texture(t.name, f))));
-            // Colour EXRs are scene-linear: "raw" keeps Storm from decoding sRGB; colorSpace
-            // names their working space for colour-managed renderers.
-            if (t.hasColor && !info.workingSpace.empty())
-                file->SetColorSpace(TfToken(info.workingSpace));
-            connect(attr(tex, "inputs:st", SdfValueTypeNames->Float2),
-                    readerPath.AppendProperty(TfToken("outputs:result")));
-            attr(tex, "inputs:sourceColorSpace", SdfValueTypeNames->Token, TfToken("raw"));
-            attr(tex, "inputs:wrapS", SdfValueTypeNames->Token, TfToken("repeat"));
-            attr(tex, "inputs:wrapT", SdfValueTypeNames->Token, TfToken("repeat"));
-            attr(tex, "outputs:rgb", SdfValueTypeNames->Float3);
-            if (t.connectTo == "displacement") attr(tex, "outputs:g", SdfValueTypeNames->Float);
-        }
-
-        SdfPrimSpecHandle reader = definePrim(layer, readerPath, "Shader");
-        attr(reader, "info:id", SdfValueTypeNames->Token, TfToken("UsdPrimvarReader_float2"),
-             SdfVariabilityUniform);
-        attr(reader, "inputs:varname", SdfValueTypeNames->String, std::string("st"));
-        attr(reader, "outputs:result", SdfValueTypeNames->Float2);
+        authorMaterial(layer, kMaterial, "");
     });
+}
+
+// A static mesh of the scene: geometry (crate) and its material (text), each opening alone.
+std::vector<std::string> UsdStageWriter::Impl::writeSceneMesh(const SceneMesh& m) const {
+    const SceneMeshPaths sp = sceneMeshPaths(m.name);
+    auto defineRoot = [&](const SdfLayerHandle& layer) {
+        defineWorld(layer);
+        definePrim(layer, kFx, "Xform", "group");
+        definePrim(layer, sp.root, "Xform", "component");
+    };
+    const bool hasLook = std::any_of(textures.begin(), textures.end(), [&](const TextureInfo& t) {
+        return t.target == m.name;
+    });
+    const std::string geom = info.paths.layer(sp.stem + "_mesh.usdc");
+    const std::string look = info.paths.layer(sp.stem + "_look.usda");
+    writeLayer(geom, [&](const SdfLayerHandle& layer) {
+        defineRoot(layer);
+        definePrim(layer, sp.geom, "Scope");
+        SdfPrimSpecHandle mesh = authorGridStatics(layer, sp.surface, gridTopology(m.mesh),
+                                                   hasLook ? sp.material : SdfPath());
+        attr(mesh, "points", SdfValueTypeNames->Point3fArray, toArray(m.mesh.points));
+        setInterpolation(layer, attr(mesh, "normals", SdfValueTypeNames->Normal3fArray,
+                                     toArray(m.mesh.normals)));
+        Bounds b;
+        for (const glm::vec3& q : m.mesh.points) b.extend(GfVec3f(q.x, q.y, q.z));
+        attr(mesh, "extent", SdfValueTypeNames->Float3Array, b.extent());
+    });
+    std::vector<std::string> written{geom};
+    if (hasLook) {
+        writeLayer(look, [&](const SdfLayerHandle& layer) {
+            defineRoot(layer);
+            definePrim(layer, sp.looks, "Scope");
+            authorMaterial(layer, sp.material, m.name);
+        });
+        written.push_back(look);
+    }
+    return written;
 }
 
 void UsdStageWriter::Impl::writeHeight() const {
@@ -747,15 +913,43 @@ void UsdStageWriter::Impl::writeLights() const {
     });
 }
 
-void UsdStageWriter::Impl::writeShip() const {
-    writeLayer(info.paths.layer("ship.usda"), [&](const SdfLayerHandle& layer) {
+// Every prop: an Xform (kind component) referencing its asset, with sampled xform ops; props
+// below /World/Props sit in a group Xform.
+void UsdStageWriter::Impl::writeProps() const {
+    writeLayer(info.paths.layer("props.usda"), [&](const SdfLayerHandle& layer) {
         defineWorld(layer);
-        SdfPrimSpecHandle ship = definePrim(layer, kShip, "Xform", "component");
-        std::map<int, XformSample> xforms;
-        for (const auto& [frame, s] : small)
-            if (s.ship) xforms[frame] = *s.ship;
-        authorXformOps(layer, ship, xforms);
+        for (const PropInfo& prop : props) {
+            const SdfPath path("/World/" + prop.path);
+            std::vector<SdfPath> chain;
+            for (SdfPath a = path.GetParentPath(); a != kWorld; a = a.GetParentPath())
+                chain.push_back(a);
+            for (auto it = chain.rbegin(); it != chain.rend(); ++it)
+                definePrim(layer, *it, "Xform", "group");
+            SdfPrimSpecHandle prim = definePrim(layer, path, "Xform", "component");
+            if (!prop.asset.empty())
+                prim->GetReferenceList().Prepend(SdfReference(prop.asset));
+            std::map<int, XformSample> xforms;
+            for (const auto& [frame, s] : small) {
+                auto it = s.props.find(prop.path);
+                if (it != s.props.end()) xforms[frame] = it->second;
+            }
+            authorXformOps(layer, prim, xforms);
+        }
     });
+}
+
+// A prop's asset as the reference authors it: absolute paths stay; relative ones are taken
+// from the job file's folder and written relative to layers/, so the stage and the assets
+// can move together.
+std::string UsdStageWriter::Impl::resolveAsset(const std::string& asset) const {
+    if (asset.empty()) return asset;
+    const fs::path given(asset);
+    if (given.is_absolute()) return asset;
+    const fs::path base = info.assetBase.empty() ? fs::current_path() : fs::path(info.assetBase);
+    const fs::path absolute = fs::weakly_canonical(fs::absolute(base / given));
+    const fs::path layers = fs::weakly_canonical(fs::absolute(info.paths.absolute("layers")));
+    const fs::path rel = absolute.lexically_relative(layers);
+    return rel.empty() ? absolute.string() : rel.generic_string();
 }
 
 void UsdStageWriter::Impl::writeRoot(const std::vector<std::string>& subLayers) const {
@@ -820,10 +1014,10 @@ std::vector<std::string> UsdStageWriter::finish() {
         written.push_back(p.layer("lights.usda"));
         subLayers.push_back(p.layer("lights.usda"));
     }
-    if (d.hasShip) {
-        d.writeShip();
-        written.push_back(p.layer("ship.usda"));
-        subLayers.push_back(p.layer("ship.usda"));
+    if (!d.props.empty()) {
+        d.writeProps();
+        written.push_back(p.layer("props.usda"));
+        subLayers.push_back(p.layer("props.usda"));
     }
     if (!d.fields.empty()) {
         d.writeHeight();
@@ -838,6 +1032,12 @@ std::vector<std::string> UsdStageWriter::finish() {
     if (d.hasMesh) {
         for (std::string& s : d.writeMeshLayers()) written.push_back(std::move(s));
         subLayers.push_back(p.layer(kMeshStem + ".usda"));
+    }
+    for (const SceneMesh& m : d.sceneMeshes) {
+        for (std::string& s : d.writeSceneMesh(m)) {
+            subLayers.push_back(s);
+            written.push_back(std::move(s));
+        }
     }
     // The root last: it appears only once everything it names is in place.
     d.writeRoot(subLayers);

@@ -23,6 +23,7 @@ struct UsdStageInfo {
     double fps = 24.0;        ///< timeCodesPerSecond = framesPerSecond
     UsdMode mode = UsdMode::Single;
     std::string workingSpace;  ///< `colorSpace` metadata on colour textures ("" = none)
+    std::string assetBase;     ///< folder that relative prop assets are relative to (the job's)
 };
 
 /// Writes the stage of one job:
@@ -30,8 +31,8 @@ struct UsdStageInfo {
 ///   NAME.usda                        root: stage metadata + subLayers (strongest first) of
 ///   layers/camera.usda               /World/Cameras/ShotCam (sampled xform ops, lens)
 ///   layers/lights.usda               /World/Lights/<name> DistantLights (only if any light)
-///   layers/ship.usda                 /World/Ship sampled xform ops (only if FrameData::ship;
-///                                    no reference arc: there is no ship asset to point at)
+///   layers/props.usda                /World/<prop.path> Xforms referencing their assets, sampled
+///                                    xform ops (only if FrameData::props)
 ///   layers/water_height.usda         /World/FX/WaterHeight/HeightVolume + one OpenVDBAsset per
 ///                                    field (only if the frames have fields)
 ///   layers/water_look.usda           /World/FX/Water/Looks/WaterMat (only if texture layers)
@@ -39,6 +40,8 @@ struct UsdStageInfo {
 ///     Single: subLayers water_mesh.usdc (statics + all samples)
 ///     Clips:  `clips` metadata + subLayers water_mesh.topology.usdc (statics),
 ///             water_mesh.manifest.usdc, clips/water_mesh.####.usdc (samples at t = frame)
+///   layers/<mesh>_mesh.usdc          each FrameData::meshes entry N: /World/FX/N/Geom/NSurface,
+///   layers/<mesh>_look.usda          static, and its material /World/FX/N/Looks/NMat
 ///
 /// Every layer carries the stage metadata and `def`s its ancestors, so it opens alone. Asset
 /// paths are relative to the layer that holds them. Texture and VDB paths are authored for every
@@ -49,7 +52,7 @@ struct UsdStageInfo {
 class UsdStageWriter {
 public:
     /// `structure` is any evaluated frame of the job: it gives the topology, st, layer and field
-    /// names, light names and whether a ship exists (all constant over a job).
+    /// names, light names, props, static meshes (all constant over a job).
     UsdStageWriter(UsdStageInfo info, const FrameData& structure);
     ~UsdStageWriter();
     UsdStageWriter(const UsdStageWriter&) = delete;
