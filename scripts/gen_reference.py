@@ -12,6 +12,25 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- reference:begin -->", "<!-- reference:end -->"
 
 
+def compose(schema):
+    """Merges "x-include-properties" files into their object schemas, at any depth, as the build
+    does (cmake/CelwaterEmbed.cmake): included properties come after the schema's own."""
+    if not isinstance(schema, dict):
+        return schema
+    inc = schema.pop("x-include-properties", None)
+    props = schema.get("properties", {})
+    if inc is not None:
+        shared = json.loads((ROOT / "schemas" / inc).read_text())["properties"]
+        props = {**props, **{k: v for k, v in shared.items() if k not in props}}
+    if props or inc is not None:
+        schema["properties"] = {k: compose(v) for k, v in props.items()}
+    return schema
+
+
+def load_schema(path):
+    return compose(json.loads(pathlib.Path(path).read_text()))
+
+
 def type_of(s):
     if "enum" in s:
         return " \\| ".join(f"`{v}`" for v in s["enum"])
@@ -50,11 +69,11 @@ def table(schema, prefix, required=()):
 
 
 def reference():
-    job = json.loads((ROOT / "schemas" / "job.schema.json").read_text())
+    job = load_schema(ROOT / "schemas" / "job.schema.json")
     parts = ["### The job file", "", job.get("description", ""), "", table(job, "", job.get("required", ())), ""]
     for path in sorted((ROOT / "schemas" / "effects").glob("*.schema.json")):
         effect = path.name.split(".")[0]
-        s = json.loads(path.read_text())
+        s = load_schema(path)
         parts += [f"### `params` of the `{effect}` effect", "", s.get("description", ""), "",
                   table(s, "params."), ""]
     return "\n".join(parts).rstrip() + "\n"

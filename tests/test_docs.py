@@ -6,6 +6,8 @@ import subprocess
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+from gen_reference import load_schema  # noqa: E402  (schemas as the build composes them)
 
 
 def test_readme_reference_is_generated_from_schemas():
@@ -24,7 +26,7 @@ def walk(schema, path, required=()):
 def test_every_schema_property_has_description_and_default():
     missing = []
     for file in [ROOT / "schemas" / "job.schema.json", *sorted((ROOT / "schemas" / "effects").glob("*.json"))]:
-        schema = json.loads(file.read_text())
+        schema = load_schema(file)
         for path, s, required in walk(schema, file.name, schema.get("required", ())):
             if not s.get("description"):
                 missing.append(f"{path}: description")
@@ -40,7 +42,7 @@ def test_every_effect_doc_block_lists_every_parameter():
         effect = file.name.split(".")[0]
         entry = ROOT / "plugins" / effect / f"{effect}.cpp"
         doc = entry.read_text().split("*/", 1)[0]
-        for key in json.loads(file.read_text()).get("properties", {}):
+        for key in load_schema(file).get("properties", {}):
             if key not in doc:
                 missing.append(f"{effect}: {key}")
     assert missing == []

@@ -112,6 +112,7 @@
 #include "core/math/xform.h"
 #include "core/ocean/ocean.h"
 #include "core/ocean/ocean_frame.h"
+#include "core/ocean/ocean_params.h"
 #include "core/render/shot.h"
 
 #include <glm/geometric.hpp>
@@ -173,32 +174,8 @@ public:
         };
         if (!(mFps > 0.0)) throw ParamError("frames.fps: expected a number > 0");
 
-        ocean::OceanSettings s;
-        s.grid = p.get<int>("grid", 256);
-        if (s.grid < 64 || s.grid > 2048 || (s.grid & (s.grid - 1)) != 0)
-            throw ParamError(p.path() + ".grid: expected one of 64, 128, 256, 512, 1024, 2048, "
-                             "found " + std::to_string(s.grid));
-        s.patchSize = number(p, "patch_size", 200.0, 1.0, 1e4);
-        s.windSpeed = number(p, "wind_speed", 12.0, 0.1, 60.0);
-        s.windDirection = number(p, "wind_direction", 90.0, -360.0, 360.0);
-        const std::string spectrum = p.has("spectrum") ? p.get<std::string>("spectrum")
-                                                       : std::string("phillips");
-        if (spectrum == "phillips") s.spectrum = ocean::SpectrumType::Phillips;
-        else if (spectrum == "jonswap") s.spectrum = ocean::SpectrumType::Jonswap;
-        else
-            throw ParamError(p.path() + ".spectrum: expected one of \"phillips\", \"jonswap\", "
-                             "found \"" + spectrum + "\"");
-        s.jonswapGamma = number(p, "jonswap_gamma", 3.3, 1.0, 10.0);
-        s.fetch = number(p, "fetch", 100000.0, 100.0, 1e7);
-        s.smallWaveCutoff = number(p, "small_wave_cutoff", 0.1, 0.0, 100.0);
-        s.choppiness = number(p, "choppiness", 1.3, 0.0, 5.0);
-        s.depth = number(p, "depth", 0.0, 0.0, 1e5);
-        s.amplitude = number(p, "amplitude", 1.0, 0.0, 100.0);
-        s.loopPeriod = number(p, "loop_period", 0.0, 0.0, 1e5);
-        s.foamThreshold = number(p, "foam_threshold", 0.75, -2.0, 2.0);
-        s.foamGain = number(p, "foam_gain", 3.0, 0.0, 1000.0);
-        s.seed = context.seed;
-        s.simdFft = p.get<bool>("simd_fft", false);
+        // The waves, as the wake and longshore effects read them too.
+        const ocean::OceanSettings s = ocean::readWaveSettings(p, context.seed);
         mMeshGrid = integer(p, "mesh_grid", 0, 0, 4096);
         if (mMeshGrid == 1) throw ParamError(p.path() + ".mesh_grid: expected 0 or >= 2, found 1");
         // Only the FFT fields that the wanted outputs are made of: the mesh needs slopes and

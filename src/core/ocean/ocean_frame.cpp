@@ -334,3 +334,109 @@ glm::dvec3 sunDirection(double elevationDeg, double azimuthDeg) {
 
 }  // namespace ocean
 }  // namespace celwater
+
+namespace celwater {
+namespace ocean {
+
+SurfaceMesh buildRegionMesh(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 hi, int nu,
+                            int nv) {
+    if (nu < 2 || nv < 2 || !(hi.x > lo.x) || !(hi.y > lo.y))
+        throw std::invalid_argument("ocean: a region mesh needs nu, nv >= 2 and hi > lo");
+    const int n = frame.n;
+    const double lp = frame.patchSize;
+    const double toSamples = n / lp;
+    const bool hasDisp = !frame.height.empty();
+    const bool hasNormals = !frame.slopeX.empty() && !frame.dDxdx.empty();
+    const bool hasVel = !frame.velY.empty();
+    const bool hasAcc = !frame.accY.empty();
+    const bool powerOfTwo = isPowerOfTwo(n);
+
+    SurfaceMesh mesh;
+    mesh.nu = nu;
+    mesh.nv = nv;
+    const std::size_t count = static_cast<std::size_t>(nu) * nv;
+    tbb::parallel_invoke([&] { resizeFresh(mesh.points, count); },
+                         [&] { resizeFresh(mesh.normals, count); },
+                         [&] { resizeFresh(mesh.st, count); },
+                         [&] { if (hasVel) resizeFresh(mesh.velocities, count); },
+                         [&] { if (hasAcc) resizeFresh(mesh.accelerations, count); });
+    tbb::parallel_for(tbb::blocked_range<int>(0, nv, 8), [&](const tbb::blocked_range<int>& r) {
+        for (int j = r.begin(); j != r.end(); ++j) {
+            const double z = lo.y + (hi.y - lo.y) * j / (nv - 1);
+            for (int i = 0; i < nu; ++i) {
+                const double x = lo.x + (hi.x - lo.x) * i / (nu - 1);
+                // Sample coordinates of the rest point: sample (0, 0) sits at (−L/2, −L/2).
+                const double u = (x + 0.5 * lp) * toSamples, v = (z + 0.5 * lp) * toSamples;
+                const Taps taps = powerOfTwo ? tapsAt(n, u, v) : Taps{};
+                auto at = [&](const Field& f) {
+                    return powerOfTwo ? lerpTaps(f.data(), taps) : samplePeriodic(f, n, u, v);
+                };
+                const std::size_t q = static_cast<std::size_t>(j) * nu + i;
+                mesh.points[q] = hasDisp ? glm::vec3(static_cast<float>(x + at(frame.dispX)),
+                                                     at(frame.height),
+                                                     static_cast<float>(z + at(frame.dispZ)))
+                                         : glm::vec3(static_cast<float>(x), 0.0f,
+                                                     static_cast<float>(z));
+                mesh.normals[q] = hasNormals ? surfaceNormal(at(frame.slopeX), at(frame.slopeZ),
+                                                             at(frame.dDxdx), at(frame.dDzdz),
+                                                             at(frame.dDxdz))
+                                             : glm::vec3(0.0f, 1.0f, 0.0f);
+                mesh.st[q] = glm::vec2(static_cast<float>(x / lp + 0.5),
+                                       static_cast<float>(z / lp + 0.5));
+                if (hasVel)
+                    mesh.velocities[q] = glm::vec3(at(frame.velX), at(frame.velY), at(frame.velZ));
+                if (hasAcc)
+                    mesh.accelerations[q] =
+                        glm::vec3(at(frame.accX), at(frame.accY), at(frame.accZ));
+            }
+        }
+    });
+    return mesh;
+}
+
+std::vector<HeightField> regionHeightFields(const OceanFrame& frame, glm::dvec2 origin,
+                                            double voxelSize, int nx, int nz,
+                                            int fixedPointSteps) {
+    std::vector<HeightField> out;
+    if (frame.height.empty() || nx <= 0 || nz <= 0) return out;
+    if (!(voxelSize > 0.0)) throw std::invalid_argument("ocean: voxel size must be > 0");
+    const int n = frame.n;
+    const bool withMask = !frame.foam.empty();
+    const bool displaced = !frame.dispX.empty() && !frame.dispZ.empty();
+    const double toSamples = n / frame.patchSize;
+    auto makeField = [&](const char* name) {
+        HeightField hf;
+        hf.name = name;
+        hf.nx = nx;
+        hf.nz = nz;
+        hf.voxelSize = voxelSize;
+        hf.origin = origin;
+        resizeFresh(hf.values, static_cast<std::size_t>(nx) * nz);
+        return hf;
+    };
+    out.push_back(makeField("height"));
+    if (withMask) out.push_back(makeField("mask"));
+    tbb::parallel_for(tbb::blocked_range<int>(0, nz, 4), [&](const tbb::blocked_range<int>& r) {
+        for (int k = r.begin(); k != r.end(); ++k) {
+            for (int i = 0; i < nx; ++i) {
+                // The world sample in sample units; the rest point under it by fixed-point steps.
+                const double wu = (origin.x + i * voxelSize + 0.5 * frame.patchSize) * toSamples;
+                const double wv = (origin.y + k * voxelSize + 0.5 * frame.patchSize) * toSamples;
+                double u = wu, v = wv;
+                for (int s = 0; displaced && s < fixedPointSteps; ++s) {
+                    const double du = samplePeriodic(frame.dispX, n, u, v) * toSamples;
+                    const double dv = samplePeriodic(frame.dispZ, n, u, v) * toSamples;
+                    u = wu - du;
+                    v = wv - dv;
+                }
+                const std::size_t q = static_cast<std::size_t>(k) * nx + i;
+                out[0].values[q] = samplePeriodic(frame.height, n, u, v);
+                if (withMask) out[1].values[q] = samplePeriodic(frame.foam, n, u, v);
+            }
+        }
+    });
+    return out;
+}
+
+}  // namespace ocean
+}  // namespace celwater
