@@ -355,14 +355,14 @@ private:
         const std::size_t n = static_cast<std::size_t>(mNu) * mNv;
         mVertexShore.resize(n);
         mVertexFade.resize(n);
+        const glm::dvec2 step(size.x / (mNu - 1), 0.0);
         tbb::parallel_for(0, mNv, [&](int j) {
-            for (int i = 0; i < mNu; ++i) {
-                const glm::dvec2 rest = mWaterRect.lo + glm::dvec2(double(i) / (mNu - 1),
-                                                                   double(j) / (mNv - 1)) * size;
-                const std::size_t k = static_cast<std::size_t>(j) * mNu + i;
-                mVertexShore[k] = mSwash->shore().shoreSpace(rest);
-                mVertexFade[k] = static_cast<float>(smoothstep(0.0, mOceanFade, -mVertexShore[k].y));
-            }
+            const std::size_t row = static_cast<std::size_t>(j) * mNu;
+            mSwash->shore().shoreSpaceRow(mWaterRect.lo + glm::dvec2(0.0, size.y * j / (mNv - 1)),
+                                          step, mNu, &mVertexShore[row]);
+            for (int i = 0; i < mNu; ++i)
+                mVertexFade[row + i] =
+                    static_cast<float>(smoothstep(0.0, mOceanFade, -mVertexShore[row + i].y));
         });
     }
 
@@ -395,9 +395,9 @@ private:
         mVoxel = voxel;
         mFieldShore.resize(static_cast<std::size_t>(mFieldNx) * mFieldNz);
         tbb::parallel_for(0, mFieldNz, [&](int k) {
-            for (int i = 0; i < mFieldNx; ++i)
-                mFieldShore[static_cast<std::size_t>(k) * mFieldNx + i] = mSwash->shore().shoreSpace(
-                    mSwashRect.lo + glm::dvec2(i, k) * voxel);
+            mSwash->shore().shoreSpaceRow(mSwashRect.lo + glm::dvec2(0.0, k * voxel),
+                                          glm::dvec2(voxel, 0.0), mFieldNx,
+                                          &mFieldShore[static_cast<std::size_t>(k) * mFieldNx]);
         });
     }
 
@@ -406,10 +406,12 @@ private:
         mLookShore.resize(static_cast<std::size_t>(n) * n);
         const glm::dvec2 size = mWaterRect.hi - mWaterRect.lo;
         tbb::parallel_for(0, n, [&](int y) {
-            for (int x = 0; x < n; ++x) {
-                const glm::dvec2 p = mWaterRect.lo + glm::dvec2((x + 0.5) / n, 1.0 - (y + 0.5) / n) * size;
-                mLookShore[static_cast<std::size_t>(y) * n + x] = glm::vec2(mSwash->shore().shoreSpace(p));
-            }
+            std::vector<glm::dvec2> row(static_cast<std::size_t>(n));
+            mSwash->shore().shoreSpaceRow(
+                mWaterRect.lo + glm::dvec2(0.5 / n, 1.0 - (y + 0.5) / n) * size,
+                glm::dvec2(size.x / n, 0.0), n, row.data());
+            for (int x = 0; x < n; ++x)
+                mLookShore[static_cast<std::size_t>(y) * n + x] = glm::vec2(row[x]);
         });
     }
 

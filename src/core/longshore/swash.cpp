@@ -80,6 +80,27 @@ glm::dvec2 Shore::shoreSpace(glm::dvec2 p) const {
     return {n.s, n.signedDistance};
 }
 
+glm::dvec2 Shore::shoreSpaceFrom(glm::dvec2 p, double s) const {
+    for (int i = 0; i < 6; ++i) {
+        const SplineSample a = mCurve.at(std::min(std::max(s, 0.0), mLength));
+        const double step = glm::dot(p - world(s, 0.0), a.tangent);
+        s += step;
+        if (std::abs(step) < 1e-9) break;
+    }
+    const SplineSample a = mCurve.at(std::min(std::max(s, 0.0), mLength));
+    const glm::dvec2 n(-a.tangent.y, a.tangent.x);
+    return {s, glm::dot(p - world(s, 0.0), n)};
+}
+
+void Shore::shoreSpaceRow(glm::dvec2 first, glm::dvec2 step, int count, glm::dvec2* out) const {
+    double s = 0.0;
+    for (int i = 0; i < count; ++i) {
+        const glm::dvec2 p = first + static_cast<double>(i) * step;
+        out[i] = i == 0 ? shoreSpace(p) : shoreSpaceFrom(p, s);
+        s = out[i].x;
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Swash
 

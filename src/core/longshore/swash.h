@@ -89,6 +89,12 @@ public:
     glm::dvec2 normal(double s) const;
     /// Shore-space (s, w) of a world point (x, z).
     glm::dvec2 shoreSpace(glm::dvec2 p) const;
+    /// The same by Newton steps s ← s + (p − P(s))·T(s) from a nearby point's s (exact on a
+    /// straight shore, converging while |w| stays below the radius of curvature): for grids of
+    /// points, each warm-started from its neighbour, far cheaper than a nearest-point search.
+    glm::dvec2 shoreSpaceFrom(glm::dvec2 p, double sGuess) const;
+    /// shoreSpace of the points `first + i · step`, i < count (one search, then warm starts).
+    void shoreSpaceRow(glm::dvec2 first, glm::dvec2 step, int count, glm::dvec2* out) const;
 
 private:
     foam::CurveDistance mCurve;
