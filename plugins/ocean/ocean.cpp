@@ -222,7 +222,7 @@ public:
         mLook.skyHorizon = toWorking(colour(look, "sky_horizon", {0.809, 0.896, 0.978}));
         mLook.celBands = integer(look, "cel_bands", 3, 0, 16);
         mLook.tileRepeat = integer(look, "tile_repeat", 2, 0, 64);
-        mLook.foamLayer = "foam";
+        mLook.foamLayers = {"foam"};
 
         mOcean = std::make_unique<ocean::Ocean>(s);
     }

@@ -498,7 +498,12 @@ TEST_F(TestOcean, SchemaDefaultsMatchCore) {
     ASSERT_TRUE(in.good());
     const nlohmann::json schema = nlohmann::json::parse(in);
     EXPECT_EQ(schema.at("additionalProperties"), false);
-    const auto& p = schema.at("properties");
+    // The wave parameters are the shared fragment every effect on the ocean includes.
+    EXPECT_EQ(schema.at("x-include-properties"), "shared/ocean_waves.json");
+    std::ifstream waves(std::string(CELWATER_SOURCE_DIR) + "/schemas/shared/ocean_waves.json");
+    ASSERT_TRUE(waves.good());
+    const nlohmann::json shared = nlohmann::json::parse(waves);
+    const auto& p = shared.at("properties");
     for (auto it = p.begin(); it != p.end(); ++it) {
         EXPECT_TRUE(it.value().contains("description")) << it.key();
         EXPECT_TRUE(it.value().contains("default")) << it.key();

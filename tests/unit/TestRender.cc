@@ -119,7 +119,7 @@ TEST_F(RenderTest, FlatPlaneFromAboveIsUniform) {
     data.camera.xform.translate = glm::dvec3(0.0, 10.0, 0.0);
     data.camera.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);  // straight down
     ShotLook look = plainLook();
-    look.foamLayer = "";
+    look.foamLayers.clear();
     const Image im = renderShot(data, settings(64, 36), look);
     ASSERT_EQ(im.width, 64);
     ASSERT_EQ(im.height, 36);
@@ -336,7 +336,7 @@ TEST_F(RenderTest, LayersAreSampledBottomUp) {
     data.layers.push_back(layer);
     ShotLook look = plainLook();
     look.colorLayer = "paint";
-    look.foamLayer = "";
+    look.foamLayers.clear();
     const Image im = renderShot(data, settings(32, 32), look);
     // Camera up = Rx(-90)·(0,1,0) = (0, 0, -1): the image top is world -Z (small st.y, red).
     // Row 4 sees z = -10·(16 - 4.5)/f = -3.7 m, row 27 sees +3.7 m (f = 31.1 px).

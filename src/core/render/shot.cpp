@@ -22,6 +22,7 @@
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/constants.hpp>
+#include <glm/mat2x2.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec4.hpp>
@@ -134,11 +135,19 @@ struct PooledChunks {
 struct Sampler {
     const Image* image = nullptr;
     int ch[4] = {0, 0, 0, -1};  ///< channel of R, G, B, A (-1 = constant 1)
+    bool placed = false;        ///< apply `placement` to st first
+    glm::mat2 rotScale{1.0f};   ///< placement: R(rotation) · diag(scale)
+    glm::vec2 translation{0.0f};
+    bool repeat = true;
 
     explicit operator bool() const { return image != nullptr && !image->empty(); }
 
-    /// Bilinear, repeat wrap; st.y = 0 is the bottom row. Returns RGBA (A = 1 if absent).
+    /// Bilinear, repeat wrap (or 0 outside [0, 1]² for a layer that does not repeat); st.y = 0 is
+    /// the bottom row. Returns RGBA (A = 1 if absent).
     glm::vec4 sample(glm::vec2 st, int count) const {
+        if (placed) st = rotScale * st + translation;
+        if (!repeat && !(st.x >= 0.0f && st.x <= 1.0f && st.y >= 0.0f && st.y <= 1.0f))
+            return glm::vec4(0.0f);
         const int w = image->width, h = image->height, nc = image->channelCount();
         // Wrap into [0, 1) first (NaN and infinities become 0), then find the texels.
         auto frac = [](float v) {
@@ -170,22 +179,34 @@ struct Sampler {
     }
 };
 
-const Image* findLayer(const FrameData& data, const std::string& name) {
+const TextureLayer* findLayer(const FrameData& data, const std::string& name) {
     if (name.empty()) return nullptr;
     for (const TextureLayer& layer : data.layers)
-        if (layer.name == name && !layer.image.empty()) return &layer.image;
+        if (layer.name == name && layer.target.empty() && !layer.image.empty()) return &layer;
     return nullptr;
 }
 
+/// A sampler of the layer's first channel, with the layer's placement and wrap.
 Sampler foamSampler(const FrameData& data, const std::string& name) {
     Sampler s;
-    s.image = findLayer(data, name);
+    const TextureLayer* layer = findLayer(data, name);
+    if (!layer) return s;
+    s.image = &layer->image;
+    s.repeat = layer->repeat;
+    s.placed = !layer->placement.identity();
+    if (s.placed) {
+        const float a = layer->placement.rotation * glm::pi<float>() / 180.0f;
+        const float c = std::cos(a), sn = std::sin(a);
+        // Column-major: R = [[c, s], [-s, c]] as columns, times diag(scale).
+        s.rotScale = glm::mat2(c * layer->placement.scale.x, sn * layer->placement.scale.x,
+                               -sn * layer->placement.scale.y, c * layer->placement.scale.y);
+        s.translation = layer->placement.translation;
+    }
     return s;
 }
 
 Sampler colorSampler(const FrameData& data, const std::string& name) {
-    Sampler s;
-    s.image = findLayer(data, name);
+    Sampler s = foamSampler(data, name);
     if (!s.image) return s;
     const Image& im = *s.image;
     const int r = im.channelIndex("R"), g = im.channelIndex("G"), b = im.channelIndex("B");
@@ -223,7 +244,7 @@ struct Shader {
     glm::vec3 sunTint{1.0f};          ///< light colour × intensity
     float sunCosRadius = 1.0f;        ///< cos of the disc's angular radius
     float glintCos = 1.0f;
-    Sampler foam;
+    std::vector<Sampler> foams;
     Sampler color;
     // Mesh attributes.
     const glm::vec3* normals = nullptr;
@@ -290,12 +311,12 @@ struct Shader {
             else
                 out = L.waterDeep;
         }
-        if (foam) {
-            const float f = std::min(1.0f, std::max(0.0f, foam.sample(uv, 1).x));
-            if (f > 0.0f) {
-                const glm::vec3 lit = L.foamColor * mix3(glm::vec3(kFoamShadow), sunTint, band);
-                out = mix3(out, lit, f);
-            }
+        float f = 0.0f;
+        for (const Sampler& foam : foams) f = std::max(f, foam.sample(uv, 1).x);
+        f = std::min(1.0f, f);
+        if (f > 0.0f) {
+            const glm::vec3 lit = L.foamColor * mix3(glm::vec3(kFoamShadow), sunTint, band);
+            out = mix3(out, lit, f);
         }
         if (color) {
             const glm::vec4 c = color.sample(uv, 4);
@@ -689,7 +710,8 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
         }
         if (mesh.st.size() == mesh.points.size()) {
             sh.st = mesh.st.data();
-            sh.foam = foamSampler(data, look.foamLayer);
+            for (const std::string& name : look.foamLayers)
+                if (Sampler f = foamSampler(data, name)) sh.foams.push_back(f);
             sh.color = colorSampler(data, look.colorLayer);
         }
     }

@@ -23,7 +23,9 @@
 // - Surface: `data.surface`, drawn two-sided, quads split along (i,j)-(i+1,j+1). Normals are the
 //   mesh's (or, when their count does not match the points, computed from the grid). Texture
 //   layers are sampled at the interpolated `st`, bilinear, repeat wrap, with st.y = 0 the BOTTOM
-//   row of the layer image (USD/RenderMan texture convention). Without matching `st` (size not
+//   row of the layer image (USD/RenderMan texture convention), after the layer's placement
+//   (TextureLayer::placement); a layer that does not repeat is 0 outside [0, 1]². Layers aimed
+//   at another mesh (TextureLayer::target) are not drawn. Without matching `st` (size not
 //   nu·nv) layers are not applied. Layers are not mip-mapped: supersampling is the only filter.
 // - Determinism: the image depends only on (data, settings, look), never on the thread count.
 //   Triangles are binned per screen tile in mesh order, each tile rasterised by one task; a depth
@@ -52,6 +54,7 @@
 #include <glm/vec3.hpp>
 
 #include <string>
+#include <vector>
 
 namespace celwater {
 
@@ -62,8 +65,9 @@ struct ShotLook {
     glm::vec3 waterDeep{0.01f, 0.08f, 0.20f};
     glm::vec3 waterShallow{0.05f, 0.32f, 0.45f};
     glm::vec3 foamColor{0.95f, 0.97f, 1.0f};
-    /// TextureLayer whose first channel (0..1) mixes foamColor over the water ("" = none).
-    std::string foamLayer = "foam";
+    /// TextureLayers whose first channel (0..1) mixes foamColor over the water, combined by
+    /// maximum (the ocean's whitecaps and a wake's foam, each with its own placement).
+    std::vector<std::string> foamLayers{"foam"};
     /// TextureLayer whose R,G,B,A is composited over the water colour ("" = none):
     /// out = mix(water, rgb, a). Channels are found by name ("R","G","B","A"); without names the
     /// first four are taken; a missing alpha is 1; a one-channel layer is grey.
