@@ -124,7 +124,8 @@ TEST(TestLongshore, FrontStopsAtTheLimitAndTheBackwashMovesSeaward) {
     const WaveState stop = swash.wave(7, t0 + swash.incomingTime());
     EXPECT_FALSE(stop.incoming);
     EXPECT_NEAR(stop.crest, limit, 1e-9) << "the crests reach the limit when the wave stops";
-    EXPECT_GT(maxFront(swash, stop), limit - 0.05);
+    // The highest lobe reaches within A (1 − its unit amplitude) of the limit.
+    EXPECT_GT(maxFront(swash, stop), limit - 0.2 * swash.settings().amplitude);
     // Backwash: every point of both curves moves back out to sea.
     const double length = swash.shore().length();
     WaveState prev = stop;
@@ -160,9 +161,10 @@ TEST(TestLongshore, SucceedingWavesKeepTheirSpacing) {
 
 TEST(TestLongshore, WetSandDriesAfterTheBackwash) {
     const Swash swash(straightShore(), 5);
-    const double t0 = swash.triggerTime(0);
+    // The last wave of a set: no other wave comes up the beach while it dries.
+    const double t0 = swash.triggerTime(1);
     const double s = 13.0;
-    const WaveState stop = swash.wave(0, t0 + swash.incomingTime());
+    const WaveState stop = swash.wave(1, t0 + swash.incomingTime());
     const double w = 0.5 * swash.stopFront(stop, s);
     const double leave = swash.leaveTime(stop, s, w);
     ASSERT_GT(leave, t0 + swash.incomingTime());
