@@ -3,7 +3,7 @@
 # (one source of truth, no run-time file look-up). Regenerated when FILE changes.
 #
 # A JSON schema may share properties with others: an object schema holding
-# "x-include-properties": "shared/NAME.json" gets every property of that file's "properties"
+# "x-include-properties": "shared/NAME.json" (or a list of such files) gets every property of that file's "properties"
 # merged into its own (its own win), at any depth of "properties". Paths are relative to
 # CELWATER_SCHEMA_DIR (the source tree's schemas/, or the installed one). The embedded text is the
 # composed schema; scripts/gen_reference.py composes the same way for the README.
@@ -14,8 +14,20 @@ endif()
 # Composes the object schema in the variable named by json_var (see above), recursively.
 function(_celwater_compose_schema json_var)
   set(_json "${${json_var}}")
-  string(JSON _inc ERROR_VARIABLE _no_inc GET "${_json}" "x-include-properties")
-  if(NOT _no_inc)
+  string(JSON _inc_type ERROR_VARIABLE _no_inc TYPE "${_json}" "x-include-properties")
+  set(_includes "")
+  if(_inc_type STREQUAL "STRING")
+    string(JSON _inc GET "${_json}" "x-include-properties")
+    list(APPEND _includes "${_inc}")
+  elseif(_inc_type STREQUAL "ARRAY")
+    string(JSON _n LENGTH "${_json}" "x-include-properties")
+    math(EXPR _last "${_n} - 1")
+    foreach(_i RANGE ${_last})
+      string(JSON _inc GET "${_json}" "x-include-properties" ${_i})
+      list(APPEND _includes "${_inc}")
+    endforeach()
+  endif()
+  foreach(_inc IN LISTS _includes)
     set(_file "${CELWATER_SCHEMA_DIR}/${_inc}")
     if(NOT EXISTS "${_file}")
       message(FATAL_ERROR "schema: x-include-properties names a missing file: ${_file}")
@@ -37,6 +49,8 @@ function(_celwater_compose_schema json_var)
         string(JSON _json SET "${_json}" properties "${_key}" "${_value}")
       endif()
     endforeach()
+  endforeach()
+  if(_includes)
     string(JSON _json REMOVE "${_json}" "x-include-properties")
   endif()
   string(JSON _props ERROR_VARIABLE _no_props GET "${_json}" properties)

@@ -19,8 +19,8 @@ def compose(schema):
         return schema
     inc = schema.pop("x-include-properties", None)
     props = schema.get("properties", {})
-    if inc is not None:
-        shared = json.loads((ROOT / "schemas" / inc).read_text())["properties"]
+    for name in [inc] if isinstance(inc, str) else (inc or []):
+        shared = json.loads((ROOT / "schemas" / name).read_text())["properties"]
         props = {**props, **{k: v for k, v in shared.items() if k not in props}}
     if props or inc is not None:
         schema["properties"] = {k: compose(v) for k, v in props.items()}

@@ -113,6 +113,7 @@
 #include "core/ocean/ocean.h"
 #include "core/ocean/ocean_frame.h"
 #include "core/ocean/ocean_params.h"
+#include "core/render/look_params.h"
 #include "core/render/shot.h"
 
 #include <glm/geometric.hpp>
@@ -153,13 +154,6 @@ int integer(const Params& p, const std::string& key, int def, int lo, int hi) {
     return v;
 }
 
-glm::dvec3 colour(const Params& p, const std::string& key, const glm::dvec3& def) {
-    const glm::dvec3 c = p.getVec3(key, def);
-    for (int i = 0; i < 3; ++i)
-        if (!(c[i] >= 0.0 && c[i] <= 1.0))
-            throw ParamError(p.path() + "." + key + ": expected sRGB values in [0, 1]");
-    return c;
-}
 
 }  // namespace
 
@@ -167,11 +161,6 @@ class OceanEffect : public Effect {
 public:
     explicit OceanEffect(const EffectContext& context) : mFps(context.frames.fps) {
         const Params& p = context.params;
-        auto toWorking = [&](const glm::dvec3& srgb) {
-            const glm::vec3 c(srgb);
-            // Without a colour manager the working space is linear sRGB.
-            return context.srgbToWorking ? context.srgbToWorking(c) : srgbToLinear(c);
-        };
         if (!(mFps > 0.0)) throw ParamError("frames.fps: expected a number > 0");
 
         // The waves, as the wake and longshore effects read them too.
@@ -204,23 +193,9 @@ public:
             static_cast<float>(number(cam, "vertical_aperture", 20.25, 0.1, 1000.0));
         mCamera.focusDistance = static_cast<float>(glm::length(target - position));
 
-        const Params sun = p.childOrEmpty("sun");
-        const double elevation = number(sun, "elevation", 35.0, -90.0, 90.0);
-        const double azimuth = number(sun, "azimuth", 150.0, -360.0, 360.0);
-        mSun.name = "Sun";
-        // The light shines along its local −Z: from the sun towards the scene.
-        mSun.xform.rotateXYZ =
-            rotateXYZLookingAlong(-ocean::sunDirection(elevation, azimuth));
-        mSun.color = toWorking(colour(sun, "color", {1.0, 0.96, 0.88}));
-        mSun.intensity = static_cast<float>(number(sun, "intensity", 1.0, 0.0, 1e5));
-
-        const Params look = p.childOrEmpty("look");
-        mLook.waterDeep = toWorking(colour(look, "water_deep", {0.1, 0.313, 0.485}));
-        mLook.waterShallow = toWorking(colour(look, "water_shallow", {0.248, 0.601, 0.701}));
-        mLook.foamColor = toWorking(colour(look, "foam", {0.978, 0.987, 1.0}));
-        mLook.skyZenith = toWorking(colour(look, "sky_zenith", {0.461, 0.634, 0.906}));
-        mLook.skyHorizon = toWorking(colour(look, "sky_horizon", {0.809, 0.896, 0.978}));
-        mLook.celBands = integer(look, "cel_bands", 3, 0, 16);
+        mSun = readSun(context, p.child("sun"));
+        const Params look = p.child("look");
+        readWaterColors(context, look, mLook);
         mLook.tileRepeat = integer(look, "tile_repeat", 2, 0, 64);
         mLook.foamLayers = {"foam"};
 

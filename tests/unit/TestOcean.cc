@@ -499,7 +499,7 @@ TEST_F(TestOcean, SchemaDefaultsMatchCore) {
     const nlohmann::json schema = nlohmann::json::parse(in);
     EXPECT_EQ(schema.at("additionalProperties"), false);
     // The wave parameters are the shared fragment every effect on the ocean includes.
-    EXPECT_EQ(schema.at("x-include-properties"), "shared/ocean_waves.json");
+    EXPECT_EQ(schema.at("x-include-properties").at(0), "shared/ocean_waves.json");
     std::ifstream waves(std::string(CELWATER_SOURCE_DIR) + "/schemas/shared/ocean_waves.json");
     ASSERT_TRUE(waves.good());
     const nlohmann::json shared = nlohmann::json::parse(waves);
