@@ -6,8 +6,14 @@
 
 #include <fmt/format.h>
 
-#include <fstream>
-#include <sstream>
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <set>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 extern const char* const celwater_schema_job;
 
@@ -23,36 +29,252 @@ const json& jobSchema() {
     return schema;
 }
 
-json readJobFile(const std::filesystem::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw JobError({fmt::format("{}: cannot read the job file", path.string())});
-    std::stringstream text;
-    text << in.rdbuf();
-    try {
-        json doc = json::parse(text.str());
-        if (!doc.is_object())
-            throw JobError({fmt::format("{}: expected a JSON object, found {}", path.string(), doc.type_name())});
-        return doc;
-    } catch (const json::parse_error& e) {
-        // nlohmann reports a byte offset; turn it into line:column for humans.
-        const std::string s = text.str();
-        std::size_t line = 1, col = 1;
-        for (std::size_t i = 0; i + 1 < e.byte && i < s.size(); ++i) {
-            if (s[i] == '\n') {
-                ++line;
-                col = 1;
-            } else {
-                ++col;
-            }
-        }
-        std::string what = e.what();
-        std::size_t cut = what.find(": ", what.find("parse error"));
-        throw JobError({fmt::format("{}:{}:{}: invalid JSON: {}", path.string(), line, col,
-                                    cut == std::string::npos ? what : what.substr(cut + 2))});
+namespace {
+
+/// How a value's JSON text is checked before it becomes a document: nesting depth, duplicate
+/// keys, numbers that do not fit (1e400), with the JSON path of each problem. nlohmann's own
+/// parser keeps the last of duplicate keys silently and throws out_of_range for 1e400, so this
+/// SAX pass runs first; the DOM is built only from text that passed it.
+class CheckingSax : public nlohmann::json_sax<json> {
+public:
+    explicit CheckingSax(std::string root) : mRoot(std::move(root)) {}
+
+    bool null() override { return element(); }
+    bool boolean(bool) override { return element(); }
+    bool number_integer(number_integer_t) override { return element(); }
+    bool number_unsigned(number_unsigned_t) override { return element(); }
+    bool number_float(number_float_t, const string_t&) override { return element(); }
+    bool string(string_t&) override { return element(); }
+    bool binary(binary_t&) override { return element(); }
+    bool start_object(std::size_t) override { return push(false); }
+    bool key(string_t& k) override {
+        Frame& f = mStack.back();
+        f.key = k;
+        if (!f.keys.insert(k).second)
+            problems.push_back(fmt::format("{}: duplicate key (a key may appear once in an object)", path()));
+        return problems.size() < kMaxProblems;
     }
+    bool end_object() override { return pop(); }
+    bool start_array(std::size_t) override { return push(true); }
+    bool end_array() override { return pop(); }
+    bool parse_error(std::size_t position, const std::string& token,
+                     const nlohmann::detail::exception& ex) override {
+        if (ex.id == 406) {  // out_of_range: number overflow
+            problems.push_back(fmt::format("{}: expected a number within the range of a double, found {}",
+                                           path().empty() ? "(value)" : path(), shorten(token)));
+        } else {
+            syntaxError = true;
+            errorByte = position;
+            errorText = ex.what();
+        }
+        return false;
+    }
+
+    std::vector<std::string> problems;
+    bool syntaxError = false;
+    std::size_t errorByte = 0;
+    std::string errorText;
+
+private:
+    struct Frame {
+        bool array = false;
+        std::size_t index = 0;
+        std::string key;
+        std::set<std::string> keys;
+    };
+
+    static std::string shorten(const std::string& s) { return s.size() > 40 ? s.substr(0, 37) + "..." : s; }
+
+    std::string path() const {
+        std::string p = mRoot;
+        for (const Frame& f : mStack) {
+            if (f.array) p += "[" + std::to_string(f.index) + "]";
+            else p += (p.empty() ? "" : ".") + shorten(f.key);
+        }
+        return p;
+    }
+    bool element() {
+        if (!mStack.empty() && mStack.back().array) ++mStack.back().index;
+        return true;
+    }
+    bool push(bool array) {
+        if (mStack.size() >= kMaxJsonDepth) {
+            problems.push_back(fmt::format("{}: expected at most {} levels of nested objects and arrays, found more",
+                                           path().empty() ? "(value)" : path(), kMaxJsonDepth));
+            return false;
+        }
+        mStack.push_back(Frame{array, 0, {}, {}});
+        return true;
+    }
+    bool pop() {
+        mStack.pop_back();
+        return element();
+    }
+
+    static constexpr std::size_t kMaxProblems = 20;
+    std::string mRoot;
+    std::vector<Frame> mStack;
+};
+
+/// Line:column of a byte offset, for humans.
+std::string lineColumn(const std::string& s, std::size_t byte) {
+    std::size_t line = 1, col = 1;
+    for (std::size_t i = 0; i + 1 < byte && i < s.size(); ++i) {
+        if (s[i] == '\n') {
+            ++line;
+            col = 1;
+        } else {
+            ++col;
+        }
+    }
+    return fmt::format("{}:{}", line, col);
 }
 
+std::string cutParseError(const std::string& what) {
+    std::size_t cut = what.find(": ", what.find("parse error"));
+    return cut == std::string::npos ? what : what.substr(cut + 2);
+}
+
+const char* fileKind(const struct stat& st) {
+    if (S_ISDIR(st.st_mode)) return "a folder";
+    if (S_ISFIFO(st.st_mode)) return "a FIFO (named pipe)";
+    if (S_ISCHR(st.st_mode)) return "a character device";
+    if (S_ISBLK(st.st_mode)) return "a block device";
+    if (S_ISSOCK(st.st_mode)) return "a socket";
+    return "not a regular file";
+}
+
+}  // namespace
+
+bool isValidUtf8(const std::string& s) {
+    std::size_t i = 0;
+    const std::size_t n = s.size();
+    while (i < n) {
+        const unsigned char c = static_cast<unsigned char>(s[i]);
+        std::size_t len = 0;
+        std::uint32_t cp = 0;
+        if (c < 0x80) {
+            ++i;
+            continue;
+        } else if ((c & 0xE0) == 0xC0) {
+            len = 2;
+            cp = c & 0x1F;
+        } else if ((c & 0xF0) == 0xE0) {
+            len = 3;
+            cp = c & 0x0F;
+        } else if ((c & 0xF8) == 0xF0) {
+            len = 4;
+            cp = c & 0x07;
+        } else {
+            return false;
+        }
+        if (i + len > n) return false;
+        for (std::size_t k = 1; k < len; ++k) {
+            const unsigned char d = static_cast<unsigned char>(s[i + k]);
+            if ((d & 0xC0) != 0x80) return false;
+            cp = (cp << 6) | (d & 0x3F);
+        }
+        // overlong forms, surrogates, beyond U+10FFFF
+        if ((len == 2 && cp < 0x80) || (len == 3 && cp < 0x800) || (len == 4 && cp < 0x10000) ||
+            (cp >= 0xD800 && cp <= 0xDFFF) || cp > 0x10FFFF)
+            return false;
+        i += len;
+    }
+    return true;
+}
+
+std::string printableText(const std::string& s, std::size_t max) {
+    std::string out;
+    std::size_t i = 0;
+    while (i < s.size()) {
+        if (out.size() >= max) {
+            out += "...";
+            break;
+        }
+        const unsigned char c = static_cast<unsigned char>(s[i]);
+        std::size_t len = c < 0x80 ? 1 : (c & 0xE0) == 0xC0 ? 2 : (c & 0xF0) == 0xE0 ? 3 : (c & 0xF8) == 0xF0 ? 4 : 0;
+        if (len > 1 && i + len <= s.size() && isValidUtf8(s.substr(i, len))) {
+            out.append(s, i, len);
+            i += len;
+        } else if (len == 1 && c >= 0x20 && c != 0x7F) {
+            out += static_cast<char>(c);
+            ++i;
+        } else {
+            out += fmt::format("\\x{:02x}", c);
+            ++i;
+        }
+    }
+    return out;
+}
+
+json parseJsonText(const std::string& text, const std::string& where, const std::string& root) {
+    CheckingSax sax(root);
+    const bool ok = json::sax_parse(text, &sax);
+    if (sax.syntaxError)
+        throw JobError({fmt::format("{}:{}: invalid JSON: {}", where, lineColumn(text, sax.errorByte),
+                                    printableText(cutParseError(sax.errorText)))});
+    if (!sax.problems.empty()) {
+        std::vector<std::string> problems;
+        for (const auto& p : sax.problems) problems.push_back(p);
+        throw JobError(problems);
+    }
+    if (!ok) throw JobError({fmt::format("{}: invalid JSON", where)});
+    return json::parse(text);  // cannot fail: the same text passed the checking pass
+}
+
+std::string readJobText(const std::filesystem::path& path) {
+    // O_NONBLOCK: opening a FIFO must not wait for a writer. Only regular files are read.
+    const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0)
+        throw JobError({fmt::format("cannot read the job file ({})", std::strerror(errno))});
+    struct stat st {};
+    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+        const std::string kind = ::fstat(fd, &st) == 0 ? fileKind(st) : "unreadable";
+        ::close(fd);
+        throw JobError({fmt::format("cannot read the job file: expected a regular file, found {}", kind)});
+    }
+    auto tooBig = [&](std::uint64_t size) {
+        return JobError({fmt::format("cannot read the job file: expected at most {} bytes (16 MiB), found {}",
+                                     kMaxJobFileBytes, size)});
+    };
+    if (static_cast<std::uint64_t>(st.st_size) > kMaxJobFileBytes) {
+        ::close(fd);
+        throw tooBig(static_cast<std::uint64_t>(st.st_size));
+    }
+    std::string text;
+    text.reserve(static_cast<std::size_t>(st.st_size));
+    char buffer[65536];
+    while (true) {
+        const ssize_t n = ::read(fd, buffer, sizeof(buffer));
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            const int err = errno;
+            ::close(fd);
+            throw JobError({fmt::format("cannot read the job file ({})", std::strerror(err))});
+        }
+        if (n == 0) break;
+        text.append(buffer, static_cast<std::size_t>(n));
+        if (text.size() > kMaxJobFileBytes) {  // grew while being read
+            ::close(fd);
+            throw tooBig(text.size());
+        }
+    }
+    ::close(fd);
+    return text;
+}
+
+json parseJobText(const std::string& text, const std::string& where) {
+    json doc = parseJsonText(text, where, "");
+    if (!doc.is_object())
+        throw JobError({fmt::format("{}: expected a JSON object, found {}", where, doc.type_name())});
+    return doc;
+}
+
+json readJobFile(const std::filesystem::path& path) { return parseJobText(readJobText(path), path.string()); }
+
 void applyOverride(json& document, const std::string& assignment) {
+    if (!isValidUtf8(assignment))
+        throw JobError({"--set: expected UTF-8 text, found invalid bytes"});
     const std::size_t eq = assignment.find('=');
     if (eq == std::string::npos || eq == 0)
         throw JobError({fmt::format("--set {}: expected KEY=VALUE (e.g. params.grid=512)", assignment)});
@@ -60,10 +282,15 @@ void applyOverride(json& document, const std::string& assignment) {
     const std::string text = assignment.substr(eq + 1);
     json value;
     try {
-        value = json::parse(text);
-    } catch (const json::parse_error&) {
-        value = text;  // not JSON: a plain string (e.g. --set output.compression=zip)
+        value = parseJsonText(text, "--set " + key, key);
+    } catch (const JobError& e) {
+        // Numbers that overflow, duplicate keys, too deep: real JSON with a problem. Anything else
+        // is not JSON at all: a plain string (e.g. --set output.compression=zip).
+        if (e.problems().empty() || e.problems().front().find("invalid JSON") != std::string::npos) value = text;
+        else throw JobError({fmt::format("--set {}", e.problems().front())});
     }
+    if (std::count(key.begin(), key.end(), '.') >= static_cast<long>(kMaxJsonDepth))
+        throw JobError({fmt::format("--set {}: expected a key of at most {} segments", key.substr(0, 40), kMaxJsonDepth)});
     json* node = &document;
     std::size_t start = 0;
     std::string walked;
@@ -75,12 +302,12 @@ void applyOverride(json& document, const std::string& assignment) {
         const bool last = dot == std::string::npos;
         if (node->is_array()) {
             std::size_t index = 0;
-            try {
-                index = std::stoul(part);
-            } catch (const std::exception&) {
+            const bool digits = !part.empty() && part.size() <= 9 &&
+                                std::all_of(part.begin(), part.end(), [](char c) { return c >= '0' && c <= '9'; });
+            if (!digits)
                 throw JobError({fmt::format("--set {}: {} is an array, expected an index, found '{}'",
                                             assignment, walked.substr(0, walked.size() - part.size() - 1), part)});
-            }
+            index = std::stoul(part);
             if (index >= node->size())
                 throw JobError({fmt::format("--set {}: index {} out of range (array of {})", assignment, index, node->size())});
             node = &(*node)[index];
@@ -91,7 +318,7 @@ void applyOverride(json& document, const std::string& assignment) {
         if (last) break;
         start = dot + 1;
     }
-    *node = value;
+    *node = std::move(value);
 }
 
 std::vector<int> Job::frameList() const {
@@ -104,6 +331,28 @@ std::string Job::hash() const {
     const std::string canonical = document.dump();  // keys sorted by nlohmann's std::map
     XXH128_hash_t h = XXH3_128bits(canonical.data(), canonical.size());
     return fmt::format("{:016x}{:016x}", h.high64, h.low64);
+}
+
+std::size_t longestFileName(const std::string& jobName, int padding, int firstFrame, int lastFrame,
+                            std::string* example) {
+    auto tokenWidth = [&](int frame) {
+        const std::int64_t f = frame;
+        const std::string digits = std::to_string(f < 0 ? -f : f);
+        return std::max<std::size_t>(static_cast<std::size_t>(std::max(padding, 1)), digits.size() + (f < 0 ? 1 : 0));
+    };
+    const std::size_t frameWidth = std::max(tokenWidth(firstFrame), tokenWidth(lastFrame));
+    // The longest fixed parts, from io/paths.h and io/atomic_file.cpp: render/NAME.####.exr,
+    // preview/NAME.####.png, NAME.usda; the temporary is "." + stem + ".tmp-" + host + "-" + pid
+    // + "-" + counter + extension.
+    constexpr std::size_t kHost = 64;     // HOST_NAME_MAX
+    constexpr std::size_t kPid = 10;      // digits of a 32-bit pid
+    constexpr std::size_t kCounter = 10;  // digits of a 32-bit counter
+    const std::string stem = jobName + "." + std::string(frameWidth, '#');
+    const std::string ext = ".exr";  // ".exr", ".png" and ".usda" minus the frame are no longer
+    const std::size_t temp = 1 + stem.size() + 5 + kHost + 1 + kPid + 1 + kCounter + ext.size();
+    if (example)
+        *example = "." + stem + ".tmp-<host>-<pid>-<n>" + ext;
+    return temp;
 }
 
 Job parseJob(json document) {
@@ -132,6 +381,21 @@ Job parseJob(json document) {
     job.output.view = out["view"].get<std::string>();
     job.output.padding = out["padding"].get<int>();
     job.output.usdMode = out["usd_mode"].get<std::string>();
+    {
+        std::string example;
+        const std::size_t longest = longestFileName(job.name, job.output.padding, job.frames.start,
+                                                    job.frames.end, &example);
+        if (longest > kMaxFileNameBytes) {
+            const std::size_t allowed = job.name.size() - (longest - kMaxFileNameBytes);
+            problems.push_back(fmt::format(
+                "name: expected at most {} bytes with output.padding {} and these frames, so that every "
+                "file name a render writes fits {} bytes (the longest is the temporary {}, {} bytes), "
+                "found {} bytes",
+                longest - job.name.size() > kMaxFileNameBytes ? 0 : allowed, job.output.padding,
+                kMaxFileNameBytes, example.size() > 80 ? example.substr(0, 20) + "..." + example.substr(example.size() - 50) : example,
+                longest, job.name.size()));
+        }
+    }
     auto writes = [&](const char* what) {
         for (const auto& w : out["write"])
             if (w == what) return true;

@@ -55,8 +55,37 @@ struct Job {
 /// The job schema compiled into the binary.
 const nlohmann::json& jobSchema();
 
-/// Reads and parses a job file. Throws JobError (file missing, JSON syntax error with line/column).
+/// The largest job file read (16 MiB): a job is a few kilobytes; anything near this is a mistake.
+constexpr std::uint64_t kMaxJobFileBytes = 16u << 20;
+/// The deepest nesting of objects and arrays accepted in a job or a `--set` value.
+constexpr std::size_t kMaxJsonDepth = 64;
+/// The longest file name (one path component) the file systems celwater writes to accept.
+constexpr std::size_t kMaxFileNameBytes = 255;
+
+/// Reads and parses a job file. Throws JobError: missing or unreadable, not a regular file (a
+/// folder, a FIFO, /dev/zero: never read), larger than kMaxJobFileBytes, JSON syntax error (with
+/// line:column), duplicate keys, numbers beyond a double (1e400), nesting deeper than
+/// kMaxJsonDepth — each naming the JSON path.
 nlohmann::json readJobFile(const std::filesystem::path& path);
+/// The two halves of readJobFile(): the bytes of a regular file, and their parse (`where` names
+/// the source in messages). The fuzz targets call parseJobText() directly.
+std::string readJobText(const std::filesystem::path& path);
+nlohmann::json parseJobText(const std::string& text, const std::string& where);
+/// Parses JSON text with the checks of readJobFile(); problem paths start with `root`.
+nlohmann::json parseJsonText(const std::string& text, const std::string& where, const std::string& root);
+/// `s` safe to print in a message: bytes that are not well-formed UTF-8, and control
+/// characters, become `\xHH`; at most `max` bytes of it (then "...").
+std::string printableText(const std::string& s, std::size_t max = 200);
+/// Whether `s` is well-formed UTF-8 (no overlong forms, surrogates or code points past U+10FFFF).
+bool isValidUtf8(const std::string& s);
+
+/// The longest file name (bytes of one path component) a render of this job may write, with an
+/// example: `<job name>.<frame>` stems plus the longest fixed suffix, including the temporary
+/// name of an atomic write (".<stem>.tmp-<host>-<pid>-<n>.<ext>", counted with the longest host
+/// name and the largest pid and counter). A conservative bound: layer names of effects are not
+/// counted (they do not depend on the job and are short).
+std::size_t longestFileName(const std::string& jobName, int padding, int firstFrame, int lastFrame,
+                            std::string* example = nullptr);
 
 /// Applies one `--set KEY=VALUE`: KEY a dotted path (`params.grid`, `output.render_resolution.0`),
 /// VALUE read as JSON, else taken as a string. Creates missing objects. Throws JobError.
