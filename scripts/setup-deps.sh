@@ -13,7 +13,7 @@ apt_packages=(
   libopenexr-dev openexr libimath-dev
   libopencolorio-dev opencolorio-tools
   libcgal-dev libglm-dev libfftw3-dev libtbb-dev
-  nlohmann-json3-dev libvalijson-dev libcli11-dev libfmt-dev libxxhash-dev
+  nlohmann-json3-dev libvalijson-dev libre2-dev libcli11-dev libfmt-dev libxxhash-dev
   libgtest-dev libbenchmark-dev
 )
 

@@ -6,7 +6,16 @@
 #include <valijson/validation_results.hpp>
 #include <valijson/validator.hpp>
 
+#include <fmt/format.h>
+
+#include <re2/re2.h>
+
 #include <algorithm>
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <set>
 
 namespace celwater::job {
@@ -15,8 +24,18 @@ using nlohmann::json;
 
 namespace {
 
+constexpr std::size_t kMaxProblems = 50;  ///< more lines than this help nobody
+
 std::string joinPath(const std::string& base, const std::string& key) {
     return base.empty() ? key : base + "." + key;
+}
+
+/// `s` cut to about `max` bytes at a UTF-8 character boundary, "..." marking the cut.
+std::string cutText(const std::string& s, std::size_t max) {
+    if (s.size() <= max) return s;
+    std::size_t end = max - 3;
+    while (end > 0 && (static_cast<unsigned char>(s[end]) & 0xC0) == 0x80) --end;
+    return s.substr(0, end) + "...";
 }
 
 std::string typeName(const json& v) {
@@ -55,8 +74,11 @@ std::string describeSchema(const json& s) {
         if (s.contains("minItems")) parts.push_back("of at least " + s["minItems"].dump() + " items");
         if (s.contains("maxItems")) parts.push_back("of at most " + s["maxItems"].dump() + " items");
     }
-    if (s.contains("minLength") && s["minLength"].get<int>() > 0) parts.push_back("not empty");
-    if (s.contains("pattern")) parts.push_back("matching " + s["pattern"].get<std::string>());
+    if (s.contains("minLength") && s["minLength"].is_number() && s["minLength"].get<double>() > 0)
+        parts.push_back("not empty");
+    if (s.contains("maxLength")) parts.push_back("of at most " + s["maxLength"].dump() + " characters");
+    if (s.contains("pattern") && s["pattern"].is_string()) parts.push_back("matching " + s["pattern"].get<std::string>());
+    if (s.contains("uniqueItems") && s["uniqueItems"] == true) parts.push_back("without duplicates");
     for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? " and " : " ") + parts[i];
     return out;
 }
@@ -101,8 +123,8 @@ void findUnknownKeys(const json& instance, const json& schema, const std::string
         std::vector<std::string> known;
         for (auto it = props.begin(); it != props.end(); ++it) known.push_back(it.key());
         const bool closed = schema.contains("additionalProperties") && schema["additionalProperties"] == false;
-        for (auto it = instance.begin(); it != instance.end(); ++it) {
-            const std::string p = joinPath(path, it.key());
+        for (auto it = instance.begin(); it != instance.end() && problems.size() < kMaxProblems; ++it) {
+            const std::string p = joinPath(path, cutText(it.key(), 60));
             if (props.contains(it.key())) {
                 findUnknownKeys(it.value(), props[it.key()], p, problems);
             } else if (closed) {
@@ -117,19 +139,183 @@ void findUnknownKeys(const json& instance, const json& schema, const std::string
             }
         }
     } else if (instance.is_array() && schema.contains("items") && schema["items"].is_object()) {
-        for (std::size_t i = 0; i < instance.size(); ++i)
+        for (std::size_t i = 0; i < instance.size() && problems.size() < kMaxProblems; ++i)
             findUnknownKeys(instance[i], schema["items"], path + "[" + std::to_string(i) + "]", problems);
     }
 }
 
 bool contains(const std::string& text, const char* what) { return text.find(what) != std::string::npos; }
 
+// ---- Checks celwater makes itself, before valijson sees the instance --------------------------
+// valijson 1.0 checks `pattern` with std::regex, whose matcher recurses once per character (a
+// 100,000-character name overflows the stack), and `uniqueItems` by comparing every pair (a
+// million items take minutes). So these keywords are taken out of the schema valijson gets and
+// checked here: patterns with RE2 (linear time, bounded memory, no recursion), uniqueness by
+// sorting. Size bounds (maxLength, maxItems, maxProperties) are checked first; a value beyond
+// one is reported without running the expensive checks on it.
+
+/// Compiled RE2 patterns, shared by all checks (a schema has a handful).
+const RE2* compiledPattern(const std::string& pattern, std::string& error) {
+    static std::mutex mutex;
+    static std::map<std::string, std::unique_ptr<RE2>> cache;
+    std::lock_guard<std::mutex> lock(mutex);
+    auto it = cache.find(pattern);
+    if (it == cache.end()) {
+        RE2::Options options;
+        options.set_log_errors(false);
+        it = cache.emplace(pattern, std::make_unique<RE2>(pattern, options)).first;
+    }
+    if (!it->second->ok()) {
+        error = it->second->error();
+        return nullptr;
+    }
+    return it->second.get();
+}
+
+std::size_t codePoints(const std::string& s) {
+    std::size_t n = 0;
+    for (unsigned char c : s)
+        if ((c & 0xC0) != 0x80) ++n;
+    return n;
+}
+
+bool boundExceeded(const json& schema, const char* keyword, std::size_t size) {
+    if (!schema.contains(keyword) || !schema[keyword].is_number()) return false;
+    const double bound = schema[keyword].get<double>();
+    return static_cast<double>(size) > bound;
+}
+
+std::string foundText(const json& value) { return describeValue(value) + " (" + typeName(value) + ")"; }
+
+struct OwnChecks {
+    std::vector<std::string>& problems;
+    bool oversized = false;  ///< a value beyond a size bound: skip valijson
+
+    void add(std::string line) {
+        if (problems.size() < kMaxProblems) problems.push_back(std::move(line));
+    }
+
+    void walk(const json& value, const json& schema, const std::string& path, std::size_t depth) {
+        if (!schema.is_object() || depth > 200 || problems.size() >= kMaxProblems) return;
+        const std::string where = path.empty() ? "(job)" : path;
+        if (schema.contains("allOf") && schema["allOf"].is_array())
+            for (const json& sub : schema["allOf"]) walk(value, sub, path, depth + 1);
+        if (value.is_number_unsigned() &&
+            value.get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+            add(where + ": expected " + describeSchema(schema) + " (and within 64-bit range), found " + foundText(value));
+            oversized = true;
+            return;
+        }
+        if (value.is_string()) {
+            const std::string& text = value.get_ref<const std::string&>();
+            if (boundExceeded(schema, "maxLength", codePoints(text))) {
+                add(where + ": expected " + describeSchema(schema) + ", found a string of " +
+                    std::to_string(codePoints(text)) + " characters");
+                oversized = true;
+                return;
+            }
+            if (schema.contains("pattern") && schema["pattern"].is_string()) {
+                std::string error;
+                const RE2* re = compiledPattern(schema["pattern"].get<std::string>(), error);
+                if (!re) add(where + ": the schema's pattern " + schema["pattern"].dump() + " is not supported: " + error);
+                else if (!RE2::PartialMatch(text, *re))
+                    add(where + ": expected " + describeSchema(schema) + ", found " + foundText(value));
+            }
+        } else if (value.is_array()) {
+            if (boundExceeded(schema, "maxItems", value.size())) {
+                add(where + ": expected " + describeSchema(schema) + ", found an array of " +
+                    std::to_string(value.size()) + " items");
+                oversized = true;
+                return;
+            }
+            if (schema.contains("uniqueItems") && schema["uniqueItems"] == true) {
+                std::map<std::string, std::size_t> seen;  // canonical text -> first index
+                for (std::size_t i = 0; i < value.size(); ++i) {
+                    auto [it, fresh] = seen.emplace(value[i].dump(), i);
+                    if (!fresh) {
+                        add(where + ": expected " + describeSchema(schema) + ", found " + describeValue(value[i]) +
+                            " at [" + std::to_string(it->second) + "] and [" + std::to_string(i) + "]");
+                        break;
+                    }
+                }
+            }
+            if (schema.contains("items")) {
+                const json& items = schema["items"];
+                if (items.is_object()) {
+                    for (std::size_t i = 0; i < value.size(); ++i)
+                        walk(value[i], items, path + "[" + std::to_string(i) + "]", depth + 1);
+                } else if (items.is_array()) {
+                    for (std::size_t i = 0; i < value.size(); ++i) {
+                        const json& sub = i < items.size() ? items[i]
+                                          : (schema.contains("additionalItems") ? schema["additionalItems"] : json());
+                        walk(value[i], sub, path + "[" + std::to_string(i) + "]", depth + 1);
+                    }
+                }
+            }
+        } else if (value.is_object()) {
+            if (boundExceeded(schema, "maxProperties", value.size())) {
+                add(where + ": expected an object of at most " + schema["maxProperties"].dump() +
+                    " keys, found " + std::to_string(value.size()));
+                oversized = true;
+                return;
+            }
+            const json* props = schema.contains("properties") && schema["properties"].is_object() ? &schema["properties"] : nullptr;
+            const json* extra = schema.contains("additionalProperties") && schema["additionalProperties"].is_object()
+                                    ? &schema["additionalProperties"] : nullptr;
+            for (auto it = value.begin(); it != value.end(); ++it) {
+                const std::string p = joinPath(path, it.key());
+                if (props && props->contains(it.key())) walk(it.value(), (*props)[it.key()], p, depth + 1);
+                else if (extra) walk(it.value(), *extra, p, depth + 1);
+            }
+        }
+    }
+};
+
+/// Where a keyword sits in a schema: "plain" places (reached through properties, items,
+/// additionalProperties/Items and allOf) are checked by OwnChecks; anywhere else (anyOf, oneOf,
+/// not, if/then/else, definitions, dependencies) OwnChecks cannot decide, so a pattern or
+/// uniqueItems there is reported as unsupported instead of reaching std::regex.
+void stripKeywords(json& schema, bool plain, const std::string& at, std::vector<std::string>& unsupported) {
+    if (!schema.is_object()) return;
+    for (const char* keyword : {"pattern", "uniqueItems", "patternProperties", "format", "propertyNames"}) {
+        if (!schema.contains(keyword)) continue;
+        const std::string k = keyword;
+        const bool ownCheck = k == "pattern" || k == "uniqueItems";
+        if (k == "patternProperties" || k == "propertyNames" || (ownCheck && !plain))
+            unsupported.push_back(at + ": the schema keyword '" + k + "' is not supported here");
+        schema.erase(keyword);  // "format" is an annotation in draft 7: not checked
+    }
+    for (auto it = schema.begin(); it != schema.end(); ++it) {
+        const std::string& k = it.key();
+        json& v = it.value();
+        if (k == "properties" && v.is_object()) {
+            for (auto p = v.begin(); p != v.end(); ++p) stripKeywords(p.value(), plain, joinPath(at, p.key()), unsupported);
+        } else if ((k == "items" || k == "additionalItems") && v.is_object()) {
+            stripKeywords(v, plain, at + "[]", unsupported);
+        } else if (k == "items" && v.is_array()) {
+            for (auto& sub : v) stripKeywords(sub, plain, at + "[]", unsupported);
+        } else if (k == "additionalProperties" && v.is_object()) {
+            stripKeywords(v, plain, joinPath(at, "*"), unsupported);
+        } else if (k == "allOf" && v.is_array()) {
+            for (auto& sub : v) stripKeywords(sub, plain, at, unsupported);
+        } else if ((k == "anyOf" || k == "oneOf") && v.is_array()) {
+            for (auto& sub : v) stripKeywords(sub, false, at, unsupported);
+        } else if ((k == "not" || k == "if" || k == "then" || k == "else" || k == "contains") && v.is_object()) {
+            stripKeywords(v, false, at, unsupported);
+        } else if ((k == "definitions" || k == "dependencies" || k == "$defs") && v.is_object()) {
+            for (auto d = v.begin(); d != v.end(); ++d) stripKeywords(d.value(), false, at, unsupported);
+        }
+    }
+}
+
 }  // namespace
 
 std::string describeValue(const json& value) {
-    std::string s = value.dump();
-    if (s.size() > 60) s = s.substr(0, 57) + "...";
     if (value.is_object()) return "an object";
+    if (value.is_array() && value.size() > 20) return "an array of " + std::to_string(value.size()) + " items";
+    if (value.is_string() && value.get_ref<const std::string&>().size() > 1000)
+        return "a string of " + std::to_string(value.get_ref<const std::string&>().size()) + " bytes";
+    std::string s = cutText(value.dump(), 60);
     if (value.is_array()) return "an array " + s;
     return s;
 }
@@ -153,6 +339,9 @@ std::string closestMatch(const std::string& word, const std::vector<std::string>
     std::string best;
     std::size_t bestDistance = 0;
     for (const auto& c : candidates) {
+        // Far longer or shorter words cannot be close; skip the quadratic distance for them.
+        const std::size_t gap = word.size() > c.size() ? word.size() - c.size() : c.size() - word.size();
+        if (gap > std::max<std::size_t>(1, std::max(word.size(), c.size()) / 3) || word.size() > 1000) continue;
         std::size_t d = distance(word, c);
         if (best.empty() || d < bestDistance) {
             best = c;
@@ -168,18 +357,40 @@ std::vector<std::string> checkAgainstSchema(const json& instance, const json& sc
                                             const std::string& rootPath) {
     std::vector<std::string> problems;
     findUnknownKeys(instance, schemaJson, rootPath, problems);
+    if (problems.size() > kMaxProblems) problems.resize(kMaxProblems);
+
+    json stripped = schemaJson;
+    std::vector<std::string> unsupported;
+    stripKeywords(stripped, true, rootPath.empty() ? "(job)" : rootPath, unsupported);
+    if (!unsupported.empty()) {
+        for (auto& u : unsupported) problems.push_back("schema of " + u);
+        return problems;
+    }
+    OwnChecks own{problems};
+    own.walk(instance, schemaJson, rootPath, 0);
+    if (own.oversized || problems.size() >= kMaxProblems) {
+        std::sort(problems.begin(), problems.end());
+        problems.erase(std::unique(problems.begin(), problems.end()), problems.end());
+        return problems;
+    }
 
     valijson::Schema schema;
     valijson::SchemaParser parser;
-    valijson::adapters::NlohmannJsonAdapter schemaAdapter(schemaJson);
-    parser.populateSchema(schemaAdapter, schema);
+    valijson::adapters::NlohmannJsonAdapter schemaAdapter(stripped);
+    try {
+        parser.populateSchema(schemaAdapter, schema);
+    } catch (const std::exception& e) {
+        problems.push_back(fmt::format("{}: the schema is not valid: {}", rootPath.empty() ? "(job)" : rootPath, e.what()));
+        return problems;
+    }
     valijson::Validator validator;
     valijson::ValidationResults results;
     valijson::adapters::NlohmannJsonAdapter target(instance);
     validator.validate(schema, target, &results);
 
     valijson::ValidationResults::Error error;
-    while (results.popError(error)) {
+    std::size_t seen = 0;
+    while (results.popError(error) && ++seen < 100000 && problems.size() < kMaxProblems) {
         const std::string& d = error.description;
         // Summaries of nested failures repeat their children; unknown keys are reported above.
         if (contains(d, "Failed to validate") || contains(d, "could not be validated") ||
