@@ -78,8 +78,9 @@ int runEffects(const std::optional<std::string>& name, Verbosity verbosity) {
                 auto plugin = job::loadEffect(n, searchPath);
                 std::printf("%-12s %s\n", n.c_str(), plugin->summary().c_str());
                 if (verbosity == Verbosity::Verbose) std::printf("%-12s   %s\n", "", plugin->file().c_str());
-            } catch (const job::PluginError& e) {
-                std::printf("%-12s (cannot load: %s)\n", n.c_str(), e.what());
+            } catch (const std::exception& e) {
+                // A broken module elsewhere on the path must not stop the listing: warn, name it.
+                std::fprintf(stderr, "celwater: warning: effect module '%s' skipped: %s\n", n.c_str(), e.what());
             }
         }
         return kExitOk;

@@ -3,9 +3,20 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <set>
 
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstring>
+#include <thread>
+
 #include <dlfcn.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 namespace celwater::job {
 
@@ -100,11 +111,75 @@ std::vector<std::string> availableEffects(const std::vector<fs::path>& searchPat
     return {names.begin(), names.end()};
 }
 
+std::string probeModule(const fs::path& file, int timeoutSeconds) {
+    int fds[2];
+    if (::pipe2(fds, O_CLOEXEC) != 0) return "";  // cannot probe: load in-process as before
+    std::fflush(nullptr);
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+        ::close(fds[0]);
+        ::close(fds[1]);
+        return "";
+    }
+    if (pid == 0) {
+        ::close(fds[0]);
+        std::string answer;
+        try {
+            EffectPlugin::load(file);
+        } catch (const std::exception& e) {
+            answer = e.what();
+            if (answer.empty()) answer = "cannot load";
+        } catch (...) {
+            answer = "cannot load: unknown exception";
+        }
+        const std::string message = answer.empty() ? std::string("ok") : answer;
+        ssize_t ignored = ::write(fds[1], message.data(), message.size());
+        (void)ignored;
+        ::_exit(0);  // no atexit handlers, no static destructors of the module
+    }
+    ::close(fds[1]);
+    std::string text;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(timeoutSeconds);
+    bool timedOut = false;
+    while (true) {
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
+        if (left <= 0) {
+            timedOut = true;
+            break;
+        }
+        pollfd p{fds[0], POLLIN, 0};
+        const int r = ::poll(&p, 1, static_cast<int>(std::min<long long>(left, 1000)));
+        if (r < 0 && errno == EINTR) continue;
+        if (r <= 0) continue;
+        char buffer[4096];
+        const ssize_t n = ::read(fds[0], buffer, sizeof(buffer));
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) break;
+        text.append(buffer, static_cast<std::size_t>(n));
+    }
+    ::close(fds[0]);
+    if (timedOut) ::kill(pid, SIGKILL);
+    int status = 0;
+    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    if (timedOut)
+        return fmt::format("{}: did not finish loading within {} s", file.string(), timeoutSeconds);
+    if (WIFSIGNALED(status))
+        return fmt::format("{}: crashed while loading ({})", file.string(), ::strsignal(WTERMSIG(status)));
+    if (text == "ok") return "";
+    if (text.empty()) return fmt::format("{}: exited while loading (status {})", file.string(), WEXITSTATUS(status));
+    return text;
+}
+
 std::shared_ptr<EffectPlugin> loadEffect(const std::string& name, const std::vector<fs::path>& searchPath) {
     for (const auto& dir : searchPath) {
         fs::path candidate = dir / (name + ".so");
         std::error_code ec;
-        if (fs::exists(candidate, ec)) return EffectPlugin::load(candidate);
+        if (fs::exists(candidate, ec)) {
+            const std::string why = probeModule(candidate);
+            if (!why.empty()) throw PluginError(why);
+            return EffectPlugin::load(candidate);
+        }
     }
     std::string dirs;
     for (const auto& d : searchPath) dirs += (dirs.empty() ? "" : ", ") + d.string();

@@ -54,8 +54,15 @@ private:
 /// installation's plugin folder.
 std::vector<std::filesystem::path> pluginSearchPath(const std::string& envPluginPath);
 
-/// Loads the effect `name` from the first folder that has `<name>.so`. Throws PluginError listing
-/// the folders searched and the effects found there.
+/// Loads `file` in a child process first (fork, then EffectPlugin::load there): a module that
+/// crashes, aborts or hangs (more than `timeoutSeconds`) while loading takes only the child down.
+/// Returns "" if it loads, else why not (the PluginError's text, or "crashed while loading
+/// (signal 11)", "did not finish loading within 10 s").
+std::string probeModule(const std::filesystem::path& file, int timeoutSeconds = 10);
+
+/// Loads the effect `name` from the first folder that has `<name>.so`, after probeModule() said
+/// it loads. Throws PluginError listing the folders searched and the effects found there, or
+/// naming the module that cannot load.
 std::shared_ptr<EffectPlugin> loadEffect(const std::string& name,
                                          const std::vector<std::filesystem::path>& searchPath);
 
