@@ -3,8 +3,17 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/framespec/framespec.h"
+#include "job/job.h"
+#include "job/schema_check.h"
+
+#include <algorithm>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #ifndef CELWATER_VERSION
 #define CELWATER_VERSION "0.0.0"
@@ -60,13 +69,65 @@ int main(int argc, char** argv) {
     effectsCmd->add_option("NAME", effectName, "Effect to describe");
     effectsCmd->add_flag("-v,--verbose", verbose, "Also show where each effect was found");
 
+    // CLI11 reports an unknown first word as "A subcommand is required"; name it instead.
+    if (argc > 1 && argv[1][0] != '-') {
+        const std::string word = argv[1];
+        const std::vector<std::string> commands{"render", "validate", "effects"};
+        if (std::find(commands.begin(), commands.end(), word) == commands.end()) {
+            std::string guess = celwater::job::closestMatch(word, commands);
+            std::fprintf(stderr, "celwater: error: unknown command '%s': expected render, validate or effects%s\n",
+                         celwater::job::printableText(word, 60).c_str(),
+                         guess.empty() ? "" : (" (did you mean '" + guess + "'?)").c_str());
+            std::fprintf(stderr, "Run with --help for more information.\n");
+            return kExitBadInput;
+        }
+    }
+    if (argc > 1 && argv[1][0] == '-') {
+        const std::string word = argv[1];
+        if (word != "-h" && word != "--help" && word != "--version") {
+            std::fprintf(stderr, "celwater: error: unknown option '%s': expected a command (render, validate or "
+                         "effects), --help or --version first\n", celwater::job::printableText(word, 60).c_str());
+            std::fprintf(stderr, "Run with --help for more information.\n");
+            return kExitBadInput;
+        }
+    }
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
         if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
-        std::fprintf(stderr, "celwater: error: %s\n", e.what());
+        std::fprintf(stderr, "celwater: error: %s\n", celwater::job::printableText(e.what(), 2000).c_str());
         std::fprintf(stderr, "Run with --help for more information.\n");
         return kExitBadInput;
+    }
+    if (*renderCmd && !render.frames.empty()) {
+        // A spec can be grammatical and still select nothing ("7-7y2"): that renders no frame.
+        try {
+            if (celwater::parseFrameSpec(render.frames).empty()) {
+                std::fprintf(stderr, "celwater: error: --frames %s: expected a spec that selects at least one frame, found none\n",
+                             celwater::job::printableText(render.frames).c_str());
+                return kExitBadInput;
+            }
+        } catch (const celwater::FrameSpecError&) {
+            // reported by the render command, with the job's frames
+        }
+    }
+    if (*renderCmd && !render.outDir.empty()) {
+        // --out must be a folder or become one: neither it nor a parent may be a file.
+        namespace fs = std::filesystem;
+        std::error_code ec;
+        for (fs::path p = fs::path(render.outDir); !p.empty(); p = p.parent_path()) {
+            const fs::file_status st = fs::status(p, ec);
+            if (fs::exists(st)) {
+                if (!fs::is_directory(st)) {
+                    std::fprintf(stderr, "celwater: error: --out %s: expected a folder, found a file%s\n",
+                                 celwater::job::printableText(render.outDir).c_str(),
+                                 p == fs::path(render.outDir) ? "" : (" (" + celwater::job::printableText(p.string()) + ")").c_str());
+                    return kExitBadInput;
+                }
+                break;
+            }
+            if (p == p.parent_path()) break;
+        }
     }
     const Verbosity verbosity = quiet ? Verbosity::Quiet : (verbose ? Verbosity::Verbose : Verbosity::Normal);
     render.common.verbosity = verbosity;
