@@ -11,6 +11,12 @@
 #include <stdexcept>
 #include <utility>
 
+#include <cerrno>
+#include <cstring>
+
+#include <sys/stat.h>
+#include <unistd.h>
+
 namespace celwater::io {
 
 namespace OCIO = OCIO_NAMESPACE;
@@ -225,6 +231,26 @@ struct ColorManager::Impl {
     }
 };
 
+void checkConfigPath(const std::string& path) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0)
+        throw std::runtime_error("OCIO config '" + path + "': cannot read it (" + std::strerror(errno) + ")");
+    if (!S_ISREG(st.st_mode)) {
+        const char* kind = S_ISDIR(st.st_mode)    ? "a folder"
+                           : S_ISFIFO(st.st_mode) ? "a FIFO (named pipe)"
+                           : S_ISCHR(st.st_mode)  ? "a character device"
+                           : S_ISBLK(st.st_mode)  ? "a block device"
+                                                  : "not a regular file";
+        throw std::runtime_error("OCIO config '" + path + "': expected a .ocio file, found " + kind);
+    }
+    if (static_cast<unsigned long long>(st.st_size) > kMaxOcioConfigBytes)
+        throw std::runtime_error("OCIO config '" + path + "': expected at most " +
+                                 std::to_string(kMaxOcioConfigBytes) + " bytes (16 MiB), found " +
+                                 std::to_string(st.st_size));
+    if (::access(path.c_str(), R_OK) != 0)
+        throw std::runtime_error("OCIO config '" + path + "': cannot read it (" + std::strerror(errno) + ")");
+}
+
 ColorManager::ColorManager() : ColorManager(std::nullopt, std::nullopt) {}
 
 ColorManager::ColorManager(std::optional<std::string> configPath,
@@ -245,6 +271,7 @@ ColorManager::ColorManager(std::optional<std::string> configPath,
                                      "need OpenColorIO 2.2 or later; this build has " +
                                      std::string(OCIO::GetVersion()) +
                                      ". Give the path of a .ocio file.");
+        checkConfigPath(path);
         try {
             m.config = OCIO::Config::CreateFromFile(path.c_str());
             m.config->validate();

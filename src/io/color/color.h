@@ -14,6 +14,14 @@
 
 namespace celwater::io {
 
+/// The largest OCIO config file read (16 MiB; real configs are tens of kilobytes).
+constexpr unsigned long long kMaxOcioConfigBytes = 16ull << 20;
+
+/// Checks a config path before OpenColorIO opens it: it must be a readable regular file (not a
+/// folder, a FIFO or a device such as /dev/zero, which would hang or fail obscurely) of at most
+/// kMaxOcioConfigBytes. Throws std::runtime_error naming the path and what was found.
+void checkConfigPath(const std::string& path);
+
 /// Which config a ColorManager uses, in this order: an explicit path (`--ocio-config`), else the
 /// value of `$OCIO` (passed in by the caller: the writers read no environment), else celwater's
 /// built-in config — a small subset of the ACES CG config (ACES 1.3, OCIO 2.1) made of OCIO's
