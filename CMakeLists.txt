@@ -7,6 +7,7 @@ option(CELWATER_BUILD_CLI "Build the celwater command-line tool (needs USD, EXR,
 option(CELWATER_BUILD_PLUGINS "Build the effect plugins in plugins/" ON)
 option(CELWATER_BUILD_TESTS "Build the unit tests" ON)
 option(CELWATER_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(CELWATER_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang; scripts/fuzz.sh)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)  # OpenVDB 10 needs 17
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -48,6 +49,9 @@ endif()
 if(CELWATER_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(CELWATER_FUZZ AND NOT CELWATER_BUILD_TESTS)
+  add_subdirectory(tests/fuzz)  # with the tests, tests/CMakeLists.txt adds it
 endif()
 if(CELWATER_BUILD_BENCH)
   add_subdirectory(bench)

@@ -26,3 +26,9 @@ foreach(_name ${_broken_names})
     LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests/broken_plugins CXX_VISIBILITY_PRESET hidden)
   math(EXPR _k "${_k} + 1")
 endforeach()
+
+# Fuzz targets: their checked-in corpora replayed through the same entry points (ctest
+# fuzz_corpus_*); the libFuzzer builds themselves with CELWATER_FUZZ=ON (scripts/fuzz.sh).
+if(CELWATER_BUILD_CLI)
+  add_subdirectory(fuzz)
+endif()
