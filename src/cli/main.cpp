@@ -115,6 +115,14 @@ int main(int argc, char** argv) {
         // --out must be a folder or become one: neither it nor a parent may be a file.
         namespace fs = std::filesystem;
         std::error_code ec;
+        for (const fs::path& part : fs::path(render.outDir)) {
+            if (part.native().size() > celwater::job::kMaxFileNameBytes) {
+                std::fprintf(stderr, "celwater: error: --out: expected folder names of at most %zu bytes, found one of %zu (%s)\n",
+                             celwater::job::kMaxFileNameBytes, part.native().size(),
+                             celwater::job::printableText(part.native(), 40).c_str());
+                return kExitBadInput;
+            }
+        }
         for (fs::path p = fs::path(render.outDir); !p.empty(); p = p.parent_path()) {
             const fs::file_status st = fs::status(p, ec);
             if (fs::exists(st)) {

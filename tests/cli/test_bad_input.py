@@ -195,6 +195,8 @@ BAD_ARGS = [
     ("out_is_a_file", ["render", OCEAN, "--out", "file.txt"], ["--out file.txt: expected a folder, found a file"]),
     ("out_below_a_file", ["render", OCEAN, "--out", "file.txt/sub"], ["--out file.txt/sub: expected a folder",
                                                                       "(file.txt)"]),
+    ("out_name_too_long", ["render", OCEAN, "--out", "d" * 300], ["--out: expected folder names of at most 255 bytes",
+                                                               "found one of 300"]),
     ("ocio_folder", ["render", OCEAN, "--ocio-config", "."], ["colour config", "found a folder"]),
     ("ocio_dev_zero", ["render", OCEAN, "--ocio-config", "/dev/zero"], ["colour config", "/dev/zero",
                                                                         "character device"]),

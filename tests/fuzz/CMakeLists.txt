@@ -1,4 +1,4 @@
-# Fuzz targets (tests/fuzz/README.md): each fuzz_<target>.cpp defines LLVMFuzzerTestOneInput.
+# Fuzz targets (README.md, "Contributing: sanitizers and fuzzing"): each fuzz_<target>.cpp defines LLVMFuzzerTestOneInput.
 #  - with CELWATER_FUZZ=ON (clang): celwater_fuzz_<target>, built with
 #    -fsanitize=fuzzer,address,undefined (scripts/fuzz.sh runs them);
 #  - with the tests: celwater_replay_<target> (the same entry point + replay_main.cpp, normal
