@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstdio>
 
 namespace celwater::cli {
@@ -84,6 +85,16 @@ int runEffects(const std::optional<std::string>& name, Verbosity verbosity) {
             }
         }
         return kExitOk;
+    }
+    // The same rule as a job's `effect`: a name, not a path (no "../", no "/").
+    const bool plainName = !name->empty() && name->size() <= 64 &&
+                           std::all_of(name->begin(), name->end(), [](char c) {
+                               return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+                           });
+    if (!plainName) {
+        printErrors({fmt::format("effects {}: expected an effect name (at most 64 letters, digits or '_')",
+                                 job::printableText(*name, 60))});
+        return kExitBadInput;
     }
     try {
         auto plugin = job::loadEffect(*name, searchPath);

@@ -197,6 +197,7 @@ BAD_ARGS = [
                                                                       "(file.txt)"]),
     ("out_name_too_long", ["render", OCEAN, "--out", "d" * 300], ["--out: expected folder names of at most 255 bytes",
                                                                "found one of 300"]),
+    ("effects_path_name", ["effects", "../plugins/ocean"], ["effects ../plugins/ocean: expected an effect name"]),
     ("ocio_folder", ["render", OCEAN, "--ocio-config", "."], ["colour config", "found a folder"]),
     ("ocio_dev_zero", ["render", OCEAN, "--ocio-config", "/dev/zero"], ["colour config", "/dev/zero",
                                                                         "character device"]),
