@@ -495,7 +495,7 @@ SplineSample CurveDistance::at(double s) const {
 // Form outlines
 
 std::vector<Ring> formOutline(const CurveDistance& curve, const SinusoidalUnits& units,
-                              double width, int side, double spacing) {
+                              double width, int side, double spacing, double phase) {
     if (curve.empty()) return {};
     const std::vector<SplineSample>& smp = curve.samples();
     const double s0 = smp.front().s;
@@ -524,7 +524,7 @@ std::vector<Ring> formOutline(const CurveDistance& curve, const SinusoidalUnits&
     for (double s : ss) {
         const SplineSample at = curve.at(s);
         base.push_back(at.point);
-        outer.push_back(at.point + offset * units(s - s0) * leftNormal(at.tangent));
+        outer.push_back(at.point + offset * units(s - s0 + phase) * leftNormal(at.tangent));
     }
     if (closed) return {outer, base};
     base.insert(base.end(), outer.rbegin(), outer.rend());

@@ -133,9 +133,10 @@ private:
 /// The outline of foam forms along a curve (5.1: "sinusoidal units attached to the mapped
 /// ShipB"): the ring between the curve and its offset by width · units(s) towards `side`
 /// (+1 left, −1 right), sampled every `spacing`. For a closed curve two rings (outer, inner) are
-/// returned, to fill with the even-odd rule; for an open one a single ring.
+/// returned, to fill with the even-odd rule; for an open one a single ring. The units are read
+/// at s + phase, so a growing phase makes the forms flow along the curve.
 std::vector<Ring> formOutline(const CurveDistance& curve, const SinusoidalUnits& units,
-                              double width, int side, double spacing);
+                              double width, int side, double spacing, double phase = 0.0);
 
 }  // namespace foam
 }  // namespace celwater

@@ -192,6 +192,8 @@ Sampler foamSampler(const FrameData& data, const std::string& name) {
     const TextureLayer* layer = findLayer(data, name);
     if (!layer) return s;
     s.image = &layer->image;
+    // A layer with several channels gives its "foam" mask (e.g. a wake map's union foam).
+    s.ch[0] = std::max(0, layer->image.channelIndex("foam"));
     s.repeat = layer->repeat;
     s.placed = !layer->placement.identity();
     if (s.placed) {

@@ -1,0 +1,487 @@
+/**
+ * .. _effect-wake:
+ *
+ * Wake (:monosp:`wake`)
+ * ---------------------
+ *
+ * The foamy wake of a ship, after section 5 of the paper (Figs. 6–8, 11): a ship moves along a
+ * user path on the FFT ocean; behind its stern the wake region WakeR (an isosceles trapezoid,
+ * or any polygon) is filled with Voronoi cells whose holes grow from the stern towards the
+ * base (eq. 3, u = A d / H), so the foam looks hand-drawn; foam forms (sinusoidal units) and
+ * curved ripple lines surround the hull line ShipB; the water is raised in WakeR near the stern
+ * (h(u, v) = w1(u) w2(v), eqs. 4–6) and around ShipB (ΔH = H_m(s_c) cos(0.5 π |ShipB(s_c) − p| /
+ * r)). Everything moves with the ship (5.3): the sites drift from WakeR's top to its base and
+ * spread, leaving a trail that follows the path, in closed form of t = frame / fps. The model is
+ * in `src/core/wake/wake.h`; this file reads the parameters and assembles the FrameData.
+ *
+ * | parameter | type | units | default | range |
+ * |---|---|---|---|---|
+ * | ship.path | [x, z][] | m | [[0, 0], [200, 0]] | ≥ 2 distinct points |
+ * | ship.speed | number | m/s | 6 | 0 – 200 |
+ * | ship.offset | number | m (arc length at the first frame) | 0 | any |
+ * | ship.length | number | m | 30 | > 0 |
+ * | ship.stern_width | number | m | 8 | > 0 |
+ * | ship.asset | string | USD file (relative to the job) | "" (none) | – |
+ * | shipb.points | [x, z][] | m, ship space | a 30 m hull outline | ≥ 3 points |
+ * | shipb.height | number | m (peak of ΔH; 0 = off) | 0.35 | 0 – 100 |
+ * | shipb.radius | number | m (r) | 3 | > 0 |
+ * | shipb.unit | number | m (mean unit of H_m(s)) | 3 | > 0 |
+ * | wake.height | number | m (peak of h; 0 = off) | 0.5 | 0 – 100 |
+ * | wake.length | number | m (0 = ship.length / 2) | 0 | ≥ 0 |
+ * | wake.top_width | number | m (0 = 1.2 stern width) | 0 | ≥ 0 |
+ * | wake.base_width | number | m (0 = 1.6 stern width) | 0 | ≥ 0 |
+ * | wake.polygon | [x, z][] | m, ship space (replaces the trapezoid) | [] | 0 or ≥ 3 points |
+ * | wake.speed | number | m/s (site drift, top → base) | 6 | > 0 |
+ * | wake.cells | integer | sites in WakeR | 60 | 1 – 20000 |
+ * | wake.hole_amplitude | number | – (A) | 0.8 | 0 – 1 |
+ * | wake.hole_tension | number | – | 0 | −1 – 1 |
+ * | wake.trail | number | s of foam behind the base | 8 | ≥ 0 |
+ * | forms.width | number | m | 1.2 | ≥ 0 |
+ * | forms.unit | number | m | 2 | > 0 |
+ * | forms.flow | number | m/s along ShipB | 1.5 | any |
+ * | ripples.count | integer | lines | 3 | 0 – 64 |
+ * | ripples.width | number | m | 0.3 | ≥ 0 |
+ * | ripples.speed | number | m/s outwards | 1 | ≥ 0 |
+ * | ripples.life | number | s | 3 | > 0 |
+ * | kelvin.amplitude | number | m (0 = off) | 0 | 0 – 100 |
+ * | kelvin.width | number | m | 2 | > 0 |
+ * | kelvin.length | number | m (1/e) | 60 | > 0 |
+ * | map.size | number | m (side of the wake maps) | 120 | ≥ 1 |
+ * | map.margin | number | m ahead of the bow | 4 | ≥ 0 |
+ * | mesh.spacing | number | m (0 = the ocean's) | 0 | ≥ 0 |
+ * | mesh.margin | number | m around the path | 60 | ≥ 0 |
+ * | mesh.max_vertices | integer | per side | 1025 | 2 – 8193 |
+ * | vdb.size | number | m (0 = 8 ship lengths) | 0 | ≥ 0 |
+ * | ocean.* | – | the ocean effect's wave parameters (grid, patch_size, wind_speed, …) | as there | |
+ * | look.* | – | water_deep, water_shallow, foam, sky_zenith, sky_horizon (sRGB), cel_bands | as the ocean | |
+ * | sun.* | – | elevation, azimuth (deg), color (sRGB), intensity | as the ocean | |
+ * | camera.mode | string | fixed, follow, up_and_away | fixed | – |
+ * | camera.position, camera.target | number[3] | m (world; ship space unless fixed) | [−50, 20, −12], [25, 0, 4] | |
+ * | camera.rise, camera.retreat | number | m/s (up_and_away) | 2, 3 | |
+ * | camera.focal_length, horizontal_aperture, vertical_aperture | number | mm | 35, 36, 20.25 | |
+ * | props | object[] | other assets on paths (name, asset, path, speed, offset, height, bob, bob_period) | [] | |
+ *
+ * Ship space: x forward (bow at +length/2), y up, z to the side (the asset's local axes).
+ * The job's `seed` picks the sites, the form and peak units and the ripple dashes;
+ * `output.resolution` sets the wake maps' and the ocean maps' size.
+ *
+ * Outputs per frame
+ * - surface: the ocean tiled over the ship's whole path (a grid of `mesh.spacing` over the
+ *   bounding box of the ship's positions over the job, plus `mesh.margin`), raised by the wake
+ *   and ShipB (and Kelvin) terms near the ship only: elsewhere it is the ocean's surface, sample
+ *   for sample. st = rest / patch_size + ½ (the ocean's maps repeat).
+ * - layers: `wake` (placed, not repeating: follows the ship; channels R, G, B = foam colour ×
+ *   foam, A = foam, and data masks `foam` (union), `holes` (wake cells), `forms`, `ripples`,
+ *   `whitecaps` (the ocean's foam under the map), `hull` (inside ShipB: a holdout)); the ocean's
+ *   `displacement` and `foam`. The wake layer's placement maps the mesh's st onto the map.
+ * - fields: `height` (ocean + raise) and `mask` (union foam) on a world square of `vdb.size`
+ *   around the ship, voxel = the ocean's sample spacing, aligned to its grid.
+ * - props: `/World/Ship` (ship.asset) on the path, heading along it, and every `props` entry.
+ * - camera by camera.mode; the sun; render: the core renderer with the ocean's and the wake's
+ *   foam, the hull drawn flat.
+ *
+ * Example job (examples/wake.json): a 30 m boat on a gentle S curve at 6 m/s.
+ */
+#include <celwater/effect.h>
+
+#include "core/math/xform.h"
+#include "core/ocean/ocean.h"
+#include "core/ocean/ocean_frame.h"
+#include "core/ocean/ocean_params.h"
+#include "core/render/look_params.h"
+#include "core/render/shot.h"
+#include "core/scene/path_motion.h"
+#include "core/wake/wake.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+#include <tbb/task_arena.h>
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+
+extern const char* const celwater_schema_wake;
+
+namespace celwater {
+namespace {
+
+std::vector<glm::dvec2> readPoints(const Params& p, const std::string& key) {
+    std::vector<glm::dvec2> out;
+    for (const auto& v : p.json().at(key)) out.emplace_back(v.at(0), v.at(1));
+    return out;
+}
+
+/// The trapezoid of 5.1 in ship space: top at the stern, `length` long.
+foam::Ring trapezoid(double stern, double length, double top, double base) {
+    return {{stern, 0.5 * top}, {stern - length, 0.5 * base}, {stern - length, -0.5 * base},
+            {stern, -0.5 * top}};
+}
+
+wake::WakeSettings readWake(const EffectContext& context) {
+    const Params& p = context.params;
+    const Params ship = p.child("ship"), shipb = p.child("shipb"), w = p.child("wake");
+    wake::WakeSettings s;
+    s.seed = context.seed;
+    s.shipLength = ship.get<double>("length");
+    s.sternWidth = ship.get<double>("stern_width");
+    const std::vector<glm::dvec2> polygon = readPoints(w, "polygon");
+    if (!polygon.empty() && polygon.size() < 3)
+        throw ParamError(w.path() + ".polygon: expected no points or at least 3");
+    const double length = w.get<double>("length") > 0.0 ? w.get<double>("length")
+                                                          : 0.5 * s.shipLength;
+    const double top = w.get<double>("top_width") > 0.0 ? w.get<double>("top_width")
+                                                         : 1.2 * s.sternWidth;
+    const double base = w.get<double>("base_width") > 0.0 ? w.get<double>("base_width")
+                                                           : 1.6 * s.sternWidth;
+    s.region = polygon.empty() ? trapezoid(-0.5 * s.shipLength, length, top, base) : polygon;
+    s.raise = w.get<double>("height");
+    s.driftSpeed = w.get<double>("speed");
+    s.cells = w.get<int>("cells");
+    s.holeAmplitude = w.get<double>("hole_amplitude");
+    s.holeTension = w.get<double>("hole_tension");
+    s.trail = w.get<double>("trail");
+    s.shipb = readPoints(shipb, "points");
+    s.shipbHeight = shipb.get<double>("height");
+    s.shipbRadius = shipb.get<double>("radius");
+    s.shipbUnit = shipb.get<double>("unit");
+    const Params forms = p.child("forms"), ripples = p.child("ripples"), kelvin = p.child("kelvin");
+    s.formWidth = forms.get<double>("width");
+    s.formUnit = forms.get<double>("unit");
+    s.formFlow = forms.get<double>("flow");
+    s.ripples = ripples.get<int>("count");
+    s.rippleWidth = ripples.get<double>("width");
+    s.rippleSpeed = ripples.get<double>("speed");
+    s.rippleLife = ripples.get<double>("life");
+    s.kelvinAmplitude = kelvin.get<double>("amplitude");
+    s.kelvinWidth = kelvin.get<double>("width");
+    s.kelvinLength = kelvin.get<double>("length");
+    const Params map = p.child("map");
+    s.mapSize = map.get<double>("size");
+    s.mapMargin = map.get<double>("margin");
+    return s;
+}
+
+PathMotion readShipPath(const EffectContext& context) {
+    const Params ship = context.params.child("ship");
+    const double t0 = context.frames.start / context.frames.fps;
+    try {
+        return PathMotion(readPoints(ship, "path"), ship.get<double>("speed"),
+                          ship.get<double>("offset"), t0);
+    } catch (const std::invalid_argument&) {
+        throw ParamError(ship.path() + ".path: expected at least two distinct points");
+    }
+}
+
+/// A grid over a world rectangle: its corner, spacing and vertex counts.
+struct Grid {
+    glm::dvec2 lo{0.0};
+    double spacing = 1.0;
+    int nu = 2, nv = 2;
+    glm::dvec2 hi() const { return lo + spacing * glm::dvec2(nu - 1, nv - 1); }
+};
+
+/// Vertices on the ocean's own sample lattice (x = −L/2 + i L/N) where the spacing allows, so
+/// that far from the ship the mesh is the ocean's samples themselves.
+Grid alignedGrid(glm::dvec2 lo, glm::dvec2 hi, double spacing, double patch, int maxPerSide) {
+    Grid g;
+    g.spacing = spacing;
+    const double widest = std::max(hi.x - lo.x, hi.y - lo.y);
+    if (widest / g.spacing + 2.0 > maxPerSide)
+        g.spacing = std::ceil(widest / (maxPerSide - 2) / spacing) * spacing;
+    g.lo = glm::floor((lo + 0.5 * patch) / g.spacing) * g.spacing - 0.5 * patch;
+    g.nu = std::max(2, static_cast<int>(std::ceil((hi.x - g.lo.x) / g.spacing)) + 1);
+    g.nv = std::max(2, static_cast<int>(std::ceil((hi.y - g.lo.y) / g.spacing)) + 1);
+    return g;
+}
+
+}  // namespace
+
+class WakeEffect : public Effect {
+public:
+    explicit WakeEffect(const EffectContext& context)
+        : mFps(context.frames.fps), mResolution(context.resolution), mNeeds(context.needs) {
+        const Params& p = context.params;
+        if (!(mFps > 0.0)) throw ParamError("frames.fps: expected a number > 0");
+        mShipAsset = p.child("ship").get<std::string>("asset");
+        try {
+            mModel = std::make_unique<wake::WakeModel>(readWake(context), readShipPath(context));
+        } catch (const std::invalid_argument& e) {
+            throw ParamError(p.path() + ".wake: " + e.what());
+        }
+        const ocean::OceanSettings waves = ocean::readWaveSettings(p.child("ocean"), context.seed);
+        mPatch = waves.patchSize;
+        mOcean = std::make_unique<ocean::Ocean>(waves);
+        mOutputs = ocean::kDisplacement | ocean::kFoam;
+        if (mNeeds.surface) mOutputs |= ocean::kNormals | ocean::kVelocity;
+        mProps = readPropTracks(p, context.frames.start / mFps, context.seed);
+        readLayout(context);
+        mFirstTime = context.frames.start / mFps;
+        readCamera(p.child("camera"));
+        mSun = readSun(context, p.child("sun"));
+        readWaterColors(context, p.child("look"), mLook);
+        mLook.tileRepeat = 0;  // the mesh already spans the path: no copies of it
+        mLook.foamLayers = {"foam", "wake"};
+        mLook.colorLayer = kHullLayer;
+    }
+
+    FrameData evaluate(double frame, const Interrupter* interrupt) const override {
+        FrameData data;
+        data.frame = frame;
+        const double t = frame / mFps;
+        const PathPose pose = mModel->ship().pose(t);
+        tbb::this_task_arena::isolate([&] {
+            ocean::OceanFrame& f = mScratch.local();
+            mOcean->evaluateInto(t, f, mOutputs, interrupt);
+            TextureLayer wakeLayer;
+            tbb::parallel_invoke(
+                [&] { if (mNeeds.surface) data.surface = surface(f, pose, t); },
+                [&] { if (mNeeds.layers || mNeeds.fields) wakeLayer = wakeMap(f, pose, t); },
+                [&] {
+                    if (!mNeeds.layers) return;
+                    data.layers.push_back(ocean::displacementLayer(f, mResolution));
+                    data.layers.push_back(ocean::foamLayer(f, mResolution));
+                });
+            if (mNeeds.fields) data.fields = fields(f, pose, t, wakeLayer.image);
+            // The wake map drives the material's diffuse: it goes first.
+            if (mNeeds.layers) data.layers.insert(data.layers.begin(), std::move(wakeLayer));
+        });
+        data.camera = camera(pose, t);
+        data.lights.push_back(mSun);
+        Prop ship;
+        ship.path = "Ship";
+        ship.asset = mShipAsset;
+        ship.xform.translate = glm::dvec3(pose.position.x, 0.0, pose.position.y);
+        ship.xform.rotateXYZ = glm::vec3(0.0f, static_cast<float>(pose.headingDegrees()), 0.0f);
+        data.props.push_back(ship);
+        for (const PropTrack& track : mProps) data.props.push_back(track.at(t));
+        return data;
+    }
+
+    void render(FrameData& data, const RenderSettings& settings) const override {
+        // The hull, drawn flat from the map's `hull` mask: the shot shows where the ship is
+        // (celwater never reads the ship asset).
+        const TextureLayer* wake = nullptr;
+        for (const TextureLayer& l : data.layers)
+            if (l.name == "wake") wake = &l;
+        if (wake) data.layers.push_back(hullLayer(*wake));
+        data.render = renderShot(data, settings, mLook);
+        if (wake) data.layers.pop_back();
+    }
+
+private:
+    static constexpr const char* kHullLayer = "celwater_render_hull";
+
+    void readLayout(const EffectContext& context) {
+        const Params& p = context.params;
+        const Params mesh = p.child("mesh");
+        const double oceanSpacing = mPatch / p.child("ocean").get<int>("grid");
+        const double spacing =
+            mesh.get<double>("spacing") > 0.0 ? mesh.get<double>("spacing") : oceanSpacing;
+        // The ship's positions over the job, plus the margin (and the map, which follows it).
+        glm::dvec2 lo(std::numeric_limits<double>::max()), hi = -lo;
+        const FrameRange& r = context.frames;
+        const int steps = std::max(2, std::min(100000, (r.end - r.start) * 4 + 2));
+        for (int k = 0; k <= steps; ++k) {
+            const double frame = r.start + (r.end - r.start) * double(k) / steps;
+            const glm::dvec2 at = mModel->ship().pose(frame / mFps).position;
+            lo = glm::min(lo, at);
+            hi = glm::max(hi, at);
+        }
+        const double margin = mesh.get<double>("margin") + mModel->settings().shipLength;
+        mMesh = alignedGrid(lo - margin, hi + margin, spacing, mPatch,
+                            mesh.get<int>("max_vertices"));
+        const double vdbSize = p.child("vdb").get<double>("size") > 0.0
+                                   ? p.child("vdb").get<double>("size")
+                                   : 8.0 * mModel->settings().shipLength;
+        mVoxel = oceanSpacing;
+        mVdbCount = std::max(2, static_cast<int>(std::ceil(vdbSize / mVoxel)) + 1);
+        if (mVdbCount > 4097)
+            throw ParamError(p.path() + ".vdb.size: more than 4097 voxels per side at the "
+                             "ocean's spacing of " + std::to_string(oceanSpacing) + " m");
+        mModel->raiseBounds(mRaiseLo, mRaiseHi);
+    }
+
+    void readCamera(const Params& cam) {
+        const std::string mode = cam.get<std::string>("mode");
+        mCameraMode = mode == "follow" ? CameraMode::Follow
+                      : mode == "up_and_away" ? CameraMode::UpAndAway : CameraMode::Fixed;
+        mCamPosition = cam.getVec3("position");
+        mCamTarget = cam.getVec3("target");
+        if (glm::length(mCamTarget - mCamPosition) <= 0.0)
+            throw ParamError(cam.path() + ".target: must differ from camera.position");
+        mRise = cam.get<double>("rise");
+        mRetreat = cam.get<double>("retreat");
+        mLens.focalLength = static_cast<float>(cam.get<double>("focal_length"));
+        mLens.horizontalAperture = static_cast<float>(cam.get<double>("horizontal_aperture"));
+        mLens.verticalAperture = static_cast<float>(cam.get<double>("vertical_aperture"));
+    }
+
+    Camera camera(const PathPose& pose, double t) const {
+        Camera c = mLens;
+        glm::dvec3 position = mCamPosition, target = mCamTarget;
+        if (mCameraMode != CameraMode::Fixed) {
+            glm::dvec3 local = mCamPosition;
+            if (mCameraMode == CameraMode::UpAndAway) {
+                const double tau = t - mFirstTime;
+                local += glm::dvec3(-mRetreat * tau, mRise * tau, 0.0);
+            }
+            auto toWorld = [&](const glm::dvec3& l) {
+                const glm::dvec2 w = pose.toWorld({l.x, l.z});
+                return glm::dvec3(w.x, l.y, w.y);
+            };
+            position = toWorld(local);
+            target = toWorld(mCamTarget);
+        }
+        c.xform.translate = position;
+        c.xform.rotateXYZ = rotateXYZLookAt(position, target);
+        c.focusDistance = static_cast<float>(glm::length(target - position));
+        return c;
+    }
+
+    /// The ocean over the path, raised near the ship (normals and velocities of the raise by
+    /// central differences of its closed form).
+    SurfaceMesh surface(const ocean::OceanFrame& f, const PathPose& pose, double t) const {
+        SurfaceMesh m = ocean::buildRegionMesh(f, mMesh.lo, mMesh.hi(), mMesh.nu, mMesh.nv);
+        // The world box that holds the raise: the ship-space box's corners, transformed.
+        glm::dvec2 lo(std::numeric_limits<double>::max()), hi = -lo;
+        for (glm::dvec2 c : {mRaiseLo, mRaiseHi, glm::dvec2(mRaiseLo.x, mRaiseHi.y),
+                             glm::dvec2(mRaiseHi.x, mRaiseLo.y)}) {
+            lo = glm::min(lo, pose.toWorld(c));
+            hi = glm::max(hi, pose.toWorld(c));
+        }
+        const int i0 = std::max(0, int(std::floor((lo.x - mMesh.lo.x) / mMesh.spacing)));
+        const int i1 = std::min(mMesh.nu - 1, int(std::ceil((hi.x - mMesh.lo.x) / mMesh.spacing)));
+        const int j0 = std::max(0, int(std::floor((lo.y - mMesh.lo.y) / mMesh.spacing)));
+        const int j1 = std::min(mMesh.nv - 1, int(std::ceil((hi.y - mMesh.lo.y) / mMesh.spacing)));
+        if (i0 > i1 || j0 > j1) return m;
+        const double h = 0.25 * mMesh.spacing, dt = 1e-3;
+        const PathPose before = mModel->ship().pose(t - dt), after = mModel->ship().pose(t + dt);
+        const bool vel = !m.velocities.empty();
+        tbb::parallel_for(tbb::blocked_range<int>(j0, j1 + 1), [&](const tbb::blocked_range<int>& r) {
+            for (int j = r.begin(); j != r.end(); ++j) {
+                for (int i = i0; i <= i1; ++i) {
+                    const glm::dvec2 w = mMesh.lo + mMesh.spacing * glm::dvec2(i, j);
+                    const double z = mModel->raise(pose, w, t);
+                    if (z == 0.0) continue;
+                    const std::size_t q = std::size_t(j) * mMesh.nu + i;
+                    m.points[q].y += static_cast<float>(z);
+                    const double gx = (mModel->raise(pose, w + glm::dvec2(h, 0), t) -
+                                       mModel->raise(pose, w - glm::dvec2(h, 0), t)) / (2 * h);
+                    const double gz = (mModel->raise(pose, w + glm::dvec2(0, h), t) -
+                                       mModel->raise(pose, w - glm::dvec2(0, h), t)) / (2 * h);
+                    // Tilt the ocean's normal by the raise's slope.
+                    const glm::dvec3 n0(m.normals[q]);
+                    const glm::dvec3 n = glm::normalize(n0 - n0.y * glm::dvec3(gx, 0.0, gz));
+                    m.normals[q] = glm::vec3(n);
+                    if (vel)
+                        m.velocities[q].y += static_cast<float>(
+                            (mModel->raise(after, w, t + dt) - mModel->raise(before, w, t - dt)) /
+                            (2 * dt));
+                }
+            }
+        });
+        return m;
+    }
+
+    TextureLayer wakeMap(const ocean::OceanFrame& f, const PathPose& pose, double t) const {
+        TextureLayer layer;
+        layer.name = "wake";
+        layer.hasColor = true;
+        layer.materialInput = "diffuse";
+        layer.repeat = false;
+        layer.placement = mModel->placement(pose, mPatch);
+        const int n = f.n;
+        const double toSamples = n / mPatch;
+        auto caps = [&](glm::dvec2 w) {
+            return ocean::samplePeriodic(f.foam, n, (w.x + 0.5 * mPatch) * toSamples,
+                                         (w.y + 0.5 * mPatch) * toSamples);
+        };
+        mModel->renderMap(t, mResolution, mLook.foamColor, caps, layer.image);
+        return layer;
+    }
+
+    /// Height and union foam on a world square around the ship, on the ocean's lattice.
+    std::vector<HeightField> fields(const ocean::OceanFrame& f, const PathPose& pose, double t,
+                                    const Image& map) const {
+        const double half = 0.5 * (mVdbCount - 1) * mVoxel;
+        const glm::dvec2 origin =
+            glm::floor((pose.position - half + 0.5 * mPatch) / mVoxel) * mVoxel - 0.5 * mPatch;
+        std::vector<HeightField> out =
+            ocean::regionHeightFields(f, origin, mVoxel, mVdbCount, mVdbCount);
+        if (out.size() < 2) return out;
+        const int foamCh = map.channelIndex("foam");
+        tbb::parallel_for(0, mVdbCount, [&](int k) {
+            for (int i = 0; i < mVdbCount; ++i) {
+                const glm::dvec2 w = origin + mVoxel * glm::dvec2(i, k);
+                const std::size_t q = std::size_t(k) * mVdbCount + i;
+                out[0].values[q] += static_cast<float>(mModel->raise(pose, w, t));
+                if (foamCh < 0) continue;
+                const glm::dvec2 px = mModel->shipToMap(pose.toLocal(w), map.width);
+                const int x = int(std::floor(px.x)), y = int(std::floor(px.y));
+                if (x < 0 || y < 0 || x >= map.width || y >= map.height) continue;
+                out[1].values[q] = std::max(out[1].values[q], map.at(x, y, foamCh));
+            }
+        });
+        return out;
+    }
+
+    /// RGBA at half the map's size: the hull colour where ShipB encloses.
+    TextureLayer hullLayer(const TextureLayer& wake) const {
+        TextureLayer l;
+        l.name = kHullLayer;
+        l.repeat = false;
+        l.placement = wake.placement;
+        const Image& src = wake.image;
+        const int hc = src.channelIndex("hull");
+        const int r = std::max(1, src.width / 2);
+        l.image = Image(r, r, {"R", "G", "B", "A"});
+        if (hc < 0) return l;
+        const glm::vec3 colour = mLook.waterDeep * 0.35f + glm::vec3(0.18f, 0.04f, 0.03f);
+        for (int y = 0; y < r; ++y)
+            for (int x = 0; x < r; ++x) {
+                const float a = src.at(std::min(src.width - 1, x * 2 + 1),
+                                       std::min(src.height - 1, y * 2 + 1), hc);
+                float* o = &l.image.pixels[(std::size_t(y) * r + x) * 4];
+                o[0] = colour.x;
+                o[1] = colour.y;
+                o[2] = colour.z;
+                o[3] = a;
+            }
+        return l;
+    }
+
+    enum class CameraMode { Fixed, Follow, UpAndAway };
+
+    double mFps;
+    int mResolution;
+    OutputNeeds mNeeds;
+    std::string mShipAsset;
+    std::unique_ptr<wake::WakeModel> mModel;
+    std::unique_ptr<ocean::Ocean> mOcean;
+    unsigned mOutputs = 0;
+    double mPatch = 200.0;
+    std::vector<PropTrack> mProps;
+    Grid mMesh;
+    glm::dvec2 mRaiseLo{0.0}, mRaiseHi{0.0};
+    double mVoxel = 1.0;
+    int mVdbCount = 2;
+    CameraMode mCameraMode = CameraMode::Fixed;
+    glm::dvec3 mCamPosition{0.0}, mCamTarget{0.0};
+    double mRise = 0.0, mRetreat = 0.0;
+    double mFirstTime = 0.0;  ///< the job's first frame, s: up_and_away starts there
+    Camera mLens;
+    DistantLight mSun;
+    ShotLook mLook;
+    mutable tbb::enumerable_thread_specific<ocean::OceanFrame> mScratch;
+};
+
+}  // namespace celwater
+
+CELWATER_EXPORT_EFFECT(wake, "Foamy wake of a ship on the FFT ocean (paper section 5)",
+                       celwater_schema_wake, celwater::WakeEffect)
