@@ -71,6 +71,7 @@
  * | camera.focal_length | number | mm | 18 | 1 – 2000 | no |
  * | camera.horizontal_aperture | number | mm | 36 | 0.1 – 1000 | no |
  * | camera.vertical_aperture | number | mm | 20.25 | 0.1 – 1000 | no |
+ * | props | object[] | assets on paths: name, asset, path, speed, offset, height, bob, bob_period (schemas/shared/props.json) | [] | – | no |
  *
  * No parameter is keyed over time: the motion is a closed-form function of time. The job's
  * `seed` picks the sites, the per-edge perturbations and phases, the ellipses and the beams;
@@ -113,6 +114,7 @@
 #include "core/math/srgb.h"
 #include "core/math/xform.h"
 #include "core/math/random.h"
+#include "core/scene/path_motion.h"
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
@@ -147,6 +149,7 @@ public:
             // Without a colour manager the working space is linear sRGB.
             return context.srgbToWorking ? context.srgbToWorking(c) : srgbToLinear(c);
         };
+        mProps = readPropTracks(p, context.frames.start / mFps, context.seed);
         const double loop = p.get<double>("loop_period", 0.0);
         // Whole-frame loops are reduced on the frame number, exactly, so that frame f and
         // f + loop·fps give the same bytes.
@@ -254,6 +257,8 @@ public:
         data.fields.clear();
         data.camera = mCamera;
         data.props.clear();
+        // Props swim on in real time: a loop_period loops the water, not the fish.
+        for (const PropTrack& track : mProps) data.props.push_back(track.at(frame / mFps));
         data.meshes.clear();
         data.lights.assign(1, mSun);
         data.layers.resize(2);
@@ -466,6 +471,7 @@ private:
     std::uint64_t mSeed;
     double mFps;
     bool mNeedsRender = true;
+    std::vector<PropTrack> mProps;  ///< fish and other assets on paths (section 7)
     double mLoopFrames = 0.0;
     CausticNetwork mNetwork;
     glm::vec3 mLineColor{1.0f};
