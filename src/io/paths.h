@@ -39,6 +39,10 @@ public:
     std::string render(int frame) const { return "render/" + mName + "." + frameToken(frame) + ".exr"; }
     std::string preview(int frame) const { return "preview/" + mName + "." + frameToken(frame) + ".png"; }
     std::string manifest() const { return "manifest.json"; }
+    /// A frame's own record (io/manifest): written by the frame's task, merged into
+    /// manifest.json by the step that completes the job, then removed.
+    std::string recordsDir() const { return ".frames"; }
+    std::string record(int frame) const { return ".frames/" + frameToken(frame) + ".json"; }
 
     std::filesystem::path absolute(const std::string& relative) const { return mOut / relative; }
 

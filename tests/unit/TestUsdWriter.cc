@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <iterator>
 #include <sstream>
 #include <thread>
@@ -116,9 +117,14 @@ std::vector<std::string> writeStage(const fs::path& dir, UsdMode mode, std::vect
     std::vector<std::thread> pool;
     for (int k = 0; k < threads; ++k) {
         pool.emplace_back([&, k] {
-            for (std::size_t i = k; i < order.size(); i += threads)
+            for (std::size_t i = k; i < order.size(); i += threads) {
                 for (std::string& s : writer.addFrame(makeFrame(order[i])))
                     perThread[k].push_back(std::move(s));
+                // Clips: the job's first frame also writes the frame-independent layers.
+                if (order[i] == kFrames.front())
+                    for (std::string& s : writer.writeStructureLayers(makeFrame(order[i])))
+                        perThread[k].push_back(std::move(s));
+            }
         });
     }
     for (std::thread& t : pool) t.join();
@@ -191,22 +197,27 @@ TEST(UsdWriter, Deterministic) {
     }
 }
 
-// A farm job: two frame tasks write clips, a set-up task records the transforms and writes the
-// rest. Same bytes as one process writing everything, whichever frame serves as structure.
+// A farm job: two frame tasks write clips and records (the first frame's task also the structure
+// layers), a last step writes the rest from the records alone. Same bytes as one process
+// writing everything, whichever frame serves as structure.
 TEST(UsdWriter, FarmChunksMatchOneProcess) {
     const fs::path one = freshDir("farm_one"), farm = freshDir("farm_chunks");
     writeStage(one, UsdMode::Clips, kFrames, 2);
+    std::map<int, std::string> records;
     {
         UsdStageWriter taskA(makeInfo(farm, UsdMode::Clips), makeFrame(1002));
         UsdStageWriter taskB(makeInfo(farm, UsdMode::Clips), makeFrame(1004));
         taskB.addFrame(makeFrame(1004));
         taskA.addFrame(makeFrame(1001));
+        taskA.writeStructureLayers(makeFrame(1001));
         taskB.addFrame(makeFrame(1003));
         taskA.addFrame(makeFrame(1002));
+        for (int f : {1001, 1002}) records[f] = taskA.samplesRecord(makeFrame(f));
+        for (int f : {1003, 1004}) records[f] = taskB.samplesRecord(makeFrame(f));
     }
-    UsdStageWriter setup(makeInfo(farm, UsdMode::Clips), makeFrame(1001));
-    for (int f : {1004, 1002, 1003, 1001}) setup.addTransforms(makeFrame(f));
-    setup.finish();
+    UsdStageWriter last(makeInfo(farm, UsdMode::Clips), records.at(1001));
+    for (int f : {1004, 1002, 1003, 1001}) last.addSamplesRecord(f, records.at(f));
+    last.finish();
     ASSERT_EQ(filesUnder(one), filesUnder(farm));
     for (const std::string& f : filesUnder(one))
         EXPECT_EQ(readAll(one / f), readAll(farm / f)) << f;
@@ -221,7 +232,7 @@ TEST(UsdWriter, Errors) {
         EXPECT_THROW(writer.addFrame(makeFrame(999)), std::runtime_error);  // not a job frame
         FrameData sub = makeFrame(1001);
         sub.frame = 1001.5;
-        EXPECT_THROW(writer.addTransforms(sub), std::runtime_error);
+        EXPECT_THROW(writer.samplesRecord(sub), std::runtime_error);
         FrameData bad = makeFrame(1001);
         bad.surface.points.pop_back();
         EXPECT_THROW(writer.addFrame(bad), std::runtime_error);

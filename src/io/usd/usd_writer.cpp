@@ -3,6 +3,8 @@
 #include "io/atomic_file.h"
 #include "io/usd/usd_runtime.h"
 
+#include <nlohmann/json.hpp>
+
 #include <pxr/sdf/assetPath.h>
 #include <pxr/sdf/attributeSpec.h>
 #include <pxr/sdf/changeBlock.h>
@@ -109,6 +111,73 @@ struct SmallSamples {
     Bounds meshBounds;
     Bounds fieldBounds;
 };
+
+// ---- Small samples as JSON (a frame's record): floats go through doubles, exactly. ----
+using nlohmann::json;
+
+template <class V>
+json vec(const V& v, int n) {
+    json a = json::array();
+    for (int k = 0; k < n; ++k) a.push_back(static_cast<double>(v[k]));
+    return a;
+}
+template <class V>
+V unvec(const json& a, int n) {
+    V v;
+    if (!a.is_array() || static_cast<int>(a.size()) != n) throw std::runtime_error("bad vector");
+    for (int k = 0; k < n; ++k) v[k] = static_cast<typename V::ScalarType>(a.at(k).get<double>());
+    return v;
+}
+json toJson(const XformSample& x) { return {{"t", vec(x.translate, 3)}, {"r", vec(x.rotate, 3)}}; }
+XformSample xformFrom(const json& j) {
+    return {unvec<GfVec3d>(j.at("t"), 3), unvec<GfVec3f>(j.at("r"), 3)};
+}
+json toJson(const Bounds& b) {
+    if (b.empty()) return nullptr;
+    return {vec(b.min, 3), vec(b.max, 3)};
+}
+Bounds boundsFrom(const json& j) {
+    Bounds b;
+    if (j.is_null()) return b;
+    b.min = unvec<GfVec3f>(j.at(0), 3);
+    b.max = unvec<GfVec3f>(j.at(1), 3);
+    return b;
+}
+json toJson(const SmallSamples& s) {
+    const CameraSample& c = s.camera;
+    json j;
+    j["camera"] = {{"xform", toJson(c.xform)}, {"focal", c.focalLength}, {"hap", c.horizontalAperture},
+                   {"vap", c.verticalAperture}, {"focus", c.focusDistance}, {"fstop", c.fStop},
+                   {"clip", vec(c.clippingRange, 2)}};
+    j["props"] = json::object();
+    for (const auto& [path, x] : s.props) j["props"][path] = toJson(x);
+    j["placements"] = json::object();
+    for (const auto& [name, p] : s.placements)
+        j["placements"][name] = {{"s", vec(p.scale, 2)}, {"r", p.rotation}, {"t", vec(p.translation, 2)}};
+    j["lights"] = json::object();
+    for (const auto& [name, l] : s.lights)
+        j["lights"][name] = {{"xform", toJson(l.xform)}, {"color", vec(l.color, 3)},
+                             {"intensity", l.intensity}, {"angle", l.angle}};
+    j["mesh_bounds"] = toJson(s.meshBounds);
+    j["field_bounds"] = toJson(s.fieldBounds);
+    return j;
+}
+float num(const json& j) { return static_cast<float>(j.get<double>()); }
+SmallSamples smallFrom(const json& j) {
+    SmallSamples s;
+    const json& c = j.at("camera");
+    s.camera = {xformFrom(c.at("xform")), num(c.at("focal")), num(c.at("hap")), num(c.at("vap")),
+                num(c.at("focus")), num(c.at("fstop")), unvec<GfVec2f>(c.at("clip"), 2)};
+    for (const auto& [path, x] : j.at("props").items()) s.props[path] = xformFrom(x);
+    for (const auto& [name, p] : j.at("placements").items())
+        s.placements[name] = {unvec<GfVec2f>(p.at("s"), 2), num(p.at("r")), unvec<GfVec2f>(p.at("t"), 2)};
+    for (const auto& [name, l] : j.at("lights").items())
+        s.lights[name] = {xformFrom(l.at("xform")), unvec<GfVec3f>(l.at("color"), 3),
+                          num(l.at("intensity")), num(l.at("angle"))};
+    s.meshBounds = boundsFrom(j.at("mesh_bounds"));
+    s.fieldBounds = boundsFrom(j.at("field_bounds"));
+    return s;
+}
 
 struct MeshSamples {
     VtVec3fArray points, normals, velocities, accelerations;
@@ -334,6 +403,8 @@ struct UsdStageWriter::Impl {
     std::vector<std::string> lightNames;
     std::vector<PropInfo> props;
     std::vector<SceneMesh> sceneMeshes;  // static: authored from the structure frame
+    std::vector<std::string> sceneMeshNames;  // the same, by name (all a record carries)
+    std::string structureJson;  // the names and flags above, for the first frame's record
     CameraSample fallbackCamera;
     std::map<std::string, LightSample> fallbackLights;
     Bounds fallbackMeshBounds, fallbackFieldBounds;
@@ -343,6 +414,10 @@ struct UsdStageWriter::Impl {
     std::map<int, MeshSamples> mesh;  // Single mode only
 
     Impl(UsdStageInfo i, const FrameData& structure);
+    explicit Impl(UsdStageInfo i) : info(std::move(i)) {}
+    void initFrames();
+    void initStructure(const FrameData& structure, bool skeleton);
+    void fromRecord(const std::string& record);
 
     void checkJobFrame(const FrameData& frame) const;
     void checkFrame(const FrameData& frame) const;
@@ -354,18 +429,21 @@ struct UsdStageWriter::Impl {
                     const std::function<void(const SdfLayerHandle&)>& author) const;
 
     Bounds meshBoundsUnion() const;
-    void authorMeshStatics(const SdfLayerHandle& layer) const;
+    void authorMeshStatics(const SdfLayerHandle& layer, const Bounds& extent) const;
     void authorMeshSampleSpecs(const SdfLayerHandle& layer, bool withMetadata) const;
     void authorMeshSamples(const SdfLayerHandle& layer, int frame, const MeshSamples& s) const;
 
     void writeClip(int frame, const MeshSamples& s) const;
     std::vector<std::string> writeMeshLayers();
+    std::vector<std::string> writeClipStructure(const Bounds& firstExtent) const;
     void authorMaterial(const SdfLayerHandle& layer, const SdfPath& material,
                         const std::string& target) const;
     SdfPath authorPlacement(const SdfLayerHandle& layer, const SdfPath& material,
                             const TextureInfo& t, const SdfPath& in) const;
     void writeLook() const;
     std::vector<std::string> writeSceneMesh(const SceneMesh& m) const;
+    bool sceneMeshHasLook(const std::string& name) const;
+    std::string writeSceneLook(const std::string& name) const;
     std::string resolveAsset(const std::string& asset) const;
     void writeHeight() const;
     void writeCamera() const;
@@ -375,14 +453,22 @@ struct UsdStageWriter::Impl {
 };
 
 UsdStageWriter::Impl::Impl(UsdStageInfo i, const FrameData& structure) : info(std::move(i)) {
+    initFrames();
+    initStructure(structure, false);
+}
+
+void UsdStageWriter::Impl::initFrames() {
     if (info.frames.empty()) throw std::runtime_error("USD stage: the job has no frames");
     std::sort(info.frames.begin(), info.frames.end());
     info.frames.erase(std::unique(info.frames.begin(), info.frames.end()), info.frames.end());
     if (!(info.fps > 0.0)) throw std::runtime_error("USD stage: fps must be positive");
+}
 
+// `skeleton`: a FrameData rebuilt from a record, with names and flags but no arrays.
+void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skeleton) {
     const SurfaceMesh& m = structure.surface;
-    hasMesh = !m.empty();
-    if (hasMesh) {
+    hasMesh = skeleton ? hasMesh : !m.empty();
+    if (hasMesh && !skeleton) {
         nu = m.nu;
         nv = m.nv;
         const std::size_t n = static_cast<std::size_t>(nu) * static_cast<std::size_t>(nv);
@@ -397,13 +483,14 @@ UsdStageWriter::Impl::Impl(UsdStageInfo i, const FrameData& structure) : info(st
     for (const SceneMesh& sm : structure.meshes) {
         const SurfaceMesh& g = sm.mesh;
         const std::size_t n = static_cast<std::size_t>(std::max(0, g.nu)) * std::max(0, g.nv);
-        if (sm.name.empty() || g.empty() || g.points.size() != n || g.normals.size() != n ||
-            g.st.size() != n)
+        if (sm.name.empty() || (!skeleton && (g.empty() || g.points.size() != n ||
+                                              g.normals.size() != n || g.st.size() != n)))
             throw std::runtime_error("USD stage: scene mesh '" + sm.name +
                                      "' has no name or arrays that do not match its grid");
         if (identifier(sm.name) == "Water" || !meshNames.insert(identifier(sm.name)).second)
             throw std::runtime_error("USD stage: two meshes named " + sm.name);
-        sceneMeshes.push_back(sm);
+        if (!skeleton) sceneMeshes.push_back(sm);
+        sceneMeshNames.push_back(sm.name);
     }
     std::set<std::string> propPaths;
     for (const Prop& prop : structure.props) {
@@ -413,6 +500,22 @@ UsdStageWriter::Impl::Impl(UsdStageInfo i, const FrameData& structure) : info(st
             throw std::runtime_error("USD stage: bad or repeated prop path '" + prop.path + "'");
         props.push_back({prop.path, resolveAsset(prop.asset)});
     }
+    nlohmann::json sj;
+    sj["mesh"] = hasMesh;
+    sj["accelerations"] = hasAccelerations;
+    sj["meshes"] = sceneMeshNames;
+    sj["props"] = nlohmann::json::array();
+    for (const Prop& prop : structure.props) sj["props"].push_back({{"path", prop.path}, {"asset", prop.asset}});
+    sj["layers"] = nlohmann::json::array();
+    for (const TextureLayer& layer : structure.layers)
+        sj["layers"].push_back({{"name", layer.name}, {"color", layer.hasColor},
+                                {"input", layer.materialInput}, {"repeat", layer.repeat},
+                                {"target", layer.target}});
+    sj["fields"] = nlohmann::json::array();
+    for (const HeightField& f : structure.fields) sj["fields"].push_back(f.name);
+    sj["lights"] = nlohmann::json::array();
+    for (const DistantLight& l : structure.lights) sj["lights"].push_back(l.name);
+    structureJson = sj.dump();
 
     std::set<std::string> seen;
     std::set<std::string> connected;
@@ -457,6 +560,56 @@ UsdStageWriter::Impl::Impl(UsdStageInfo i, const FrameData& structure) : info(st
     fallbackLights = fallback.lights;
     fallbackMeshBounds = fallback.meshBounds;
     fallbackFieldBounds = fallback.fieldBounds;
+}
+
+// The structure as samplesRecord() wrote it for the first frame: a FrameData skeleton (names and
+// flags, no arrays) through the same checks as an evaluated frame; the fallbacks from its samples.
+void UsdStageWriter::Impl::fromRecord(const std::string& record) {
+    try {
+        const json r = json::parse(record);
+        const json& sj = r.at("structure");
+        FrameData skeleton;
+        skeleton.frame = info.frames.front();
+        hasMesh = sj.at("mesh").get<bool>();
+        hasAccelerations = sj.at("accelerations").get<bool>();
+        for (const auto& name : sj.at("meshes")) skeleton.meshes.push_back({name.get<std::string>(), {}});
+        for (const auto& p : sj.at("props")) {
+            Prop prop;
+            prop.path = p.at("path").get<std::string>();
+            prop.asset = p.at("asset").get<std::string>();
+            skeleton.props.push_back(prop);
+        }
+        for (const auto& l : sj.at("layers")) {
+            TextureLayer layer;
+            layer.name = l.at("name").get<std::string>();
+            layer.hasColor = l.at("color").get<bool>();
+            layer.materialInput = l.at("input").get<std::string>();
+            layer.repeat = l.at("repeat").get<bool>();
+            layer.target = l.at("target").get<std::string>();
+            skeleton.layers.push_back(std::move(layer));
+        }
+        for (const auto& f : sj.at("fields")) {
+            HeightField field;
+            field.name = f.get<std::string>();
+            skeleton.fields.push_back(std::move(field));
+        }
+        for (const auto& l : sj.at("lights")) {
+            DistantLight light;
+            light.name = l.get<std::string>();
+            skeleton.lights.push_back(std::move(light));
+        }
+        initStructure(skeleton, true);
+        const SmallSamples first = smallFrom(r);
+        fallbackCamera = first.camera;
+        fallbackLights = first.lights;
+        fallbackMeshBounds = first.meshBounds;
+        fallbackFieldBounds = first.fieldBounds;
+        for (const std::string& name : lightNames)
+            if (!fallbackLights.count(name))
+                throw std::runtime_error("no samples of light " + name);
+    } catch (const std::exception& e) {
+        throw std::runtime_error(std::string("USD stage: the first frame's record: ") + e.what());
+    }
 }
 
 void UsdStageWriter::Impl::checkJobFrame(const FrameData& frame) const {
@@ -572,7 +725,7 @@ Bounds UsdStageWriter::Impl::meshBoundsUnion() const {
 }
 
 // Statics of WaterSurface: topology, st, binding, metadata, conservative extent default.
-void UsdStageWriter::Impl::authorMeshStatics(const SdfLayerHandle& layer) const {
+void UsdStageWriter::Impl::authorMeshStatics(const SdfLayerHandle& layer, const Bounds& extent) const {
     defineWater(layer);
     definePrim(layer, kGeom, "Scope");
     const bool hasLook = std::any_of(textures.begin(), textures.end(),
@@ -580,7 +733,7 @@ void UsdStageWriter::Impl::authorMeshStatics(const SdfLayerHandle& layer) const 
     authorGridStatics(layer, kSurface, topology, hasLook ? kMaterial : SdfPath());
     authorMeshSampleSpecs(layer, true);
     layer->GetAttributeAtPath(kSurface.AppendProperty(TfToken("extent")))
-        ->SetDefaultValue(VtValue(meshBoundsUnion().extent()));
+        ->SetDefaultValue(VtValue(extent.extent()));
 }
 
 // Specs of the sampled attributes (topology and single layers with metadata; manifest, clips).
@@ -628,7 +781,7 @@ std::vector<std::string> UsdStageWriter::Impl::writeMeshLayers() {
                                          std::to_string(f) + " (add every frame, or use clips)");
         const std::string data = info.paths.layer(kMeshStem + ".usdc");
         writeLayer(data, [&](const SdfLayerHandle& layer) {
-            authorMeshStatics(layer);
+            authorMeshStatics(layer, meshBoundsUnion());
             for (const auto& [frame, s] : mesh) authorMeshSamples(layer, frame, s);
         });
         written.push_back(data);
@@ -640,17 +793,10 @@ std::vector<std::string> UsdStageWriter::Impl::writeMeshLayers() {
         return written;
     }
 
+    // Clips: the topology and the clip manifest were written with the first frame
+    // (writeClipStructure); the anchor names every frame's clip.
     const std::string topology = info.paths.layer(kMeshStem + ".topology.usdc");
     const std::string manifest = info.paths.layer(kMeshStem + ".manifest.usdc");
-    writeLayer(topology, [&](const SdfLayerHandle& layer) { authorMeshStatics(layer); });
-    written.push_back(topology);
-    writeLayer(manifest, [&](const SdfLayerHandle& layer) {
-        defineWater(layer);
-        definePrim(layer, kGeom, "Scope");
-        definePrim(layer, kSurface, "Mesh");
-        authorMeshSampleSpecs(layer, false);
-    });
-    written.push_back(manifest);
     writeLayer(anchor, [&](const SdfLayerHandle& layer) {
         defineWater(layer);
         // Explicit clips (not a template): a missing clip warns instead of interpolating (§8).
@@ -675,6 +821,21 @@ std::vector<std::string> UsdStageWriter::Impl::writeMeshLayers() {
     });
     written.push_back(anchor);
     return written;
+}
+
+// The clip set's frame-independent layers: statics (the first frame's extent as the default:
+// the union over the job would need every frame) and the clip manifest.
+std::vector<std::string> UsdStageWriter::Impl::writeClipStructure(const Bounds& firstExtent) const {
+    const std::string topology = info.paths.layer(kMeshStem + ".topology.usdc");
+    const std::string manifest = info.paths.layer(kMeshStem + ".manifest.usdc");
+    writeLayer(topology, [&](const SdfLayerHandle& layer) { authorMeshStatics(layer, firstExtent); });
+    writeLayer(manifest, [&](const SdfLayerHandle& layer) {
+        defineWater(layer);
+        definePrim(layer, kGeom, "Scope");
+        definePrim(layer, kSurface, "Mesh");
+        authorMeshSampleSpecs(layer, false);
+    });
+    return {topology, manifest};
 }
 
 // A UsdPreviewSurface material at `material` fed by the texture layers aimed at `target`
@@ -784,19 +945,37 @@ void UsdStageWriter::Impl::writeLook() const {
     });
 }
 
-// A static mesh of the scene: geometry (crate) and its material (text), each opening alone.
+namespace {
+void defineSceneRoot(const SdfLayerHandle& layer, const SceneMeshPaths& sp) {
+    defineWorld(layer);
+    definePrim(layer, kFx, "Xform", "group");
+    definePrim(layer, sp.root, "Xform", "component");
+}
+}  // namespace
+
+bool UsdStageWriter::Impl::sceneMeshHasLook(const std::string& name) const {
+    return std::any_of(textures.begin(), textures.end(),
+                       [&](const TextureInfo& t) { return t.target == name; });
+}
+
+// The material of a static scene mesh (text; its placements are sampled per frame).
+std::string UsdStageWriter::Impl::writeSceneLook(const std::string& name) const {
+    const SceneMeshPaths sp = sceneMeshPaths(name);
+    const std::string look = info.paths.layer(sp.stem + "_look.usda");
+    writeLayer(look, [&](const SdfLayerHandle& layer) {
+        defineSceneRoot(layer, sp);
+        definePrim(layer, sp.looks, "Scope");
+        authorMaterial(layer, sp.material, name);
+    });
+    return look;
+}
+
+// The geometry of a static scene mesh (crate), opening alone; the same for every frame.
 std::vector<std::string> UsdStageWriter::Impl::writeSceneMesh(const SceneMesh& m) const {
     const SceneMeshPaths sp = sceneMeshPaths(m.name);
-    auto defineRoot = [&](const SdfLayerHandle& layer) {
-        defineWorld(layer);
-        definePrim(layer, kFx, "Xform", "group");
-        definePrim(layer, sp.root, "Xform", "component");
-    };
-    const bool hasLook = std::any_of(textures.begin(), textures.end(), [&](const TextureInfo& t) {
-        return t.target == m.name;
-    });
+    auto defineRoot = [&](const SdfLayerHandle& layer) { defineSceneRoot(layer, sp); };
+    const bool hasLook = sceneMeshHasLook(m.name);
     const std::string geom = info.paths.layer(sp.stem + "_mesh.usdc");
-    const std::string look = info.paths.layer(sp.stem + "_look.usda");
     writeLayer(geom, [&](const SdfLayerHandle& layer) {
         defineRoot(layer);
         definePrim(layer, sp.geom, "Scope");
@@ -809,16 +988,7 @@ std::vector<std::string> UsdStageWriter::Impl::writeSceneMesh(const SceneMesh& m
         for (const glm::vec3& q : m.mesh.points) b.extend(GfVec3f(q.x, q.y, q.z));
         attr(mesh, "extent", SdfValueTypeNames->Float3Array, b.extent());
     });
-    std::vector<std::string> written{geom};
-    if (hasLook) {
-        writeLayer(look, [&](const SdfLayerHandle& layer) {
-            defineRoot(layer);
-            definePrim(layer, sp.looks, "Scope");
-            authorMaterial(layer, sp.material, m.name);
-        });
-        written.push_back(look);
-    }
-    return written;
+    return {geom};
 }
 
 void UsdStageWriter::Impl::writeHeight() const {
@@ -967,6 +1137,15 @@ UsdStageWriter::UsdStageWriter(UsdStageInfo info, const FrameData& structure) {
     mImpl = std::make_unique<Impl>(std::move(info), structure);
 }
 
+UsdStageWriter::UsdStageWriter(UsdStageInfo info, const std::string& firstFrameRecord) {
+    initUsdRuntime();
+    if (info.mode != UsdMode::Clips)
+        throw std::runtime_error("USD stage: a stage from records needs clips mode");
+    mImpl = std::make_unique<Impl>(std::move(info));
+    mImpl->initFrames();
+    mImpl->fromRecord(firstFrameRecord);
+}
+
 UsdStageWriter::~UsdStageWriter() = default;
 
 std::vector<std::string> UsdStageWriter::addFrame(const FrameData& frame) {
@@ -990,18 +1169,47 @@ std::vector<std::string> UsdStageWriter::addFrame(const FrameData& frame) {
     return written;
 }
 
-void UsdStageWriter::addTransforms(const FrameData& frame) {
-    Impl& d = *mImpl;
+std::string UsdStageWriter::samplesRecord(const FrameData& frame) const {
+    const Impl& d = *mImpl;
     d.checkJobFrame(frame);
-    const int f = frameNumber(frame.frame);
-    SmallSamples small = d.smallSamples(frame);
+    json j = toJson(d.smallSamples(frame));
+    if (frameNumber(frame.frame) == d.info.frames.front()) j["structure"] = json::parse(d.structureJson);
+    return j.dump();
+}
+
+void UsdStageWriter::addSamplesRecord(int frame, const std::string& record) {
+    Impl& d = *mImpl;
+    if (!std::binary_search(d.info.frames.begin(), d.info.frames.end(), frame))
+        throw std::runtime_error("USD stage: frame " + std::to_string(frame) +
+                                 " is not one of the job's frames");
+    SmallSamples small;
+    try {
+        small = smallFrom(json::parse(record));
+    } catch (const std::exception& e) {
+        throw std::runtime_error("USD stage: the record of frame " + std::to_string(frame) + ": " + e.what());
+    }
     std::lock_guard<std::mutex> lock(d.mutex);
-    d.small[f] = std::move(small);
+    d.small[frame] = std::move(small);
+}
+
+std::vector<std::string> UsdStageWriter::writeStructureLayers(const FrameData& firstFrame) {
+    Impl& d = *mImpl;
+    if (d.info.mode != UsdMode::Clips) return {};
+    d.checkFrame(firstFrame);
+    std::vector<std::string> written;
+    if (d.hasMesh) written = d.writeClipStructure(d.smallSamples(firstFrame).meshBounds);
+    for (const SceneMesh& m : d.sceneMeshes)
+        for (std::string& f : d.writeSceneMesh(m)) written.push_back(std::move(f));
+    return written;
 }
 
 std::vector<std::string> UsdStageWriter::finish() {
     Impl& d = *mImpl;
     std::lock_guard<std::mutex> lock(d.mutex);
+    const bool clips = d.info.mode == UsdMode::Clips;
+    for (int f : d.info.frames)
+        if (!d.small.count(f))
+            throw std::runtime_error("USD stage: no samples of frame " + std::to_string(f));
     std::vector<std::string> written;
     std::vector<std::string> subLayers;  // strongest first
     const OutputPaths& p = d.info.paths;
@@ -1033,10 +1241,22 @@ std::vector<std::string> UsdStageWriter::finish() {
         for (std::string& s : d.writeMeshLayers()) written.push_back(std::move(s));
         subLayers.push_back(p.layer(kMeshStem + ".usda"));
     }
-    for (const SceneMesh& m : d.sceneMeshes) {
-        for (std::string& s : d.writeSceneMesh(m)) {
-            subLayers.push_back(s);
-            written.push_back(std::move(s));
+    // Static scene meshes: geometry (written here in single mode, with the first frame in
+    // clips mode) and material, in that order as sublayers.
+    for (const std::string& name : d.sceneMeshNames) {
+        const SceneMeshPaths sp = sceneMeshPaths(name);
+        const std::string geom = p.layer(sp.stem + "_mesh.usdc");
+        if (!clips) {
+            auto it = std::find_if(d.sceneMeshes.begin(), d.sceneMeshes.end(),
+                                   [&](const SceneMesh& m) { return m.name == name; });
+            d.writeSceneMesh(*it);
+            written.push_back(geom);
+        }
+        subLayers.push_back(geom);
+        if (d.sceneMeshHasLook(name)) {
+            std::string look = d.writeSceneLook(name);
+            subLayers.push_back(look);
+            written.push_back(std::move(look));
         }
     }
     // The root last: it appears only once everything it names is in place.

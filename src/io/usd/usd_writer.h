@@ -19,7 +19,9 @@ enum class UsdMode { Single, Clips };
 
 struct UsdStageInfo {
     OutputPaths paths;        ///< output folder, job name, frame padding
-    std::vector<int> frames;  ///< ALL frames of the job, even those this process does not render
+    /// The frames the stage covers: clips mode, every frame of the job (tasks render chunks of
+    /// them); single mode, the frames this process renders (their samples are in one file).
+    std::vector<int> frames;
     double fps = 24.0;        ///< timeCodesPerSecond = framesPerSecond
     UsdMode mode = UsdMode::Single;
     std::string workingSpace;  ///< `colorSpace` metadata on colour textures ("" = none)
@@ -44,32 +46,49 @@ struct UsdStageInfo {
 ///   layers/<mesh>_look.usda          static, and its material /World/FX/N/Looks/NMat
 ///
 /// Every layer carries the stage metadata and `def`s its ancestors, so it opens alone. Asset
-/// paths are relative to the layer that holds them. Texture and VDB paths are authored for every
-/// frame of `UsdStageInfo::frames`; camera, ship and light samples for the frames given to
-/// addFrame() or addTransforms(). Output bytes depend only on the inputs, not on call order or
-/// thread count. Every file is written atomically. Errors throw std::runtime_error.
-/// initUsdRuntime() is called by the constructor.
+/// paths are relative to the layer that holds them. Output bytes depend only on the inputs, not
+/// on call order, thread count or how the frames were split between processes. Every file is
+/// written atomically. Errors throw std::runtime_error. initUsdRuntime() is called by the
+/// constructors.
+///
+/// Farm tasks (clips mode) write only what is a function of their own frames: addFrame() writes
+/// the frame's clip, samplesRecord() gives its small samples (camera, props, lights,
+/// placements, extents) as JSON for the frame's manifest record, and the task that renders the
+/// job's first frame also writes the structure layers (writeStructureLayers: topology, clip
+/// manifest, static scene meshes). What spans the job is written by finish() in a last step,
+/// from the records alone: no frame is evaluated there.
 class UsdStageWriter {
 public:
     /// `structure` is any evaluated frame of the job: it gives the topology, st, layer and field
     /// names, light names, props, static meshes (all constant over a job).
     UsdStageWriter(UsdStageInfo info, const FrameData& structure);
+    /// The writer of the job-spanning layers from the record of the stage's first frame (its
+    /// samplesRecord(), which then carries the structure): nothing is evaluated. Clips mode only.
+    UsdStageWriter(UsdStageInfo info, const std::string& firstFrameRecord);
     ~UsdStageWriter();
     UsdStageWriter(const UsdStageWriter&) = delete;
     UsdStageWriter& operator=(const UsdStageWriter&) = delete;
 
     /// Thread-safe, any order; a frame added again replaces its samples. Single mode keeps the
     /// mesh samples in memory; Clips mode writes the frame's clip now. Both keep the small
-    /// samples (transforms, lens, extents). Returns the paths (relative to the output folder)
-    /// written now.
+    /// samples. Returns the paths (relative to the output folder) written now.
     std::vector<std::string> addFrame(const FrameData& frame);
 
-    /// Records only the small samples of a frame (camera, ship, lights, extents), as a set-up
-    /// task of a farm job does for frames whose clips other tasks write. Thread-safe.
-    void addTransforms(const FrameData& frame);
+    /// The frame's small samples as JSON text (a few hundred bytes), with the job's structure
+    /// (names, flags) when the frame is the stage's first. Deterministic.
+    std::string samplesRecord(const FrameData& frame) const;
+    /// Takes the small samples of a frame from its record (a frame another task rendered).
+    /// Throws std::runtime_error on a record that does not parse.
+    void addSamplesRecord(int frame, const std::string& record);
 
-    /// Writes every other layer (the root last). Single mode needs a mesh sample for each job
-    /// frame. Returns the relative paths written.
+    /// Clips mode: the layers that are the same for every frame (topology with the first
+    /// frame's extent as default, the clip manifest, static scene meshes' geometry), from the
+    /// stage's first frame. Returns the relative paths written.
+    std::vector<std::string> writeStructureLayers(const FrameData& firstFrame);
+
+    /// Writes every layer that spans the frames (the root last): Single mode all of them (it
+    /// needs a mesh sample for each frame); Clips mode all but the structure layers and clips
+    /// (it needs the small samples of each frame). Returns the relative paths written.
     std::vector<std::string> finish();
 
 private:
