@@ -32,7 +32,21 @@ struct RenderOptions {
     std::string usdMode;    ///< "" = the job's output.usd_mode
 };
 
+struct FarmOptions {
+    CommonOptions common;
+    std::string outDir;    ///< --out: the folder every task writes into
+    int chunk = 0;         ///< --chunk: frames per task
+    std::string frames;    ///< --frames; default the job's range
+    std::string celwater;  ///< --celwater: the binary the template runs; default this one
+    bool finish = false;   ///< --finish: the template's last step instead of the template
+};
+
 int runRender(const RenderOptions& options);
+/// Prints the job's Open Job Description template, or (--finish) checks every frame and
+/// writes what spans the job.
+int runFarm(const FarmOptions& options);
+/// "1001-1024", "1-9:2", "1,5": an OpenJD range expression of sorted frames.
+std::string openJdRange(const std::vector<int>& frames);
 int runValidate(const CommonOptions& options);
 int runEffects(const std::optional<std::string>& name, Verbosity verbosity);
 

@@ -69,10 +69,23 @@ int main(int argc, char** argv) {
     effectsCmd->add_option("NAME", effectName, "Effect to describe");
     effectsCmd->add_flag("-v,--verbose", verbose, "Also show where each effect was found");
 
+    FarmOptions farm;
+    CLI::App* farmCmd = app.add_subcommand(
+        "farm", "Print the job as an Open Job Description template (Deadline Cloud, openjd-cli); "
+                "--finish: its last step (check every frame, write the stage and manifest)");
+    addCommon(farmCmd, farm.common);
+    farmCmd->add_option("--out", farm.outDir, "The output folder every task writes into")->type_name("DIR")->required();
+    farmCmd->add_option("--chunk", farm.chunk, "Frames per task")->check(CLI::Range(1, 10000000));
+    farmCmd->add_option("--frames", farm.frames, "Frames to render (default: the job's range)")->type_name("SPEC");
+    farmCmd->add_option("--celwater", farm.celwater, "The celwater binary the tasks run (default: this one)")
+        ->type_name("PATH");
+    farmCmd->add_flag("--finish", farm.finish,
+                      "Check that every frame is there and whole, then write the stage and manifest.json");
+
     // CLI11 reports an unknown first word as "A subcommand is required"; name it instead.
     if (argc > 1 && argv[1][0] != '-') {
         const std::string word = argv[1];
-        const std::vector<std::string> commands{"render", "validate", "effects"};
+        const std::vector<std::string> commands{"render", "validate", "effects", "farm"};
         if (std::find(commands.begin(), commands.end(), word) == commands.end()) {
             std::string guess = celwater::job::closestMatch(word, commands);
             std::fprintf(stderr, "celwater: error: unknown command '%s': expected render, validate or effects%s\n",
@@ -143,6 +156,14 @@ int main(int argc, char** argv) {
     try {
         if (*renderCmd) return runRender(render);
         if (*validateCmd) return runValidate(validate);
+        if (*farmCmd) {
+            farm.common.verbosity = verbosity;
+            if (!farm.finish && farm.chunk < 1) {
+                std::fprintf(stderr, "celwater: error: farm: expected --chunk N (frames per task) or --finish\n");
+                return kExitBadInput;
+            }
+            return runFarm(farm);
+        }
         if (*effectsCmd)
             return runEffects(effectName.empty() ? std::nullopt : std::optional<std::string>(effectName), verbosity);
     } catch (const std::exception& e) {

@@ -1,6 +1,13 @@
 // celwater render: evaluate the effect frame by frame (in parallel), hand each FrameData to the
-// writers, keep the manifest, then write the USD stage that ties the frames together.
+// writers, record each frame (io/manifest), then write what spans the frames.
+//
+// What a run computes and writes is a function of its own frames: a chunk of a long job costs
+// the same as a chunk of a short one. Clips mode: each frame writes its files, its clip and its
+// record; the run that completes the job (the last task, or `celwater farm --finish`) writes the
+// stage and manifest.json from the records, evaluating nothing. Single mode: one process writes
+// one stage with the samples of the frames it renders (all the job's by default).
 #include "cli/commands.h"
+#include "cli/finish.h"
 #include "cli/prepare.h"
 
 #include "core/framespec/framespec.h"
@@ -60,6 +67,13 @@ private:
     std::string mText;
 };
 
+/// OpenJD chunks of a stepped range come as "1001-1009:2"; celwater's grammar says "1001-1009x2".
+std::string acceptOpenJdSteps(std::string spec) {
+    for (std::size_t i = 0; i < spec.size(); ++i)
+        if (spec[i] == ':') spec[i] = 'x';
+    return spec;
+}
+
 class SignalInterrupter : public Interrupter {
 public:
     bool wasInterrupted() const override { return gInterrupted.load(); }
@@ -77,6 +91,9 @@ void printErrors(const std::vector<std::string>& lines, const std::string& conte
 }
 
 int runRender(const RenderOptions& o) {
+    using Clock = std::chrono::steady_clock;
+    const auto t0 = Clock::now();
+    auto msSince = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
     // ---- 1. Everything that can be wrong with the input, before anything is written. ----
     PreparedJob p;
     try {
@@ -85,12 +102,13 @@ int runRender(const RenderOptions& o) {
         printErrors(e.problems(), o.common.jobFile);
         return kExitBadInput;
     }
+    const double prepareMs = msSince(t0);
     const job::Job& job = p.job;
     const std::vector<int> jobFrames = job.frameList();
     std::vector<int> frames = jobFrames;
     if (!o.frames.empty()) {
         try {
-            frames = uniqueSorted(parseFrameSpec(o.frames));
+            frames = uniqueSorted(parseFrameSpec(acceptOpenJdSteps(o.frames)));
         } catch (const std::exception& e) {
             printErrors({fmt::format("--frames: {}", e.what())});
             return kExitBadInput;
@@ -103,7 +121,9 @@ int runRender(const RenderOptions& o) {
                 return kExitBadInput;
             }
     }
+    const bool wholeJob = frames == jobFrames;
     const std::string usdMode = o.usdMode.empty() ? job.output.usdMode : o.usdMode;
+    const bool clips = usdMode == "clips";
     const fs::path outDir = o.outDir.empty() ? fs::path("out") / job.name : fs::path(o.outDir);
     {
         std::error_code ec;
@@ -116,27 +136,51 @@ int runRender(const RenderOptions& o) {
     if (o.threads > 0)
         threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                             static_cast<std::size_t>(o.threads));
+    // The effect's set-up is checked (bad params are bad input) before anything is written,
+    // but only when there is a frame to evaluate: see below.
     std::unique_ptr<Effect> effect;
-    try {
-        effect = p.plugin->create(makeContext(p));
-    } catch (const std::exception& e) {
-        printErrors({e.what()}, o.common.jobFile);
-        return kExitBadInput;
-    }
+    auto createEffect = [&]() -> bool {
+        try {
+            effect = p.plugin->create(makeContext(p));
+            return true;
+        } catch (const std::exception& e) {
+            printErrors({e.what()}, o.common.jobFile);
+            return false;
+        }
+    };
 
-    // ---- 2. Render. From here on files are written, each whole or not at all. ----
+    // ---- 2. What is already done (--resume): this run's frames only. ----
     std::signal(SIGINT, onSignal);
     std::signal(SIGTERM, onSignal);
     const SignalInterrupter interrupter;
     Progress progress(o.common.verbosity, ::isatty(STDERR_FILENO) == 1);
     const io::OutputPaths paths(outDir, job.name, job.output.padding);
-    fs::create_directories(outDir);
-    for (const char* sub : {"", "textures", "vdb", "render", "preview", "layers", "layers/clips"})
-        io::removeStaleTemporaries(outDir / sub);
+    io::Manifest manifest(paths, job.effect, job.hash(), CELWATER_VERSION);
+    std::vector<char> done(frames.size(), 0);
+    const auto tResume = Clock::now();
+    if (o.resume && fs::is_directory(outDir)) {
+        manifest.loadFrames(frames);
+        tbb::parallel_for(std::size_t(0), frames.size(),
+                          [&](std::size_t i) { done[i] = manifest.frameComplete(frames[i]); });
+    }
+    const double resumeMs = msSince(tResume);
+    const std::size_t todo = static_cast<std::size_t>(std::count(done.begin(), done.end(), 0));
+    const bool singleStage = job.output.writeUsd && !clips;
+    // Single mode puts every frame's mesh samples in one file: frames already done are
+    // evaluated again for their samples (not written).
+    const bool evaluates = todo > 0 || singleStage;
+    const auto tCreate = Clock::now();
+    if (evaluates && !createEffect()) return kExitBadInput;
+    const double createMs = msSince(tCreate);
 
-    io::Manifest manifest(outDir, job.name, job.effect, job.hash(), CELWATER_VERSION);
-    if (o.resume && !manifest.loadExisting())
-        progress.note("--resume: no manifest of this job in " + outDir.string() + ", rendering all frames");
+    // ---- 3. Render. From here on files are written, each whole or not at all. ----
+    fs::create_directories(outDir);
+    for (const char* sub : {"", "textures", "vdb", "render", "preview", "layers", "layers/clips", ".frames"})
+        io::removeStaleTemporaries(outDir / sub);
+    if (singleStage && !wholeJob && o.common.verbosity != Verbosity::Quiet)
+        std::fprintf(stderr, "celwater: %s\n", fmt::format("single USD mode: the stage holds the {} frames rendered ({}), not the job's {}; "
+                                  "use --usd-mode clips to render chunks of one stage",
+                                  frames.size(), formatFrameList(frames), jobFrames.size()).c_str());
 
     const std::string effectName = job.effect;
     auto evaluateInto = [&](int frame, FrameData& data) {
@@ -159,12 +203,15 @@ int runRender(const RenderOptions& o) {
         if (!job.output.writeVdb) data.fields.clear();
         return data;
     };
+    // The stage's frames: clips, the job's (the clip set spans them; this run writes its own
+    // clips); single, the frames of this run (all their samples in one file).
+    const std::vector<int>& stageFrames = clips ? jobFrames : frames;
     std::unique_ptr<io::UsdStageWriter> usd;
-    std::unique_ptr<FrameData> first;  // jobFrames.front(), already evaluated
+    std::unique_ptr<FrameData> first;  // the structure frame, already evaluated
     std::mutex firstMutex;
-    // A frame's data: the one evaluated up front, or an earlier frame's buffers re-evaluated.
+    int firstFrame = 0;
     auto frameData = [&](int frame) {
-        if (frame == jobFrames.front()) {
+        if (frame == firstFrame) {
             std::lock_guard<std::mutex> lock(firstMutex);
             if (first) return std::move(first);
         }
@@ -172,16 +219,32 @@ int runRender(const RenderOptions& o) {
         evaluateInto(frame, *data);
         return data;
     };
-    if (job.output.writeUsd) {
-        io::UsdStageInfo info{paths, jobFrames, job.frames.fps,
-                              usdMode == "clips" ? io::UsdMode::Clips : io::UsdMode::Single,
+    const auto tUsd = Clock::now();
+    double structureMs = 0;
+    if (job.output.writeUsd && evaluates) {
+        io::UsdStageInfo info{paths, stageFrames, job.frames.fps,
+                              clips ? io::UsdMode::Clips : io::UsdMode::Single,
                               p.color->workingSpace(),
                               // Relative prop assets are relative to the job file.
                               std::filesystem::absolute(o.common.jobFile).parent_path().string()};
-        // The job's first frame gives the stage its structure, then goes on to be that frame
-        // (not evaluated twice). The writer sees a copy without texels: it reads only names.
+        // A frame this run evaluates anyway gives the stage its structure (constant over the
+        // job), then goes on to be that frame. The writer sees a copy without texels.
+        firstFrame = frames.front();
+        if (clips)
+            for (std::size_t i = 0; i < frames.size(); ++i)
+                if (!done[i]) {
+                    firstFrame = frames[i];
+                    break;
+                }
+        const auto tStructure = Clock::now();
         first = pool.take();
-        evaluateInto(jobFrames.front(), *first);
+        try {
+            evaluateInto(firstFrame, *first);
+        } catch (const std::exception& e) {
+            printErrors({e.what()});
+            return kExitFailure;
+        }
+        structureMs = msSince(tStructure);
         FrameData structure;
         structure.frame = first->frame;
         structure.surface = first->surface;
@@ -202,6 +265,10 @@ int runRender(const RenderOptions& o) {
         }
         usd = std::make_unique<io::UsdStageWriter>(info, forStage(structure));
     }
+    const double usdMs = msSince(tUsd) - structureMs;
+    progress.note(fmt::format("start-up: job, plugin and colour config {:.0f} ms, --resume check {:.0f} ms, "
+                              "effect set-up {:.0f} ms, USD set-up {:.0f} ms (+ first frame {:.0f} ms)",
+                              prepareMs, resumeMs, createMs, usdMs, structureMs));
     io::ExrOptions exrOptions;
     exrOptions.compression = job.output.compression;
     const RenderSettings renderSettings{job.output.renderWidth, job.output.renderHeight};
@@ -211,31 +278,19 @@ int runRender(const RenderOptions& o) {
     std::string firstError;
     std::atomic<bool> failed{false};
     std::atomic<int> rendered{0}, skipped{0};
-
-    // The stage covers every frame of the job: frames this run does not write (another task's
-    // chunk, or complete by --resume) still give their samples, without files.
-    const std::set<int> selected(frames.begin(), frames.end());
-    const bool clips = usdMode == "clips";
-    auto recordSamplesOnly = [&](int frame) {
-        const Pool<FrameData>::Lease data(pool, frameData(frame));
-        if (clips)
-            usd->addTransforms(forStage(*data));
-        else
-            usd->addFrame(forStage(*data));
-    };
+    std::mutex checkpointMutex;
 
     progress.start(frames.size(), job.name);
-    tbb::parallel_for(std::size_t(0), jobFrames.size(), [&](std::size_t i) {
+    tbb::parallel_for(std::size_t(0), frames.size(), [&](std::size_t i) {
         if (failed.load() || gInterrupted.load()) return;
-        const int frame = jobFrames[i];
+        const int frame = frames[i];
         StageClock clock;
         try {
-            if (!selected.count(frame)) {
-                if (usd) recordSamplesOnly(frame);
-                return;
-            }
-            if (o.resume && manifest.frameComplete(frame)) {
-                if (usd) recordSamplesOnly(frame);
+            if (done[i]) {
+                if (singleStage) {
+                    const Pool<FrameData>::Lease data(pool, frameData(frame));
+                    usd->addFrame(forStage(*data));
+                }
                 ++skipped;
                 progress.frameDone(frame, 0, 0, true, 0.0);
                 return;
@@ -288,12 +343,28 @@ int runRender(const RenderOptions& o) {
                     clock.lap("preview");
                 }
             }
+            std::string samples;
             if (usd) {
-                for (auto& f : usd->addFrame(forStage(data))) files.push_back(f);
+                FrameData& staged = forStage(data);
+                for (auto& f : usd->addFrame(staged)) files.push_back(f);
+                // The clip set's frame-independent layers go with the job's first frame: one
+                // task writes them, and --resume redoes them with that frame.
+                if (clips && frame == jobFrames.front())
+                    for (auto& f : usd->writeStructureLayers(staged)) files.push_back(f);
+                samples = usd->samplesRecord(staged);
                 clock.lap("usd");
             }
-            manifest.addFrame(frame, files);
-            clock.lap("manifest");
+            // The frame's record, written after its files: the frame's commit point.
+            manifest.addFrame(frame, files, samples);
+            if (wholeJob) {
+                // One process rendering the whole job keeps manifest.json current (amortised).
+                std::unique_lock<std::mutex> one(checkpointMutex, std::try_to_lock);
+                if (one.owns_lock()) {
+                    io::OutputLock lock(outDir, std::chrono::milliseconds(0));
+                    if (lock.locked()) manifest.checkpoint();
+                }
+            }
+            clock.lap("record");
             std::uint64_t bytes = 0;
             for (const auto& f : files) bytes += fs::file_size(paths.absolute(f));
             ++rendered;
@@ -317,19 +388,54 @@ int runRender(const RenderOptions& o) {
                      rendered.load() + skipped.load(), frames.size());
         return kExitInterrupted;
     }
-    if (usd) {
-        try {
-            manifest.addJobFiles(usd->finish());
-        } catch (const std::exception& e) {
-            printErrors({fmt::format("writing the USD stage: {}", e.what())});
-            return kExitFailure;
+
+    // ---- 4. What spans the frames. ----
+    const auto tFinish = Clock::now();
+    std::size_t files = 0;
+    std::uint64_t bytes = 0;
+    std::string pendingNote;
+    try {
+        if (singleStage) {
+            const std::vector<std::string> stage = usd->finish();
+            io::OutputLock lock(outDir, std::chrono::minutes(10));
+            manifest.loadAll();  // with what other runs recorded in this folder
+            manifest.addJobFiles(stage);
+            manifest.save();
+            manifest.removeRecords();
+            files = manifest.fileCount();
+            bytes = manifest.totalBytes();
+        } else {
+            // The run that completes the job (the last farm task, or one process) writes the
+            // stage and manifest.json from the records; the others only say what is missing.
+            FinishOptions fo;
+            fo.outDir = outDir;
+            fo.workingSpace = p.color->workingSpace();
+            fo.assetBase = std::filesystem::absolute(o.common.jobFile).parent_path().string();
+            const FinishResult r = finishJob(job, fo);
+            files = r.files;
+            bytes = r.bytes;
+            if (r.status == FinishResult::Incomplete)
+                pendingNote = fmt::format("{} of the job's {} frames still to render (the stage and manifest.json "
+                                          "are written when all are; or run: celwater farm {} --out {} --finish)",
+                                          r.missing.size(), jobFrames.size(), o.common.jobFile, outDir.string());
+            else if (r.status == FinishResult::Busy)
+                pendingNote = "another task holds .manifest.lock: the stage is left to it (or to celwater farm --finish)";
         }
+    } catch (const std::exception& e) {
+        printErrors({fmt::format("writing the stage and manifest: {}", e.what())});
+        return kExitFailure;
     }
-    manifest.save();
-    if (o.common.verbosity != Verbosity::Quiet)
-        std::fprintf(stderr, "celwater: %s: %d frames rendered, %d skipped, %zu files, %s in %.1f s -> %s\n",
-                     job.name.c_str(), rendered.load(), skipped.load(), manifest.fileCount(),
-                     humanBytes(manifest.totalBytes()).c_str(), progress.elapsed(), outDir.string().c_str());
+    progress.note(fmt::format("stage and manifest: {:.0f} ms", msSince(tFinish)));
+    if (o.common.verbosity != Verbosity::Quiet) {
+        if (!pendingNote.empty())
+            std::fprintf(stderr, "celwater: %s: %d frames rendered, %d skipped in %.1f s -> %s; %s\n",
+                         job.name.c_str(), rendered.load(), skipped.load(), progress.elapsed(),
+                         outDir.string().c_str(), pendingNote.c_str());
+        else
+            std::fprintf(stderr, "celwater: %s: %d frames rendered, %d skipped, %zu files, %s in %.1f s -> %s\n",
+                         job.name.c_str(), rendered.load(), skipped.load(), files, humanBytes(bytes).c_str(),
+                         progress.elapsed(), outDir.string().c_str());
+    }
     return kExitOk;
 }
 

@@ -1,0 +1,232 @@
+// celwater farm: the job as an Open Job Description template (the format AWS Deadline Cloud
+// runs; openjd-cli runs it locally), and its last step (--finish).
+#include "cli/commands.h"
+#include "cli/finish.h"
+#include "cli/prepare.h"
+
+#include "core/framespec/framespec.h"
+
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace celwater::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// A YAML single-quoted scalar.
+std::string quoted(const std::string& s) {
+    std::string out = "'";
+    for (char c : s) {
+        if (c == '\'') out += "''";
+        else out += c;
+    }
+    return out + "'";
+}
+
+}  // namespace
+
+std::string openJdRange(const std::vector<int>& frames) {
+    // Runs of equal steps: "1001-1024", "1-9:2", "5"; comma-joined.
+    std::string out;
+    std::size_t i = 0;
+    while (i < frames.size()) {
+        std::size_t j = i;
+        int step = 0;
+        if (i + 1 < frames.size()) {
+            step = frames[i + 1] - frames[i];
+            j = i + 1;
+            while (j + 1 < frames.size() && frames[j + 1] - frames[j] == step) ++j;
+        }
+        if (!out.empty()) out += ",";
+        if (j == i) out += std::to_string(frames[i]);
+        else if (j == i + 1 && step != 1) {
+            out += std::to_string(frames[i]);
+            j = i;  // a pair with a gap: the second starts the next run
+        } else if (step == 1) out += fmt::format("{}-{}", frames[i], frames[j]);
+        else out += fmt::format("{}-{}:{}", frames[i], frames[j], step);
+        i = j + 1;
+    }
+    return out;
+}
+
+std::string farmTemplate(const std::string& jobName, const std::string& celwater, const std::string& jobFile,
+                         const std::string& outDir, const std::string& frames, int chunk,
+                         const std::vector<std::string>& overrides) {
+    std::string sets;
+    for (const std::string& o : overrides) sets += ", '--set', " + quoted(o);
+    std::string t;
+    t += "# An Open Job Description template (the format AWS Deadline Cloud runs; openjd-cli runs it\n";
+    t += "# locally), printed by `celwater farm`. Step Frames: one task per chunk of ChunkSize frames, each\n";
+    t += "# writing its frames' files, USD value clips and records into OutDir (a task costs its own frames;\n";
+    t += "# a killed task run again redoes only its unfinished frames). Step Finish: every frame present and\n";
+    t += "# whole by its hash (else it fails naming the frames), then the stage and manifest.json, written\n";
+    t += "# from the records without evaluating a frame. The same bytes as one `celwater render --usd-mode clips`.\n";
+    t += "specificationVersion: 'jobtemplate-2023-09'\n";
+    t += "extensions: [TASK_CHUNKING]\n";
+    t += "name: " + quoted("celwater " + jobName) + "\n";
+    t += "parameterDefinitions:\n";
+    t += "  - name: Celwater\n    type: PATH\n    objectType: FILE\n";
+    t += "    default: " + quoted(celwater) + "\n";
+    t += "    description: The celwater binary.\n";
+    t += "  - name: JobFile\n    type: PATH\n    objectType: FILE\n    dataFlow: IN\n";
+    t += "    default: " + quoted(jobFile) + "\n";
+    t += "    description: The celwater job (JSON).\n";
+    t += "  - name: OutDir\n    type: PATH\n    objectType: DIRECTORY\n    dataFlow: OUT\n";
+    t += "    default: " + quoted(outDir) + "\n";
+    t += "    description: The shared output folder.\n";
+    t += "  - name: Frames\n    type: STRING\n";
+    t += "    default: " + quoted(frames) + "\n";
+    t += "    description: Frames to render, of the job's (an OpenJD range expression, e.g. 1001-1100).\n";
+    t += "  - name: ChunkSize\n    type: INT\n";
+    t += "    default: " + std::to_string(chunk) + "\n";
+    t += "    minValue: 1\n";
+    t += "    description: Frames per task.\n";
+    t += "steps:\n";
+    t += "  - name: Frames\n";
+    t += "    parameterSpace:\n";
+    t += "      taskParameterDefinitions:\n";
+    t += "        - name: Frames\n";
+    t += "          type: CHUNK[INT]\n";
+    t += "          range: '{{Param.Frames}}'\n";
+    t += "          chunks:\n";
+    t += "            defaultTaskCount: '{{Param.ChunkSize}}'\n";
+    t += "            rangeConstraint: CONTIGUOUS\n";
+    t += "    script:\n";
+    t += "      actions:\n";
+    t += "        onRun:\n";
+    t += "          command: '{{Param.Celwater}}'\n";
+    t += "          args: ['render', '{{Param.JobFile}}', '--out', '{{Param.OutDir}}', '--usd-mode', 'clips',\n";
+    t += "                 '--frames', '{{Task.Param.Frames}}', '--resume'" + sets + "]\n";
+    t += "  - name: Finish\n";
+    t += "    dependencies:\n";
+    t += "      - dependsOn: Frames\n";
+    t += "    script:\n";
+    t += "      actions:\n";
+    t += "        onRun:\n";
+    t += "          command: '{{Param.Celwater}}'\n";
+    t += "          args: ['farm', '{{Param.JobFile}}', '--out', '{{Param.OutDir}}', '--finish'" + sets + "]\n";
+    return t;
+}
+
+int runFarm(const FarmOptions& o) {
+    PreparedJob p;
+    try {
+        p = prepareJob(o.common.jobFile, o.common.overrides, o.common.ocioConfig);
+    } catch (const job::JobError& e) {
+        printErrors(e.problems(), o.common.jobFile);
+        return kExitBadInput;
+    }
+    const job::Job& job = p.job;
+    const std::vector<int> jobFrames = job.frameList();
+    if (o.outDir.empty()) {
+        printErrors({"--out: expected the shared output folder of the farm tasks, found none"});
+        return kExitBadInput;
+    }
+    if (o.finish) {
+        FinishOptions fo;
+        fo.outDir = o.outDir;
+        fo.workingSpace = p.color->workingSpace();
+        fo.assetBase = fs::absolute(o.common.jobFile).parent_path().string();
+        fo.verify = true;
+        FinishResult r;
+        try {
+            r = finishJob(job, fo);
+        } catch (const std::exception& e) {
+            printErrors({fmt::format("{}: writing the stage and manifest: {}", o.outDir, e.what())});
+            return kExitFailure;
+        }
+        switch (r.status) {
+            case FinishResult::Incomplete:
+                printErrors({fmt::format("{}: {} of the job's {} frames missing: {} (render them, e.g. with "
+                                         "celwater render {} --out {} --usd-mode clips --resume --frames {})",
+                                         o.outDir, r.missing.size(), jobFrames.size(), formatFrameList(r.missing),
+                                         o.common.jobFile, o.outDir, formatFrameList(r.missing))});
+                return kExitFailure;
+            case FinishResult::Damaged: {
+                std::set<std::string> frames;
+                std::vector<std::string> lines{fmt::format("{}: {} files do not match their frame's record "
+                                                           "(size or hash); run those frames again with --resume:",
+                                                           o.outDir, r.damaged.size())};
+                for (const auto& d : r.damaged) lines.push_back("  " + d);
+                printErrors(lines);
+                return kExitFailure;
+            }
+            case FinishResult::Busy:
+                printErrors({fmt::format("{}: another process holds .manifest.lock", o.outDir)});
+                return kExitFailure;
+            case FinishResult::AlreadyComplete:
+                if (o.common.verbosity != Verbosity::Quiet)
+                    std::fprintf(stderr, "celwater: %s: %zu frames and %zu files checked (%s): complete, nothing to write\n",
+                                 job.name.c_str(), jobFrames.size(), r.files, humanBytes(r.bytes).c_str());
+                return kExitOk;
+            case FinishResult::Written:
+                if (o.common.verbosity != Verbosity::Quiet)
+                    std::fprintf(stderr, "celwater: %s: %zu frames checked; wrote %zu job files; %zu files (%s) -> %s\n",
+                                 job.name.c_str(), jobFrames.size(), r.written.size(), r.files,
+                                 humanBytes(r.bytes).c_str(), o.outDir.c_str());
+                return kExitOk;
+        }
+        return kExitFailure;
+    }
+
+    if (o.chunk < 1) {
+        printErrors({fmt::format("--chunk: expected frames per task, at least 1, found {}", o.chunk)});
+        return kExitBadInput;
+    }
+    std::vector<int> frames = jobFrames;
+    if (!o.frames.empty()) {
+        try {
+            frames = uniqueSorted(parseFrameSpec(o.frames));
+        } catch (const std::exception& e) {
+            printErrors({fmt::format("--frames: {}", e.what())});
+            return kExitBadInput;
+        }
+        const std::set<int> inJob(jobFrames.begin(), jobFrames.end());
+        for (int f : frames)
+            if (!inJob.count(f)) {
+                printErrors({fmt::format("--frames: expected frames of the job ({}), found {}",
+                                         formatFrameList(jobFrames), f)});
+                return kExitBadInput;
+            }
+    }
+    for (const std::string& s : o.common.overrides)
+        if (s.find("{{") != std::string::npos) {
+            printErrors({fmt::format("--set {}: expected no '{{{{' (OpenJD reads it as a format string)", s)});
+            return kExitBadInput;
+        }
+    std::string celwater = o.celwater;
+    if (celwater.empty()) {
+        std::error_code ec;
+        celwater = fs::read_symlink("/proc/self/exe", ec).string();
+        if (ec || celwater.empty()) celwater = "celwater";
+    }
+    const std::string text = farmTemplate(job.name, celwater, fs::absolute(o.common.jobFile).lexically_normal().string(),
+                                          fs::absolute(o.outDir).lexically_normal().string(), openJdRange(frames),
+                                          o.chunk, o.common.overrides);
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    if (o.common.verbosity != Verbosity::Quiet) {
+        std::size_t tasks = 0, run = 0;
+        for (std::size_t i = 0; i < frames.size(); ++i) {
+            // CONTIGUOUS chunks: a gap in the frames starts a new task.
+            const bool gap = i > 0 && frames[i] - frames[i - 1] != (job.frames.step > 0 ? job.frames.step : 1);
+            if (run == 0 || gap || run == static_cast<std::size_t>(o.chunk)) {
+                ++tasks;
+                run = 0;
+            }
+            ++run;
+        }
+        std::fprintf(stderr, "celwater: %s: %zu frames in %zu tasks of up to %d frames, then Finish; "
+                             "`celwater validate` estimates the bytes\n",
+                     job.name.c_str(), frames.size(), tasks, o.chunk);
+    }
+    return kExitOk;
+}
+
+}  // namespace celwater::cli
