@@ -180,6 +180,9 @@ BAD_ARGS = [
     ("threads_overflow", ["render", OCEAN, "--threads", "99999999999999999999"], ["--threads"]),
     ("frames_overflow", ["render", OCEAN, "--frames", "1-99999999999999"], ["--frames", "out of range"]),
     ("frames_select_nothing", ["render", OCEAN, "--frames", "7-7y2"], ["--frames 7-7y2", "selects at least one frame"]),
+    # found by the framespec fuzz target: an empty complement over a huge span walked the span
+    ("frames_empty_complement_huge_span", ["render", OCEAN, "--frames=-1073741824--2147483648y-1"],
+     ["--frames -1073741824--2147483648y-1", "selects at least one frame"]),
     ("frames_too_many", ["render", OCEAN, "--frames=-2000000000-2000000000"], ["--frames"]),
     ("set_fps_1e400", ["render", OCEAN, "--set", "frames.fps=1e400"],
      ["--set frames.fps: expected a number within the range of a double", "1e400"]),

@@ -42,5 +42,6 @@ foreach(_t ${_targets})
     _celwater_fuzz_deps(celwater_replay_${_t} ${_t})
     set_target_properties(celwater_replay_${_t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests/fuzz)
     add_test(NAME fuzz_corpus_${_t} COMMAND celwater_replay_${_t} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${_t})
+    set_tests_properties(fuzz_corpus_${_t} PROPERTIES TIMEOUT 120)  # a hang is a failure
   endif()
 endforeach()

@@ -72,8 +72,11 @@ void appendPiece(const std::string& piece, std::vector<int>& frames) {
         throw FrameSpecError("frame range \"" + piece + "\" has more than " +
                              std::to_string(kMaxFrameCount) + " frames");
     if (complement) {
-        for (std::int64_t k = 0; k <= span; ++k)
-            if (k % absStep != 0) frames.push_back(int(first + dir * k));
+        // With a step of 1 the complement is empty whatever the span: do not walk the span
+        // ("1-2000000000y1" took seconds). Otherwise span < 2 * count, which is bounded above.
+        if (absStep > 1)
+            for (std::int64_t k = 0; k <= span; ++k)
+                if (k % absStep != 0) frames.push_back(int(first + dir * k));
     } else {
         for (std::int64_t k = 0; k <= span; k += absStep) frames.push_back(int(first + dir * k));
     }
