@@ -1,39 +1,32 @@
-# An Open Job Description job template (the format AWS Deadline Cloud runs) for any celwater job:
-# one task per chunk of frames (the TASK_CHUNKING extension), each writing its frames' files and USD value clips into one shared
-# folder, then one task that writes the stage that stitches them. The frames are pure functions of
-# the job, so chunks can run on any machine, in any order, and the result is the same bytes as one
-# process. Run it locally with:
-#   openjd run examples/farm/celwater-job.template.yaml --step Stage --run-dependencies \
-#     -p Celwater=build/bin/celwater -p JobFile=examples/ocean.json -p OutDir=out/ocean-farm \
-#     -p FrameStart=1001 -p FrameEnd=1024
+# An Open Job Description template (the format AWS Deadline Cloud runs; openjd-cli runs it
+# locally), printed by `celwater farm`. Step Frames: one task per chunk of ChunkSize frames, each
+# writing its frames' files, USD value clips and records into OutDir (a task costs its own frames;
+# a killed task run again redoes only its unfinished frames). Step Finish: every frame present and
+# whole by its hash (else it fails naming the frames), then the stage and manifest.json, written
+# from the records without evaluating a frame. The same bytes as one `celwater render --usd-mode clips`.
 specificationVersion: 'jobtemplate-2023-09'
 extensions: [TASK_CHUNKING]
-name: 'celwater {{RawParam.JobFile}}'
+name: 'celwater ocean'
 parameterDefinitions:
   - name: Celwater
-    type: PATH
-    objectType: FILE
-    default: celwater
-    description: The celwater binary (on PATH by default).
+    type: STRING
+    default: 'celwater'
+    description: The celwater binary (a command on PATH, or an absolute path).
   - name: JobFile
-    type: PATH
-    objectType: FILE
-    dataFlow: IN
-    description: The celwater job (JSON).
+    type: STRING
+    default: 'examples/ocean.json'
+    description: The celwater job (JSON), an absolute path.
   - name: OutDir
-    type: PATH
-    objectType: DIRECTORY
-    dataFlow: OUT
-    description: The shared output folder.
-  - name: FrameStart
-    type: INT
-    description: First frame of the job's range to render.
-  - name: FrameEnd
-    type: INT
-    description: Last frame (inclusive).
+    type: STRING
+    default: 'out/ocean-farm'
+    description: The output folder every task writes into, an absolute path.
+  - name: Frames
+    type: STRING
+    default: '1001-1024'
+    description: Frames to render, of the job's (an OpenJD range expression, e.g. 1001-1100).
   - name: ChunkSize
     type: INT
-    default: 4
+    default: 6
     minValue: 1
     description: Frames per task.
 steps:
@@ -41,9 +34,8 @@ steps:
     parameterSpace:
       taskParameterDefinitions:
         - name: Frames
-          # A chunk of frames as a range expression ("1001-1004"), which is celwater's --frames.
           type: CHUNK[INT]
-          range: '{{Param.FrameStart}}-{{Param.FrameEnd}}'
+          range: '{{Param.Frames}}'
           chunks:
             defaultTaskCount: '{{Param.ChunkSize}}'
             rangeConstraint: CONTIGUOUS
@@ -53,12 +45,11 @@ steps:
           command: '{{Param.Celwater}}'
           args: ['render', '{{Param.JobFile}}', '--out', '{{Param.OutDir}}', '--usd-mode', 'clips',
                  '--frames', '{{Task.Param.Frames}}', '--resume']
-  - name: Stage
+  - name: Finish
     dependencies:
       - dependsOn: Frames
     script:
       actions:
         onRun:
           command: '{{Param.Celwater}}'
-          args: ['render', '{{Param.JobFile}}', '--out', '{{Param.OutDir}}', '--usd-mode', 'clips',
-                 '--resume']
+          args: ['farm', '{{Param.JobFile}}', '--out', '{{Param.OutDir}}', '--finish']

@@ -72,15 +72,17 @@ std::string farmTemplate(const std::string& jobName, const std::string& celwater
     t += "extensions: [TASK_CHUNKING]\n";
     t += "name: " + quoted("celwater " + jobName) + "\n";
     t += "parameterDefinitions:\n";
-    t += "  - name: Celwater\n    type: PATH\n    objectType: FILE\n";
+    // STRING, not PATH: OpenJD takes a PATH default relative to the template's folder, and this
+    // template is printed before anyone knows where it will be saved.
+    t += "  - name: Celwater\n    type: STRING\n";
     t += "    default: " + quoted(celwater) + "\n";
-    t += "    description: The celwater binary.\n";
-    t += "  - name: JobFile\n    type: PATH\n    objectType: FILE\n    dataFlow: IN\n";
+    t += "    description: The celwater binary (a command on PATH, or an absolute path).\n";
+    t += "  - name: JobFile\n    type: STRING\n";
     t += "    default: " + quoted(jobFile) + "\n";
-    t += "    description: The celwater job (JSON).\n";
-    t += "  - name: OutDir\n    type: PATH\n    objectType: DIRECTORY\n    dataFlow: OUT\n";
+    t += "    description: The celwater job (JSON), an absolute path.\n";
+    t += "  - name: OutDir\n    type: STRING\n";
     t += "    default: " + quoted(outDir) + "\n";
-    t += "    description: The shared output folder.\n";
+    t += "    description: The output folder every task writes into, an absolute path.\n";
     t += "  - name: Frames\n    type: STRING\n";
     t += "    default: " + quoted(frames) + "\n";
     t += "    description: Frames to render, of the job's (an OpenJD range expression, e.g. 1001-1100).\n";
