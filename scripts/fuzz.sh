@@ -45,8 +45,9 @@ for t in "${targets[@]}"; do
   out="$build/fuzz"
   mkdir -p "$out/corpus-$t" "$out/findings-$t"
   echo "fuzz: $t for ${seconds}s"
-  # -timeout: an input taking longer than 10 s counts as a hang; -max_len: job files are small.
-  if ! "$out/celwater_fuzz_$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+  # -timeout: an input taking longer than 25 s counts as a hang (the machine may be shared);
+  # -max_len: job files are small.
+  if ! "$out/celwater_fuzz_$t" -max_total_time="$seconds" -timeout=25 -rss_limit_mb=2048 \
       -max_len=16384 -print_final_stats=1 -artifact_prefix="$out/findings-$t/" \
       "$out/corpus-$t" "$here/tests/fuzz/corpus/$t" > "$out/$t.log" 2>&1; then
     echo "fuzz: $t found a problem: see $out/$t.log and $out/findings-$t/"

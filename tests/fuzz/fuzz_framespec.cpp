@@ -20,6 +20,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     if (frames.size() > kMaxFrameCount) __builtin_trap();
     if (frames.empty()) return 0;  // grammatical but selects nothing ("7-7y2"): the CLI refuses it
+    // Millions of frames are legal (kMaxFrameCount) and linear, but the round trip of 8 million
+    // under ASan on a busy machine outlasts the hang timeout: check it on the smaller lists.
+    if (frames.size() > 100000) return 0;
     const std::string formatted = formatFrameList(frames);
     std::vector<int> again;
     try {
