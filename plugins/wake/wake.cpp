@@ -396,11 +396,11 @@ private:
         layer.materialInput = "diffuse";
         layer.repeat = false;
         layer.placement = mModel->placement(pose, mPatch);
-        const int n = f.n;
-        const double toSamples = n / mPatch;
-        auto caps = [&](glm::dvec2 w) {
-            return ocean::samplePeriodic(f.foam, n, (w.x + 0.5 * mPatch) * toSamples,
-                                         (w.y + 0.5 * mPatch) * toSamples);
+        const double toSamples = f.n / mPatch;
+        auto caps = [&](glm::dvec2 w0, glm::dvec2 step, int count, float* out) {
+            ocean::samplePeriodicRow(f.foam, f.n, (w0.x + 0.5 * mPatch) * toSamples,
+                                     (w0.y + 0.5 * mPatch) * toSamples, step.x * toSamples,
+                                     step.y * toSamples, count, out);
         };
         mModel->renderMap(t, mResolution, mLook.foamColor, caps, layer.image);
         return layer;

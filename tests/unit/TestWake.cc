@@ -147,7 +147,7 @@ TEST(TestWake, FoamCellsLieInsideWakeR) {
     wake::WakeModel w = straightWake(s);
     Image map;
     const int r = 512;
-    w.renderMap(3.0, r, glm::vec3(1.0f), nullptr, map);
+    w.renderMap(3.0, r, glm::vec3(1.0f), {}, map);
     const int holes = map.channelIndex("holes");
     ASSERT_GE(holes, 0);
     const double pixel = s.mapSize / r;

@@ -403,6 +403,7 @@ std::vector<HeightField> regionHeightFields(const OceanFrame& frame, glm::dvec2 
     const int n = frame.n;
     const bool withMask = !frame.foam.empty();
     const bool displaced = !frame.dispX.empty() && !frame.dispZ.empty();
+    const bool powerOfTwo = isPowerOfTwo(n);
     const double toSamples = n / frame.patchSize;
     auto makeField = [&](const char* name) {
         HeightField hf;
@@ -423,19 +424,42 @@ std::vector<HeightField> regionHeightFields(const OceanFrame& frame, glm::dvec2 
                 const double wu = (origin.x + i * voxelSize + 0.5 * frame.patchSize) * toSamples;
                 const double wv = (origin.y + k * voxelSize + 0.5 * frame.patchSize) * toSamples;
                 double u = wu, v = wv;
+                // Both fields of a step are read at one point: they share the taps.
+                auto at = [&](const Field& f, const Taps& t) {
+                    return powerOfTwo ? lerpTaps(f.data(), t) : samplePeriodic(f, n, u, v);
+                };
                 for (int s = 0; displaced && s < fixedPointSteps; ++s) {
-                    const double du = samplePeriodic(frame.dispX, n, u, v) * toSamples;
-                    const double dv = samplePeriodic(frame.dispZ, n, u, v) * toSamples;
+                    const Taps t = powerOfTwo ? tapsAt(n, u, v) : Taps{};
+                    const double du = at(frame.dispX, t) * toSamples;
+                    const double dv = at(frame.dispZ, t) * toSamples;
                     u = wu - du;
                     v = wv - dv;
                 }
+                const Taps t = powerOfTwo ? tapsAt(n, u, v) : Taps{};
                 const std::size_t q = static_cast<std::size_t>(k) * nx + i;
-                out[0].values[q] = samplePeriodic(frame.height, n, u, v);
-                if (withMask) out[1].values[q] = samplePeriodic(frame.foam, n, u, v);
+                out[0].values[q] = at(frame.height, t);
+                if (withMask) out[1].values[q] = at(frame.foam, t);
             }
         }
     });
     return out;
+}
+
+}  // namespace ocean
+}  // namespace celwater
+
+namespace celwater {
+namespace ocean {
+
+void samplePeriodicRow(const Field& field, int n, double u0, double v0, double du, double dv,
+                       int count, float* out, std::size_t stride) {
+    if (!isPowerOfTwo(n)) {
+        for (int k = 0; k < count; ++k)
+            out[k * stride] = samplePeriodic(field, n, u0 + k * du, v0 + k * dv);
+        return;
+    }
+    const float* f = field.data();
+    for (int k = 0; k < count; ++k) out[k * stride] = lerpTaps(f, tapsAt(n, u0 + k * du, v0 + k * dv));
 }
 
 }  // namespace ocean

@@ -59,6 +59,12 @@ std::vector<HeightField> regionHeightFields(const OceanFrame& frame, glm::dvec2 
                                             double voxelSize, int nx, int nz,
                                             int fixedPointSteps = 4);
 
+/// `count` bilinear periodic samples of `field` (an N × N FFT field) along a line of sample
+/// coordinates (u0 + k du, v0 + k dv), k = 0 … count − 1, into out[k · stride]: the same values
+/// as samplePeriodic, a row at a time.
+void samplePeriodicRow(const Field& field, int n, double u0, double v0, double du, double dv,
+                       int count, float* out, std::size_t stride = 1);
+
 /// Unit vector towards the sun: elevation above the horizon and azimuth in degrees, azimuth 0
 /// towards −Z, 90 towards +X: (cos e sin a, sin e, −cos e cos a).
 glm::dvec3 sunDirection(double elevationDeg, double azimuthDeg);

@@ -352,7 +352,7 @@ void WakeModel::addRipples(double t, int resolution, Shapes& shapes) const {
 }
 
 void WakeModel::renderMap(double t, int resolution, const glm::vec3& foamColor,
-                          const std::function<float(glm::dvec2)>& whitecaps, Image& image) const {
+                          const RowSampler& whitecaps, Image& image) const {
     const PathPose pose = mShip.pose(t);
     Shapes shapes(resolution);
     addHoles(t, pose, resolution, shapes);
@@ -380,12 +380,16 @@ void WakeModel::renderMap(double t, int resolution, const glm::vec3& foamColor,
             cov[k].assign(n, 0.0f);
             rasters[k]->renderBand(bins[k], band, cov[k].data(), false);
         }
+        std::vector<float> caps(static_cast<std::size_t>(resolution), 0.0f);
         for (int y = y0; y < y1; ++y) {
+            if (whitecaps) {
+                const glm::dvec2 w0 = pose.toWorld(mapToShip(0.5, y + 0.5, resolution));
+                const glm::dvec2 w1 = pose.toWorld(mapToShip(1.5, y + 0.5, resolution));
+                whitecaps(w0, w1 - w0, resolution, caps.data());
+            }
             for (int x = 0; x < resolution; ++x) {
                 const std::size_t q = static_cast<std::size_t>(y - y0) * resolution + x;
-                float cap = 0.0f;
-                if (whitecaps)
-                    cap = whitecaps(pose.toWorld(mapToShip(x + 0.5, y + 0.5, resolution)));
+                const float cap = caps[static_cast<std::size_t>(x)];
                 const float f = std::min(1.0f, std::max({cov[0][q], cov[1][q], cov[2][q], cap}));
                 float* o = &image.pixels[(static_cast<std::size_t>(y) * resolution + x) * nc];
                 o[0] = foamColor.x * f;

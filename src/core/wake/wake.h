@@ -118,11 +118,16 @@ public:
     /// The UsdTransform2d that takes a mesh's st (= rest / patch + ½) to this map's uv at `pose`.
     Transform2d placement(const PathPose& pose, double patchSize) const;
 
+    /// The ocean's foam along a row of world points world0 + k · step, k < count, into out[k]
+    /// (a row at a time: 4 M calls of a per-point function cost more than the whole map).
+    using RowSampler =
+        std::function<void(glm::dvec2 world0, glm::dvec2 step, int count, float* out)>;
+
     /// The wake map at time t into `image` (resolution², channels mapChannels(); reused when its
-    /// size fits). `whitecaps(world)` gives the ocean's foam at a world point (0 when null).
+    /// size fits). `whitecaps` gives the ocean's foam under the map (none when empty).
     /// Colours: foam colour × coverage, premultiplied, in R, G, B; A = the union foam mask.
     void renderMap(double t, int resolution, const glm::vec3& foamColor,
-                   const std::function<float(glm::dvec2)>& whitecaps, Image& image) const;
+                   const RowSampler& whitecaps, Image& image) const;
 
 private:
     struct Shapes;
