@@ -211,25 +211,27 @@ void WakeModel::raiseBounds(glm::dvec2& lo, glm::dvec2& hi) const {
 
 glm::dvec2 WakeModel::mapToShip(double px, double py, int resolution) const {
     const double m = mSettings.mapSize, front = 0.5 * mSettings.shipLength + mSettings.mapMargin;
-    return {front - py * m / resolution, 0.5 * m - px * m / resolution};
+    return {front - py * m / resolution, px * m / resolution - 0.5 * m};
 }
 
 glm::dvec2 WakeModel::shipToMap(glm::dvec2 ship, int resolution) const {
     const double m = mSettings.mapSize, front = 0.5 * mSettings.shipLength + mSettings.mapMargin;
-    return {(0.5 * m - ship.y) * resolution / m, (front - ship.x) * resolution / m};
+    return {(ship.y + 0.5 * m) * resolution / m, (front - ship.x) * resolution / m};
 }
 
 Transform2d WakeModel::placement(const PathPose& pose, double patchSize) const {
-    // uv = (1/M) R(θ) (W − P) + c with W = (st − ½) L the rest point of a mesh vertex:
-    // u = ½ − side·(W − P)/M, v = 1 − front/M + forward·(W − P)/M.
+    // uv = B (W − P) + c with W = (st − ½) L the rest point of a mesh vertex:
+    // u = ½ + side·(W − P)/M, v = 1 − front/M + forward·(W − P)/M. The world's (x, z) plane
+    // seen from above is the mirror of an image's (u, v), so B = R(θ) diag(−L/M, L/M) / L.
     const double m = mSettings.mapSize, front = 0.5 * mSettings.shipLength + mSettings.mapMargin;
     const glm::dvec2 f = pose.forward, n = pose.side(), p = pose.position;
-    const double theta = std::atan2(f.x, f.y);
-    const glm::dvec2 c0(0.5 + glm::dot(n, p) / m, 1.0 - front / m - glm::dot(f, p) / m);
+    const double theta = std::atan2(-f.x, f.y);
+    const glm::dvec2 c0(0.5 - glm::dot(n, p) / m, 1.0 - front / m - glm::dot(f, p) / m);
     const glm::dvec2 half(-0.5 * patchSize);
-    const glm::dvec2 bHalf(-glm::dot(n, half) / m, glm::dot(f, half) / m);
+    const glm::dvec2 bHalf(glm::dot(n, half) / m, glm::dot(f, half) / m);
     Transform2d t;
-    t.scale = glm::vec2(static_cast<float>(patchSize / m));
+    const float k = static_cast<float>(patchSize / m);
+    t.scale = glm::vec2(-k, k);
     t.rotation = static_cast<float>(theta * 180.0 / kPi);
     t.translation = glm::vec2(bHalf + c0);
     return t;

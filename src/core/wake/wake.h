@@ -23,7 +23,8 @@
 //
 // Maps: a square of side map_size in ship space, its top edge at the bow plus a margin,
 // covering [front − map_size, front] in x and ±map_size/2 in z. Image row 0 is the front; the
-// image's +x is the ship's −z side (so from above, bow up, the map is not mirrored).
+// image's +x is the ship's +z side, its starboard (x forward, y up: +z is on the right), so
+// the map looks like the ship seen from above, bow up.
 #ifndef CELWATER_CORE_WAKE_WAKE_H
 #define CELWATER_CORE_WAKE_WAKE_H
 
