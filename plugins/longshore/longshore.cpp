@@ -41,7 +41,6 @@
  * | foam.hole_max | number | – (eq. 3 u at C_b) | 0.8 | 0 – 1, ≥ hole_min |
  * | foam.hole_growth | number | – (factor when triggered) | 0.55 | 0 – 1 |
  * | foam.tension | number | – | 0 | −1 – 1 |
- * | foam.color | number[3] | sRGB | [0.97, 0.98, 1.0] | 0 – 1 each |
  * | beach.slope | number | rise per m | 0.08 | 0 – 10 |
  * | beach.width | number | m beyond the limit | 8 | 0 – 100000 |
  * | beach.color | number[3] | sRGB (dry sand) | [0.87, 0.76, 0.55] | 0 – 1 each |
@@ -59,10 +58,10 @@
  * | camera.end_position / end_target | number[3] | m (moving) | [14, 5, −7] / [−2, 0, 3] | ≠ |
  * | camera.focal_length | number | mm | 24 | 1 – 2000 |
  * | camera.horizontal_aperture / vertical_aperture | number | mm | 36 / 20.25 | 0.1 – 1000 |
- * | sun.elevation / azimuth | number | degrees | 40 / 200 | −90 – 90 / −360 – 360 |
+ * | sun.elevation / azimuth | number | degrees | 35 / 150 | −90 – 90 / −360 – 360 |
  * | sun.color | number[3] | sRGB | [1.0, 0.96, 0.88] | 0 – 1 each |
  * | sun.intensity | number | – | 1 | 0 – 100000 |
- * | look.water_deep / water_shallow / sky_zenith / sky_horizon | number[3] | sRGB | see schema | 0 – 1 |
+ * | look.water_deep / water_shallow / foam / sky_zenith / sky_horizon | number[3] | sRGB | as the ocean effect | 0 – 1 each |
  * | look.cel_bands | integer | – | 3 | 0 – 16 |
  * | look.map_resolution | integer | texels | 1024 | 16 – 8192 |
  *
@@ -100,11 +99,11 @@
 
 #include "core/longshore/maps.h"
 #include "core/longshore/swash.h"
-#include "core/math/srgb.h"
 #include "core/math/xform.h"
 #include "core/ocean/ocean.h"
 #include "core/ocean/ocean_frame.h"
 #include "core/ocean/ocean_params.h"
+#include "core/render/look_params.h"
 #include "core/render/shot.h"
 
 #include <glm/geometric.hpp>
@@ -163,10 +162,6 @@ public:
         : mFps(context.frames.fps), mFrames(context.frames), mNeeds(context.needs),
           mResolution(context.resolution) {
         const Params& p = context.params;
-        auto toWorking = [&](const Params& q, const std::string& key) {
-            const glm::vec3 c(q.getVec3(key));
-            return context.srgbToWorking ? context.srgbToWorking(c) : srgbToLinear(c);
-        };
         if (!(mFps > 0.0)) throw ParamError("frames.fps: expected a number > 0");
         longshore::SwashSettings s = readSwash(p);
         mSwash = std::make_unique<longshore::Swash>(s, context.seed);
@@ -197,13 +192,12 @@ public:
         buildHeightGrid(voxel);
         mBeachGrid = longshore::BeachGrid(shore, mBeachW0, mBeachW1, mResolution, context.seed);
 
-        mFoamColor = toWorking(p.child("foam"), "color");
-        mBeachLook.sand = toWorking(beach, "color");
+        readLook(context, p);
+        mBeachLook.sand = toWorkingColor(context, beach.getVec3("color"));
         mBeachLook.wetDarkening = static_cast<float>(beach.get<double>("wet_darkening"));
         mBeachLook.residue = static_cast<float>(beach.get<double>("residue"));
-        mBeachLook.foam = mFoamColor;
+        mBeachLook.foam = mLook.foamColor;
         readCamera(p.child("camera"));
-        readLook(p, toWorking);
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
@@ -310,20 +304,10 @@ private:
         mCamera.verticalAperture = static_cast<float>(cam.get<double>("vertical_aperture"));
     }
 
-    template <typename F>
-    void readLook(const Params& p, F&& toWorking) {
-        const Params sun = p.child("sun");
-        mSun.name = "Sun";
-        mSun.xform.rotateXYZ = rotateXYZLookingAlong(
-            -ocean::sunDirection(sun.get<double>("elevation"), sun.get<double>("azimuth")));
-        mSun.color = toWorking(sun, "color");
-        mSun.intensity = static_cast<float>(sun.get<double>("intensity"));
+    void readLook(const EffectContext& context, const Params& p) {
+        mSun = readSun(context, p.child("sun"));
         const Params look = p.child("look");
-        mLook.waterDeep = toWorking(look, "water_deep");
-        mLook.waterShallow = toWorking(look, "water_shallow");
-        mLook.skyZenith = toWorking(look, "sky_zenith");
-        mLook.skyHorizon = toWorking(look, "sky_horizon");
-        mLook.celBands = look.get<int>("cel_bands");
+        readWaterColors(context, look, mLook);
         mLook.colorLayer = "look";
         mLook.tileRepeat = 0;
         mLook.hazeDistance = 400.0f;
@@ -459,7 +443,7 @@ private:
         layer.placement.scale = glm::vec2(glm::dvec2(mPatch) / size);
         layer.placement.rotation = 0.0f;
         layer.placement.translation = glm::vec2((glm::dvec2(-0.5 * mPatch) - mSwashRect.lo) / size);
-        longshore::renderWaterFoam(*mSwash, waves, toRect(mSwashRect), mResolution, mFoamColor,
+        longshore::renderWaterFoam(*mSwash, waves, toRect(mSwashRect), mResolution, mLook.foamColor,
                                    layer.image);
     }
 
@@ -522,7 +506,6 @@ private:
     SceneMesh mBeach;
     longshore::BeachGrid mBeachGrid;
     longshore::BeachLook mBeachLook;
-    glm::vec3 mFoamColor{1.0f};
     bool mMoving = false;
     glm::dvec3 mCamPos[2], mCamTarget[2];
     Camera mCamera;
@@ -609,7 +592,7 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
                 // Water: the foam, and on the beach the sand seen through the thin sheet.
                 const float sheet = onBeach ? 0.5f : 0.0f;
                 a = f + (1.0f - f) * sheet;
-                rgb = a > 0.0f ? (mFoamColor * f + sand * ((1.0f - f) * sheet)) / a : glm::vec3(0.0f);
+                rgb = a > 0.0f ? (mLook.foamColor * f + sand * ((1.0f - f) * sheet)) / a : glm::vec3(0.0f);
             }
             px[0] = rgb.r;
             px[1] = rgb.g;
