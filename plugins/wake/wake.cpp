@@ -22,7 +22,7 @@
  * | ship.length | number | m | 30 | > 0 |
  * | ship.stern_width | number | m | 8 | > 0 |
  * | ship.asset | string | USD file (relative to the job) | "" (none) | – |
- * | shipb.points | [x, z][] | m, ship space | a 30 m hull outline | ≥ 3 points |
+ * | shipb.points | [x, z][] | m, ship space (`celwater shipb ASSET` slices them from a hull) | the example boat's waterline | ≥ 3 points |
  * | shipb.height | number | m (peak of ΔH; 0 = off) | 0.35 | 0 – 100 |
  * | shipb.radius | number | m (r) | 3 | > 0 |
  * | shipb.unit | number | m (mean unit of H_m(s)) | 3 | > 0 |

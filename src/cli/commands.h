@@ -41,7 +41,15 @@ struct FarmOptions {
     bool finish = false;   ///< --finish: the template's last step instead of the template
 };
 
+struct ShipBOptions {
+    std::string asset;    ///< the ship's USD file
+    double height = 0.0;  ///< --height: the water plane in the asset's space, meters
+    int points = 16;      ///< --points: control points of ShipB
+};
+
 int runRender(const RenderOptions& options);
+/// Prints the waterline of a ship asset as the wake's shipb.points (JSON).
+int runShipB(const ShipBOptions& options);
 /// Prints the job's Open Job Description template, or (--finish) checks every frame and
 /// writes what spans the job.
 int runFarm(const FarmOptions& options);

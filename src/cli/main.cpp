@@ -69,6 +69,14 @@ int main(int argc, char** argv) {
     effectsCmd->add_option("NAME", effectName, "Effect to describe");
     effectsCmd->add_flag("-v,--verbose", verbose, "Also show where each effect was found");
 
+    ShipBOptions shipb;
+    CLI::App* shipbCmd = app.add_subcommand(
+        "shipb", "Print a ship asset's waterline as the wake's shipb.points (JSON), sliced with the water plane");
+    shipbCmd->add_option("ASSET", shipb.asset, "The ship's USD file (x forward, y up)")->required();
+    shipbCmd->add_option("--height", shipb.height, "Height of the water plane in the asset, meters")
+        ->check(CLI::Range(-1e5, 1e5));
+    shipbCmd->add_option("--points", shipb.points, "Control points of ShipB")->check(CLI::Range(3, 4096));
+
     FarmOptions farm;
     CLI::App* farmCmd = app.add_subcommand(
         "farm", "Print the job as an Open Job Description template (Deadline Cloud, openjd-cli); "
@@ -85,10 +93,10 @@ int main(int argc, char** argv) {
     // CLI11 reports an unknown first word as "A subcommand is required"; name it instead.
     if (argc > 1 && argv[1][0] != '-') {
         const std::string word = argv[1];
-        const std::vector<std::string> commands{"render", "validate", "effects", "farm"};
+        const std::vector<std::string> commands{"render", "validate", "effects", "farm", "shipb"};
         if (std::find(commands.begin(), commands.end(), word) == commands.end()) {
             std::string guess = celwater::job::closestMatch(word, commands);
-            std::fprintf(stderr, "celwater: error: unknown command '%s': expected render, validate or effects%s\n",
+            std::fprintf(stderr, "celwater: error: unknown command '%s': expected render, validate, effects, farm or shipb%s\n",
                          celwater::job::printableText(word, 60).c_str(),
                          guess.empty() ? "" : (" (did you mean '" + guess + "'?)").c_str());
             std::fprintf(stderr, "Run with --help for more information.\n");
@@ -98,8 +106,8 @@ int main(int argc, char** argv) {
     if (argc > 1 && argv[1][0] == '-') {
         const std::string word = argv[1];
         if (word != "-h" && word != "--help" && word != "--version") {
-            std::fprintf(stderr, "celwater: error: unknown option '%s': expected a command (render, validate or "
-                         "effects), --help or --version first\n", celwater::job::printableText(word, 60).c_str());
+            std::fprintf(stderr, "celwater: error: unknown option '%s': expected a command (render, validate, "
+                         "effects, farm or shipb), --help or --version first\n", celwater::job::printableText(word, 60).c_str());
             std::fprintf(stderr, "Run with --help for more information.\n");
             return kExitBadInput;
         }
@@ -164,6 +172,7 @@ int main(int argc, char** argv) {
             }
             return runFarm(farm);
         }
+        if (*shipbCmd) return runShipB(shipb);
         if (*effectsCmd)
             return runEffects(effectName.empty() ? std::nullopt : std::optional<std::string>(effectName), verbosity);
     } catch (const std::exception& e) {

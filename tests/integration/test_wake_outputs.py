@@ -175,8 +175,10 @@ def test_a_frame_alone_equals_the_frame_in_the_full_run(wake, tmp_path):
     alone = all_files(render(EXAMPLES / "wake.json", tmp_path / "alone", *SMALL, "--frames", "1004",
                              "--set", 'output.write=["textures","vdb","render","preview"]'))
     full = all_files(wake)
-    assert alone, "something was written"
-    assert [k for k in alone if k != "manifest.json" and alone[k] != full[k]] == []
+    # The frame's own files; its farm record (.frames/) waits for the run that completes the job.
+    frame_files = [k for k in alone if k != "manifest.json" and not k.startswith(".frames/")]
+    assert len(frame_files) >= 4, "something was written"
+    assert [k for k in frame_files if alone[k] != full.get(k)] == []
 
 
 def test_same_bytes_with_one_thread(wake, tmp_path_factory):
