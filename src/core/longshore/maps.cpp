@@ -7,10 +7,13 @@
 
 #include <glm/common.hpp>
 
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 
 namespace celwater {
 namespace longshore {
@@ -126,18 +129,35 @@ void renderWaterFoam(const Swash& swash, const std::vector<WaveState>& waves,
     Rasterizer::BandBins bins[4];
     for (int i = 0; i < 4; ++i) bins[i] = rs[i]->binBands(false);
     const int rowsPerBand = RasterOptions{}.bandHeight;
+    // Coverage rows per worker thread, reused from band to band (fresh 256 KB buffers per band
+    // were page faults); a band no shape touches is written as zeros without drawing.
+    tbb::enumerable_thread_specific<std::array<std::vector<float>, 4>> scratch;
     tbb::parallel_for(0, bandIn.bandCount(), [&](int b) {
         const int row0 = b * rowsPerBand, row1 = std::min(size, row0 + rowsPerBand);
         const std::size_t n = static_cast<std::size_t>(row1 - row0) * size;
-        std::vector<float> cov[4];
+        float* px = out.pixels.data() + static_cast<std::size_t>(row0) * size * 7;
+        if (bins[0][b].empty() && bins[2][b].empty()) {
+            std::fill(px, px + n * 7, 0.0f);
+            return;
+        }
+        std::array<std::vector<float>, 4>& cov = scratch.local();
+        static const float kZero = 0.0f;
+        const float* c[4];
+        std::size_t stride[4];
         for (int i = 0; i < 4; ++i) {
+            if (bins[i][b].empty()) {  // nothing drawn: coverage 0 everywhere in the band
+                c[i] = &kZero;
+                stride[i] = 0;
+                continue;
+            }
             cov[i].assign(n, 0.0f);
             rs[i]->renderBand(bins[i], b, cov[i].data(), false);
+            c[i] = cov[i].data();
+            stride[i] = 1;
         }
-        float* px = out.pixels.data() + static_cast<std::size_t>(row0) * size * 7;
         for (std::size_t k = 0; k < n; ++k, px += 7) {
-            const float in = cov[0][k] * (1.0f - cov[1][k]);
-            const float back = cov[2][k] * (1.0f - cov[3][k]);
+            const float in = c[0][k * stride[0]] * (1.0f - c[1][k * stride[1]]);
+            const float back = c[2][k * stride[2]] * (1.0f - c[3][k * stride[3]]);
             const float f = std::max(in, back);
             px[0] = color.r * f;
             px[1] = color.g * f;
@@ -212,8 +232,27 @@ void renderBeach(const Swash& swash, const std::vector<WaveState>& recent, doubl
         out = Image(size, size, beachChannels());
     const int back = 5;  // waterFoam's "backwash"
     const int wfSize = waterFoam.width;
+    // Per column: the highest edge of any wave (above it the sand is dry: no wave to test), and
+    // the w range the backwash foam can reach there, the band between the backwash curves C_f
+    // and C_b with room for the band polygon's chords and the bilinear footprint. Outside it the
+    // water foam map's taps are exactly 0, so the residue is not looked up.
+    std::vector<double> top(static_cast<std::size_t>(size), -std::numeric_limits<double>::infinity());
+    for (const Column& col : cols)
+        for (int x = 0; x < size; ++x) top[x] = std::max(top[x], col.edge[x]);
+    const glm::dvec2 texel = (waterRect.hi - waterRect.lo) / double(std::max(1, wfSize));
+    const double reach = 0.25 + 2.0 * std::max(texel.x, texel.y);
+    std::vector<double> foamLo(static_cast<std::size_t>(size), std::numeric_limits<double>::infinity());
+    std::vector<double> foamHi(static_cast<std::size_t>(size), -std::numeric_limits<double>::infinity());
     bool backwash = false;
-    for (const WaveState& wave : recent) backwash |= !wave.incoming && wave.beta < 1.0;
+    for (const WaveState& wave : recent) {
+        if (wave.incoming || wave.beta >= 1.0 || wave.fade <= 0.0) continue;
+        backwash = true;
+        for (int x = 0; x < size; ++x) {
+            const double f = swash.front(wave, grid.s(x));
+            foamLo[x] = std::min(foamLo[x], f - wave.width - reach);
+            foamHi[x] = std::max(foamHi[x], f + reach);
+        }
+    }
     tbb::parallel_for(0, size, [&](int y) {
         const double w = grid.w(y);
         // Backwash foam lies below the limit; under the water it is not seen on the sand.
@@ -223,13 +262,15 @@ void renderBeach(const Swash& swash, const std::vector<WaveState>& recent, doubl
         float* px = out.pixels.data() + static_cast<std::size_t>(y) * size * 5;
         for (int x = 0; x < size; ++x, px += 5) {
             double wet = w <= 0.0 ? 1.0 : 0.0;
-            for (std::size_t i = 0; i < cols.size() && wet < 1.0; ++i) {
-                const Column& col = cols[i];
-                if (w > col.edge[x]) continue;
-                wet = col.incoming ? 1.0 : std::max(wet, std::min(1.0, col.e[x] * f[i]));
+            if (w <= top[x]) {
+                for (std::size_t i = 0; i < cols.size() && wet < 1.0; ++i) {
+                    const Column& col = cols[i];
+                    if (w > col.edge[x]) continue;
+                    wet = col.incoming ? 1.0 : std::max(wet, std::min(1.0, col.e[x] * f[i]));
+                }
             }
             float residue = 0.0f;
-            if (foamRow) {
+            if (foamRow && w >= foamLo[x] && w <= foamHi[x]) {
                 const glm::dvec2 p = waterRect.toPixel(grid.world(x, w), wfSize);
                 residue = clampf(sampleClamped(waterFoam, back, p.x, p.y), 0.0f, 1.0f) * look.residue;
             }

@@ -278,8 +278,18 @@ double Swash::waterHeight(double s, double w, double oceanY,
                           const std::vector<WaveState>& waves) const {
     double base = oceanY;
     double ridges = 0.0;
+    const double farSea = std::max(mS.ridgeRadius, 0.5);
     for (const WaveState& wave : waves) {
         if (wave.beta >= 1.0) continue;
+        const bool ridge = wave.peak > 0.0;
+        if (w <= 0.0 && !ridge) continue;  // neither sheet nor ridge
+        // C_f lies in [crest − A, crest] (lobes in [0, 1]). Beyond the ridge's reach on either
+        // side the lobes need not be evaluated: the same terms as below, without the sines.
+        if (w > wave.crest && w - wave.crest >= mS.ridgeFront) continue;  // d > 0, no ridge
+        if ((wave.crest - wave.amplitude) - w >= farSea) {  // -d >= ridge_radius and >= 0.5
+            if (w > 0.0) base = std::max(base, mS.slope * w + mS.sheet);
+            continue;
+        }
         const double f = front(wave, s);
         const double d = w - f;
         // The swash sheet: a thin layer of water over the sand up to the front.
