@@ -203,8 +203,10 @@ def test_material(out, mode):
 
     assert source(surface.GetInput("diffuseColor")) == (f"{looks}/FoamTex", "rgb")
     assert source(surface.GetInput("emissiveColor")) == (f"{looks}/CausticsTex", "rgb")
-    assert source(surface.GetInput("displacement")) == (f"{looks}/DisplacementTex", "g")
-    assert mat.ComputeDisplacementSource()[0].GetPath() == surface.GetPath()
+    # The mesh points carry the displacement: no shader displacement on top (it would
+    # displace twice); the map stays in the material, unconnected.
+    assert not surface.GetInput("displacement") or source(surface.GetInput("displacement")) is None
+    assert not mat.GetDisplacementOutput() or not mat.ComputeDisplacementSource()[0]
     for stem, name, color in [("foam", "FoamTex", False), ("caustics", "CausticsTex", True),
                               ("displacement", "DisplacementTex", False),
                               ("scatter", "ScatterTex", True)]:

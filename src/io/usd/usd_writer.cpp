@@ -852,9 +852,14 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
 
     connect(attr(mat, "outputs:surface", SdfValueTypeNames->Token),
             surfacePath.AppendProperty(TfToken("outputs:surface")));
-    const bool displaced = std::any_of(mine.begin(), mine.end(), [](const TextureInfo* t) {
-        return t->connectTo == "displacement";
-    });
+    // The water mesh's points already carry the displacement: a shader displacement on top
+    // would displace twice in every renderer that honours it (Blender 4.4 does). The map is
+    // still authored (DisplacementTex), unconnected, for a coarse-mesh set-up of one's own.
+    const bool meshDisplaced = target.empty() && hasMesh;
+    const bool displaced = !meshDisplaced &&
+                           std::any_of(mine.begin(), mine.end(), [](const TextureInfo* t) {
+                               return t->connectTo == "displacement";
+                           });
     if (displaced)
         connect(attr(mat, "outputs:displacement", SdfValueTypeNames->Token),
                 surfacePath.AppendProperty(TfToken("outputs:displacement")));
@@ -863,7 +868,7 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
     attr(surface, "info:id", SdfValueTypeNames->Token, TfToken("UsdPreviewSurface"),
          SdfVariabilityUniform);
     for (const TextureInfo* t : mine) {
-        if (t->connectTo.empty()) continue;
+        if (t->connectTo.empty() || (t->connectTo == "displacement" && !displaced)) continue;
         const SdfPath tex = material.AppendChild(TfToken(t->shader));
         if (t->connectTo == "displacement")
             connect(attr(surface, "inputs:displacement", SdfValueTypeNames->Float),
