@@ -101,19 +101,6 @@ WorldRect shoreBounds(const Shore& shore, double w0, double w1, double margin) {
     return r;
 }
 
-float sampleClamped(const Image& image, int c, double x, double y) {
-    const double fx = x - 0.5, fy = y - 0.5;
-    const int x0 = static_cast<int>(std::floor(fx)), y0 = static_cast<int>(std::floor(fy));
-    const float tx = static_cast<float>(fx - x0), ty = static_cast<float>(fy - y0);
-    auto at = [&](int px, int py) {
-        if (px < 0 || py < 0 || px >= image.width || py >= image.height) return 0.0f;
-        return image.at(px, py, c);
-    };
-    const float a = at(x0, y0) + (at(x0 + 1, y0) - at(x0, y0)) * tx;
-    const float b = at(x0, y0 + 1) + (at(x0 + 1, y0 + 1) - at(x0, y0 + 1)) * tx;
-    return a + (b - a) * ty;
-}
-
 void renderWaterFoam(const Swash& swash, const std::vector<WaveState>& waves,
                      const WorldRect& rect, int size, glm::vec3 color, Image& out) {
     Rasterizer bandIn(size, size), holesIn(size, size), bandBack(size, size),

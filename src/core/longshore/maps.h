@@ -19,6 +19,8 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
+#include <cmath>
+#include <cstddef>
 #include <vector>
 
 namespace celwater {
@@ -92,8 +94,35 @@ void renderBeach(const Swash& swash, const std::vector<WaveState>& recent, doubl
                  const WorldRect& waterRect, Image& out);
 
 /// Bilinear sample of channel c of `image` at pixel coordinates (x, y) (centres at +½),
-/// 0 outside.
-float sampleClamped(const Image& image, int c, double x, double y);
+/// 0 outside. Inline: the maps sample millions of texels per frame.
+inline float sampleClamped(const Image& image, int c, double x, double y) {
+    const double fx = x - 0.5, fy = y - 0.5;
+    const int x0 = static_cast<int>(std::floor(fx)), y0 = static_cast<int>(std::floor(fy));
+    const float tx = static_cast<float>(fx - x0), ty = static_cast<float>(fy - y0);
+    float v00, v10, v01, v11;
+    if (x0 >= 0 && y0 >= 0 && x0 + 1 < image.width && y0 + 1 < image.height) {
+        const std::size_t stride = image.channels.size();
+        const float* p = image.pixels.data() +
+                         (static_cast<std::size_t>(y0) * image.width + x0) * stride + c;
+        const float* q = p + static_cast<std::size_t>(image.width) * stride;
+        v00 = p[0];
+        v10 = p[stride];
+        v01 = q[0];
+        v11 = q[stride];
+    } else {
+        auto at = [&](int px, int py) {
+            if (px < 0 || py < 0 || px >= image.width || py >= image.height) return 0.0f;
+            return image.at(px, py, c);
+        };
+        v00 = at(x0, y0);
+        v10 = at(x0 + 1, y0);
+        v01 = at(x0, y0 + 1);
+        v11 = at(x0 + 1, y0 + 1);
+    }
+    const float a = v00 + (v10 - v00) * tx;
+    const float b = v01 + (v11 - v01) * tx;
+    return a + (b - a) * ty;
+}
 
 }  // namespace longshore
 }  // namespace celwater
