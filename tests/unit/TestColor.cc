@@ -2,6 +2,7 @@
 // Writes color_conversions.json and celwater_builtin.ocio into $CELWATER_TEST_OUT (if set) for
 // tests/integration/test_writers.py to compare against PyPI OpenColorIO's ACES CG config.
 #include "io/color/color.h"
+#include "io/preview/preview_writer.h"
 #include "TestUtil.h"
 
 #include <OpenColorIO/OpenColorIO.h>
@@ -9,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -184,4 +186,41 @@ TEST_F(ColorTest, ConfigPrecedenceAndErrors) {
     const std::string noSpace = errorOf([&] { cm.convert(glm::vec3(1), "ACEScg", "Rec.2020"); });
     EXPECT_NE(noSpace.find("'Rec.2020'"), std::string::npos) << noSpace;
     EXPECT_NE(noSpace.find("'Linear Rec.709 (sRGB)'"), std::string::npos) << noSpace;
+}
+
+// The preview processor (per-channel curves baked into half-domain LUTs) against the exact one,
+// in 8-bit code values: the lossy path's tolerance. Colours from -0.01 to 64 in 2^(1/8) steps
+// on each channel (every hue and saturation a render makes, and far beyond), plus mid-steps.
+TEST_F(ColorTest, PreviewTransformIsWithinOneCodeValue) {
+    ColorManager cm;
+    std::vector<float> levels = {-0.01f, -0.001f, 0.0f};
+    for (float e = -12.0f; e <= 6.0f; e += 0.125f) levels.push_back(std::exp2(e));
+    for (float e = -12.0f; e <= 6.0f; e += 0.125f) levels.push_back(std::exp2(e + 0.0625f) * 1.003f);
+    const int n = static_cast<int>(levels.size());
+    Image exact(n * n, n, {"R", "G", "B"});
+    for (int b = 0; b < n; ++b)
+        for (int g = 0; g < n; ++g)
+            for (int r = 0; r < n; ++r) {
+                exact.at(g * n + r, b, 0) = levels[r];
+                exact.at(g * n + r, b, 1) = levels[g];
+                exact.at(g * n + r, b, 2) = levels[b];
+            }
+    Image fast = exact;
+    cm.toDisplay(exact);
+    cm.toDisplayPreview(fast);
+    std::size_t off = 0;
+    int worst = 0;
+    for (std::size_t i = 0; i < exact.pixels.size(); ++i) {
+        const int d = std::abs(int(celwater::io::toDisplayByte(exact.pixels[i])) -
+                               int(celwater::io::toDisplayByte(fast.pixels[i])));
+        off += d > 0;
+        worst = std::max(worst, d);
+    }
+    EXPECT_LE(worst, 1);                           // never more than 1 code value
+    EXPECT_LT(off, exact.pixels.size() / 1000);    // and that on fewer than 0.1 % of channels
+    // The Raw view has nothing to bake: the preview is the exact (no-op) transform.
+    cm.setDisplayView("sRGB - Display", "Raw");
+    Image raw(1, 1, {"R", "G", "B"}, 0.3f);
+    cm.toDisplayPreview(raw);
+    EXPECT_EQ(raw.at(0, 0, 0), 0.3f);
 }

@@ -5,6 +5,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -172,6 +173,88 @@ OCIO::ConstConfigRcPtr buildBuiltinConfig() {
     return config;
 }
 
+
+// ---- The preview processor (ColorManager::toDisplayPreview). ----
+
+bool perChannel(OCIO::TransformType t) {
+    return t == OCIO::TRANSFORM_TYPE_LOG || t == OCIO::TRANSFORM_TYPE_LOG_AFFINE ||
+           t == OCIO::TRANSFORM_TYPE_LOG_CAMERA || t == OCIO::TRANSFORM_TYPE_EXPONENT ||
+           t == OCIO::TRANSFORM_TYPE_EXPONENT_WITH_LINEAR ||
+           t == OCIO::TRANSFORM_TYPE_GRADING_RGB_CURVE;
+}
+
+// IEEE 754 binary16 bits → float (all of them: subnormals, infinities, NaNs).
+float halfBitsToFloat(std::uint32_t h) {
+    const std::uint32_t sign = (h & 0x8000u) << 16, exp = (h >> 10) & 0x1Fu, man = h & 0x3FFu;
+    std::uint32_t bits;
+    if (exp == 0x1F) {
+        bits = sign | 0x7F800000u | (man << 13);
+    } else if (exp != 0) {
+        bits = sign | ((exp + 112u) << 23) | (man << 13);
+    } else if (man == 0) {
+        bits = sign;
+    } else {  // subnormal: man * 2^-24
+        float f = static_cast<float>(man) * (1.0f / 16777216.0f);
+        std::memcpy(&bits, &f, sizeof bits);
+        bits |= sign;
+    }
+    float f;
+    std::memcpy(&f, &bits, sizeof f);
+    return f;
+}
+
+// A run of per-channel transforms sampled at every half-float value.
+OCIO::TransformRcPtr halfDomainLut(const OCIO::ConstConfigRcPtr& config,
+                                   const OCIO::GroupTransformRcPtr& run) {
+    constexpr unsigned long kSize = 65536;
+    auto cpu = config->getProcessor(run)->getDefaultCPUProcessor();
+    std::vector<float> v(3 * kSize);
+    for (unsigned long i = 0; i < kSize; ++i) {
+        v[3 * i] = v[3 * i + 1] = v[3 * i + 2] = halfBitsToFloat(static_cast<std::uint32_t>(i));
+    }
+    OCIO::PackedImageDesc desc(v.data(), static_cast<long>(kSize), 1, 3);
+    cpu->apply(desc);
+    auto lut = OCIO::Lut1DTransform::Create(kSize, true);
+    for (unsigned long i = 0; i < kSize; ++i) lut->setValue(i, v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+    lut->setInterpolation(OCIO::INTERP_LINEAR);
+    return lut;
+}
+
+// The processor with each run of per-channel transforms replaced by one half-domain LUT; the
+// exact processor itself when there is nothing to bake (or OCIO refuses).
+OCIO::ConstCPUProcessorRcPtr previewProcessor(const OCIO::ConstConfigRcPtr& config,
+                                              const OCIO::ConstProcessorRcPtr& processor,
+                                              const OCIO::ConstCPUProcessorRcPtr& exact) {
+    try {
+        auto group = processor->getOptimizedProcessor(OCIO::OPTIMIZATION_DEFAULT)
+                         ->createGroupTransform();
+        auto out = OCIO::GroupTransform::Create();
+        OCIO::GroupTransformRcPtr run;
+        int baked = 0;
+        auto flush = [&] {
+            if (!run) return;
+            out->appendTransform(halfDomainLut(config, run));
+            run.reset();
+            ++baked;
+        };
+        for (int i = 0; i < group->getNumTransforms(); ++i) {
+            auto t = group->getTransform(i);
+            if (perChannel(t->getTransformType())) {
+                if (!run) run = OCIO::GroupTransform::Create();
+                run->appendTransform(t->createEditableCopy());
+                continue;
+            }
+            flush();
+            out->appendTransform(t->createEditableCopy());
+        }
+        flush();
+        if (baked == 0) return exact;
+        return config->getProcessor(out)->getDefaultCPUProcessor();
+    } catch (const OCIO::Exception&) {
+        return exact;
+    }
+}
+
 std::string joinNames(const std::vector<std::string>& names) {
     std::string out;
     for (const auto& n : names) out += (out.empty() ? "'" : ", '") + n + "'";
@@ -190,6 +273,20 @@ struct ColorManager::Impl {
     std::string view;
     OCIO::ConstCPUProcessorRcPtr srgbToWorking;
     OCIO::ConstCPUProcessorRcPtr toDisplay;
+    OCIO::ConstProcessorRcPtr displayProcessor;
+    // toDisplayPreview's processor, built on first use; replaced with toDisplay.
+    struct Preview {
+        std::once_flag once;
+        OCIO::ConstCPUProcessorRcPtr cpu;
+    };
+    std::shared_ptr<Preview> preview = std::make_shared<Preview>();
+
+    const OCIO::ConstCPUProcessorRcPtr& previewCpu() const {
+        std::call_once(preview->once, [this] {
+            preview->cpu = previewProcessor(config, displayProcessor, toDisplay);
+        });
+        return preview->cpu;
+    }
 
     mutable std::mutex cacheMutex;
     mutable std::map<std::pair<std::string, std::string>, OCIO::ConstCPUProcessorRcPtr> cache;
@@ -221,7 +318,10 @@ struct ColorManager::Impl {
         t->setDisplay(d.c_str());
         t->setView(v.c_str());
         try {
-            toDisplay = config->getProcessor(t)->getDefaultCPUProcessor();
+            auto processor = config->getProcessor(t);
+            toDisplay = processor->getDefaultCPUProcessor();
+            displayProcessor = processor;
+            preview = std::make_shared<Preview>();
         } catch (const OCIO::Exception& e) {
             throw std::runtime_error(where() + ": cannot build display '" + d + "' view '" + v +
                                      "': " + e.what());
@@ -412,7 +512,16 @@ void ColorManager::setDisplayView(const std::string& displayIn, const std::strin
     mImpl->buildDisplay(display, chosen);
 }
 
-void ColorManager::toDisplay(Image& image) const {
+namespace {
+void applyRgb(Image& image, const OCIO::ConstCPUProcessorRcPtr& cpu);
+}  // namespace
+
+void ColorManager::toDisplay(Image& image) const { applyRgb(image, mImpl->toDisplay); }
+
+void ColorManager::toDisplayPreview(Image& image) const { applyRgb(image, mImpl->previewCpu()); }
+
+namespace {
+void applyRgb(Image& image, const OCIO::ConstCPUProcessorRcPtr& cpu) {
     const int r = image.channelIndex("R"), g = image.channelIndex("G"),
               b = image.channelIndex("B");
     if (r < 0 || g < 0 || b < 0)
@@ -420,7 +529,6 @@ void ColorManager::toDisplay(Image& image) const {
     if (image.empty()) return;
     const std::size_t nch = image.channels.size();
     const int width = image.width;
-    const OCIO::ConstCPUProcessorRcPtr& cpu = mImpl->toDisplay;
     // Each pixel is converted on its own, so the chunking cannot change the result.
     tbb::parallel_for(tbb::blocked_range<int>(0, image.height, 16),
                       [&](const tbb::blocked_range<int>& rows) {
@@ -442,5 +550,7 @@ void ColorManager::toDisplay(Image& image) const {
         }
     });
 }
+
+}  // namespace
 
 }  // namespace celwater::io

@@ -76,6 +76,13 @@ public:
     /// Working space → display/view in place on the R, G, B channels (found by name); every
     /// other channel (alpha, data) is untouched. Throws if the image has no R, G, B channels.
     void toDisplay(Image& image) const;
+    /// As toDisplay(), through a faster processor for previews (built on first use, ~0.2 s):
+    /// the display transform with each run of per-channel curves (logs, exponents, grading
+    /// curves: the ACES tone scale, the sRGB encoding) baked into one half-domain 1D LUT with
+    /// linear interpolation (65,536 entries, one per half-float input); the colour ops stay
+    /// exact. Off by at most ~1e-5 in [0, 1]: after 8-bit rounding, about 1 channel in 10^5
+    /// differs, by 1 code value (tests/unit/TestColor.cc).
+    void toDisplayPreview(Image& image) const;
 
     /// The built-in config's text, without constructing a manager.
     static std::string builtinConfigText();

@@ -31,7 +31,7 @@ std::vector<std::uint8_t> previewPixels(const Image& sceneLinear, const ColorMan
         rgb.pixels[3 * p + 1] = sceneLinear.pixels[p * nch + g];
         rgb.pixels[3 * p + 2] = sceneLinear.pixels[p * nch + b];
     }
-    color.toDisplay(rgb);
+    color.toDisplayPreview(rgb);  // within a code value of toDisplay(): see ColorManager
     std::vector<std::uint8_t> bytes(rgb.pixels.size());
     for (std::size_t i = 0; i < bytes.size(); ++i) bytes[i] = toDisplayByte(rgb.pixels[i]);
     return bytes;

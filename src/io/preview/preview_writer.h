@@ -18,6 +18,8 @@ std::uint8_t toDisplayByte(float v);
 
 /// The R, G, B channels (found by name) of `sceneLinear` (working space) through the manager's
 /// display/view, as 8-bit RGB rows (alpha and other channels dropped: previews are for looking).
+/// Through ColorManager::toDisplayPreview (its curves baked into 1D LUTs): about 1 channel in
+/// 10^5 is 1 code value off the exact transform's bytes.
 std::vector<std::uint8_t> previewPixels(const Image& sceneLinear, const ColorManager& color);
 
 /// Writes previewPixels() as an RGB PNG through AtomicPath. Same input → same bytes.
