@@ -48,6 +48,9 @@ void writePreviewPng(const fs::path& finalPath, const Image& sceneLinear,
     const std::vector<std::uint8_t> bytes = previewPixels(sceneLinear, color);
 
     OIIO::ImageSpec spec(sceneLinear.width, sceneLinear.height, 3, OIIO::TypeDesc::UINT8);
+    // zlib level 3 instead of OIIO's 6: half the time for a 1920x1080 preview (~210 against
+    // ~420 ms on one busy core), 11 % more bytes; the pixels are the same (lossless).
+    spec.attribute("png:compressionLevel", 3);
     AtomicPath out(finalPath);
     {
         auto output = OIIO::ImageOutput::create("png");
