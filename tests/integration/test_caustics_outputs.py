@@ -84,8 +84,10 @@ def test_render_and_scatter(caustics):
     assert scatter["A"].max() > 0, "light beams are drawn"
 
 
-def test_same_bytes_with_one_thread(caustics, tmp_path):
-    one = all_files(render(EXAMPLES / "caustics.json", tmp_path / "one", *SMALL, "--threads", "1"))
+def test_same_bytes_with_one_thread(caustics, tmp_path_factory):
+    # A sibling folder: the fish's references are relative to the stage, so the same depth.
+    one = all_files(render(EXAMPLES / "caustics.json", tmp_path_factory.mktemp("one"), *SMALL,
+                           "--threads", "1"))
     two = all_files(caustics)
     assert one.keys() == two.keys()
     assert [k for k in one if one[k] != two[k]] == []
