@@ -90,14 +90,19 @@ int main(int argc, char** argv) {
     farmCmd->add_flag("--finish", farm.finish,
                       "Check that every frame is there and whole, then write the stage and manifest.json");
 
-    // CLI11 reports an unknown first word as "A subcommand is required"; name it instead.
+    // CLI11 reports an unknown first word as "A subcommand is required"; name it instead. The
+    // list comes from the subcommands defined above, so a new command cannot be forgotten here.
+    std::vector<std::string> commands;
+    for (const CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) commands.push_back(sub->get_name());
+    std::string commandList;
+    for (std::size_t i = 0; i < commands.size(); ++i)
+        commandList += (i == 0 ? "" : (i + 1 == commands.size() ? " or " : ", ")) + commands[i];
     if (argc > 1 && argv[1][0] != '-') {
         const std::string word = argv[1];
-        const std::vector<std::string> commands{"render", "validate", "effects", "farm", "shipb"};
         if (std::find(commands.begin(), commands.end(), word) == commands.end()) {
             std::string guess = celwater::job::closestMatch(word, commands);
-            std::fprintf(stderr, "celwater: error: unknown command '%s': expected render, validate, effects, farm or shipb%s\n",
-                         celwater::job::printableText(word, 60).c_str(),
+            std::fprintf(stderr, "celwater: error: unknown command '%s': expected %s%s\n",
+                         celwater::job::printableText(word, 60).c_str(), commandList.c_str(),
                          guess.empty() ? "" : (" (did you mean '" + guess + "'?)").c_str());
             std::fprintf(stderr, "Run with --help for more information.\n");
             return kExitBadInput;
@@ -106,8 +111,8 @@ int main(int argc, char** argv) {
     if (argc > 1 && argv[1][0] == '-') {
         const std::string word = argv[1];
         if (word != "-h" && word != "--help" && word != "--version") {
-            std::fprintf(stderr, "celwater: error: unknown option '%s': expected a command (render, validate, "
-                         "effects, farm or shipb), --help or --version first\n", celwater::job::printableText(word, 60).c_str());
+            std::fprintf(stderr, "celwater: error: unknown option '%s': expected a command (%s), --help or "
+                         "--version first\n", celwater::job::printableText(word, 60).c_str(), commandList.c_str());
             std::fprintf(stderr, "Run with --help for more information.\n");
             return kExitBadInput;
         }

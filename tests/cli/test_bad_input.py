@@ -172,7 +172,9 @@ def test_job_is_a_fifo_somebody_writes(tmp_path):
 
 # Arguments: (id, arguments, words the message must contain). Each names the bad argument.
 BAD_ARGS = [
-    ("unknown_command", ["farmm"], ["unknown command 'farmm'", "render, validate, effects, farm or shipb"]),
+    ("unknown_command", ["frobnicate"], ["unknown command 'frobnicate'", "expected render, validate, effects",
+                                         "farm", "shipb"]),
+    ("unknown_command_near_farm", ["farmm"], ["unknown command 'farmm'", "did you mean 'farm'"]),
     ("unknown_command_typo", ["rendr", OCEAN], ["unknown command 'rendr'", "did you mean 'render'"]),
     ("unknown_option", ["render", OCEAN, "--fast"], ["--fast"]),
     ("unknown_top_option", ["--fast"], ["unknown option '--fast'"]),
