@@ -113,8 +113,19 @@ void writeExr(const fs::path& finalPath, const Image& img, const ExrOptions& opt
             throw std::runtime_error("EXR " + finalPath.string() + ": " + OIIO::geterror());
         if (!output->open(out.temp().string(), spec))
             throw std::runtime_error("EXR " + finalPath.string() + ": " + output->geterror());
-        if (!output->write_image(OIIO::TypeDesc::FLOAT, img.pixels.data()))
-            throw std::runtime_error("EXR " + finalPath.string() + ": " + output->geterror());
+        // In strips of 256 scanlines (a multiple of every compression's block: 1, 16, 32,
+        // 256 lines), not write_image: OIIO converts what it is given to half in one buffer,
+        // which for a whole 4096² 7-channel map is another 235 MB per frame in flight. The
+        // file is the same (OpenEXR compresses block by block either way), and each strip
+        // still holds several blocks for OpenEXR's threads to compress at once.
+        constexpr int kStrip = 256;
+        const std::size_t rowFloats = static_cast<std::size_t>(img.width) * img.channelCount();
+        for (int y0 = 0; y0 < img.height; y0 += kStrip) {
+            const int y1 = std::min(img.height, y0 + kStrip);
+            if (!output->write_scanlines(y0, y1, 0, OIIO::TypeDesc::FLOAT,
+                                         img.pixels.data() + static_cast<std::size_t>(y0) * rowFloats))
+                throw std::runtime_error("EXR " + finalPath.string() + ": " + output->geterror());
+        }
         if (!output->close())
             throw std::runtime_error("EXR " + finalPath.string() + ": " + output->geterror());
     }
