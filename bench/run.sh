@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The one command for celwater's benchmarks:
-#   bash bench/run.sh [--with-blender] [--quick]
+#   bash bench/run.sh [--with-blender] [--quick] [--only=NAME]
 # Builds (scripts/build.sh), runs celwater_bench (in-process effect timings), times whole
 # `celwater render` runs, and with --with-blender installs Debian's blender (if missing) and runs
 # the Blender peers. Prints a table and writes bench/results/latest.md and latest.json.
+# --only=NAME runs only the figures whose name contains NAME (e.g. --only=longshore).
 # BUILD_DIR overrides the build folder (as for scripts/build.sh).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -15,7 +16,8 @@ for arg in "$@"; do
   case "$arg" in
     --with-blender) with_blender=1; py_args+=(--with-blender) ;;
     --quick) py_args+=(--quick) ;;
-    -h|--help) sed -n '2,7p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --only=*) py_args+=(--only "${arg#--only=}") ;;
+    -h|--help) sed -n '2,8p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench/run.sh: unknown option '$arg' (try --help)" >&2; exit 2 ;;
   esac
 done

@@ -23,9 +23,18 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 OCEAN_JOB = os.path.join(ROOT, "examples", "ocean.json")
 CAUSTICS_JOB = os.path.join(ROOT, "examples", "caustics.json")
+LONGSHORE_JOB = os.path.join(ROOT, "examples", "longshore.json")
 BLENDER_ARGS = ["-b", "--factory-startup", "-noaudio", "--python-exit-code", "1", "-P"]
 GOAL_OCEAN = 3.0      # product goal: >= 3x Blender's ocean bake at equal grid
 GOAL_CAUSTICS = 500.0  # product goal: >= 500x Cycles' Voronoi render (quality-matched)
+# Longshore (issue 12): a frame at 2048² maps next to the ocean alone at the same FFT grid (the
+# longshore example's 128) and map size, shot at 1280×720. Its frames show a wave washing back
+# while the next comes in (the job's first frames have only the first wave, just triggered).
+LONGSHORE_START = 125
+LONGSHORE_SETS = ["output.resolution=2048", "output.render_resolution=[1280,720]"]
+LONGSHORE_OCEAN_SETS = ["params.grid=128"] + LONGSHORE_SETS
+GOAL_LONGSHORE_EVAL_MS = 100.0  # evaluation, ms per frame (Table 1: 99.5 ms at preview size)
+GOAL_LONGSHORE_FRAME = 2.0      # whole frame, every output written: at most 2x the ocean's
 # Cycles' Voronoi picture, (width, height, cells) -> the fewest fixed samples per pixel that are
 # converged: RMSE < 0.5/255 (sRGB × 255) against a 1024-spp reference, found by
 # bench/cycles_convergence.py (see bench/README.md). 1 spp is kept as an aliased lower bound.
@@ -44,6 +53,9 @@ def parse_args():
     p.add_argument("--with-blender", action="store_true", help="also run the Blender peers")
     p.add_argument("--quick", action="store_true", help="fewer frames (smoke check)")
     p.add_argument("--repetitions", type=int, default=3, help="at least 3")
+    p.add_argument("--only", default=None,
+                   help="only the figures whose name contains this (e.g. longshore: the "
+                        "longshore and its ocean baseline); no Blender peers")
     return p.parse_args()
 
 
@@ -53,15 +65,15 @@ def median(values):
 
 # --- in-process effect timings (celwater_bench) --------------------------------------------
 
-def run_effects(build_dir, frames, reps, results):
+def run_effects(build_dir, frames, reps, results, extra=(), out_name="celwater_bench.json"):
     exe = os.path.join(build_dir, "bin", "celwater_bench")
     if not os.access(exe, os.X_OK):
         log(f"celwater_bench not built ({os.path.relpath(exe, ROOT)}): no effect timings")
         return {}, ["celwater_bench not built"]
-    out = os.path.join(results, "celwater_bench.json")
+    out = os.path.join(results, out_name)
     cmd = [exe, f"--frames={frames}", f"--benchmark_repetitions={reps}",
            "--benchmark_display_aggregates_only=true",
-           f"--benchmark_out={out}", "--benchmark_out_format=json"]
+           f"--benchmark_out={out}", "--benchmark_out_format=json", *extra]
     log("celwater_bench: " + " ".join(cmd[1:]))
     proc = subprocess.run(cmd, stderr=subprocess.PIPE, text=True)
     # Keep the bench's own messages (skipped cases, bad jobs), not Google Benchmark's header.
@@ -120,12 +132,13 @@ def outputs_of(folder):
             "texture_layers": layers}
 
 
-def celwater_case(celwater, job, sets, frames, label, write=None):
+def celwater_case(celwater, job, sets, frames, label, write=None, start=None):
     sets = list(sets)
     if write is not None:
         sets.append("output.write=" + json.dumps(write))
-    with open(job) as f:
-        start = json.load(f)["frames"]["start"]
+    if start is None:
+        with open(job) as f:
+            start = json.load(f)["frames"]["start"]
     args = ["render", job, "-q", "--usd-mode", "single",
             "--frames", f"{start}-{start + frames - 1}"]
     for s in sets:
@@ -326,6 +339,36 @@ def comparisons(effects, process, peers):
     return rows
 
 
+def longshore_rows(effects, process):
+    """The longshore next to the ocean alone at the same grid and map size, same run."""
+    def get(table, label, key):
+        return table.get(label, {}).get(key)
+
+    base = "longshore_base_ocean_{}_2048/grid:128"
+    rows = [
+        {"what": "evaluation, 2048² maps (in-process, no I/O)",
+         "ours_ms": get(effects, "longshore_eval_2048", "median_ms"),
+         "base_ms": get(effects, base.format("eval"), "median_ms"),
+         "goal": f"≤ {GOAL_LONGSHORE_EVAL_MS:g} ms",
+         "goal_met_by": lambda r: r["ours_ms"] <= GOAL_LONGSHORE_EVAL_MS},
+        {"what": "evaluate + shot render 1280×720 (in-process, no I/O)",
+         "ours_ms": get(effects, "longshore_frame_2048", "median_ms"),
+         "base_ms": get(effects, base.format("frame"), "median_ms"),
+         "goal": None, "goal_met_by": None},
+        {"what": "whole frame, every output written (whole process: USD, EXR, VDB, render, "
+                 "preview)",
+         "ours_ms": get(process, "longshore_all_2048", "wall_ms_per_frame"),
+         "base_ms": get(process, base.format("all"), "wall_ms_per_frame"),
+         "goal": f"≤ {GOAL_LONGSHORE_FRAME:g}× the ocean",
+         "goal_met_by": lambda r: r["ratio"] <= GOAL_LONGSHORE_FRAME},
+    ]
+    for r in rows:
+        r["ratio"] = ratio(r["ours_ms"], r["base_ms"])
+        test = r.pop("goal_met_by")
+        r["goal_met"] = test(r) if test and r["ours_ms"] and r["ratio"] else None
+    return rows
+
+
 def fmt(v, digits=1):
     if v is None:
         return "n/a"
@@ -380,11 +423,23 @@ def markdown(report):
     lines += ["", "## Ratios (peer ms/frame ÷ celwater ms/frame, same run)", "",
               "| comparison | peer ms/frame | celwater ms/frame | ratio | goal |",
               "|---|---:|---:|---:|---|"]
+    def ratio_row(what, num, den, r, goal, met, digits=1):
+        goal = "" if goal is None else f"{goal} " + {True: "met", False: "NOT met",
+                                                      None: "n/a"}[met]
+        return (f"| {what} | {fmt(num, digits)} | {fmt(den, 2)} | "
+                f"{fmt(r, digits)}{'×' if r else ''} | {goal} |")
+
     for r in report["ratios"]:
-        goal = "" if r["goal"] is None else (
-            f"≥{r['goal']:g}× " + {True: "met", False: "NOT met", None: "n/a"}[r["goal_met"]])
-        lines.append(f"| {r['what']} | {fmt(r['peer_ms'])} | {fmt(r['ours_ms'], 2)} | "
-                     f"{fmt(r['ratio'])}{'×' if r['ratio'] else ''} | {goal} |")
+        lines.append(ratio_row(r["what"], r["peer_ms"], r["ours_ms"], r["ratio"],
+                               None if r["goal"] is None else f"≥{r['goal']:g}×", r["goal_met"]))
+    if report.get("longshore"):
+        lines += ["", "## Longshore next to the ocean (ocean alone at grid 128, 2048² maps, same "
+                  "run)", "",
+                  "| figure | longshore ms/frame | ocean ms/frame | longshore ÷ ocean | goal |",
+                  "|---|---:|---:|---:|---|"]
+        for r in report["longshore"]:
+            lines.append(ratio_row(r["what"], r["ours_ms"], r["base_ms"], r["ratio"], r["goal"],
+                                   r["goal_met"], digits=2))
     if report["notes"]:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in report["notes"]]
     return "\n".join(lines) + "\n"
@@ -424,9 +479,24 @@ def main():
               "commit": git_commit(), "machine": machine(), "quick": args.quick,
               "repetitions": reps, "notes": []}
 
-    effects, notes = run_effects(args.build_dir, bench_frames, reps, args.results)
-    report["effects"] = effects
-    report["notes"] += notes
+    report["effects"] = {}
+    longshore_only = args.only is not None and (args.only in "longshore" or
+                                                "longshore" in args.only)
+    if not longshore_only:
+        only = [f"--only={args.only}"] if args.only else []
+        effects, notes = run_effects(args.build_dir, bench_frames, reps, args.results,
+                                     extra=only + ["--benchmark_filter=-longshore"])
+        report["effects"] = effects
+        report["notes"] += notes
+    # The longshore and its ocean baseline in one invocation of their own, repetitions in random
+    # order, so that a change of the machine's load hits both alike.
+    if args.only is None or longshore_only:
+        effects, notes = run_effects(args.build_dir, bench_frames, reps, args.results,
+                                     extra=[f"--only={args.only or 'longshore'}",
+                                            "--benchmark_enable_random_interleaving=true"],
+                                     out_name="celwater_bench_longshore.json")
+        report["effects"].update(effects)
+        report["notes"] += notes
 
     celwater = os.path.join(args.build_dir, "bin", "celwater")
     cases = []
@@ -445,7 +515,14 @@ def main():
                                        "caustics_textures_2048/cells:100", write=["textures"]))
         else:
             report["notes"].append("examples/caustics.json missing: no caustics process figure")
-    blender = shutil.which("blender") if args.with_blender else None
+        if os.path.exists(LONGSHORE_JOB):
+            cases.append(celwater_case(celwater, LONGSHORE_JOB, LONGSHORE_SETS, frames,
+                                       "longshore_all_2048", start=LONGSHORE_START))
+            cases.append(celwater_case(celwater, OCEAN_JOB, LONGSHORE_OCEAN_SETS, frames,
+                                       "longshore_base_ocean_all_2048/grid:128"))
+    if args.only is not None:
+        cases = [c for c in cases if args.only in c["label"]]
+    blender = shutil.which("blender") if args.with_blender and args.only is None else None
     if args.with_blender and not blender:
         report["notes"].append("--with-blender given but no blender on PATH")
     if blender:
@@ -460,6 +537,7 @@ def main():
             report["peers"].update(cycles_cases(blender, cycles_frames, converged_frames, tmp))
     report["machine"]["load_after"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
     report["ratios"] = comparisons(report["effects"], report["process"], report["peers"])
+    report["longshore"] = longshore_rows(report["effects"], report["process"])
 
     with open(os.path.join(args.results, "latest.json"), "w") as f:
         json.dump(report, f, indent=2)
