@@ -61,7 +61,7 @@
  * | sun.elevation / azimuth | number | degrees | 35 / 150 | −90 – 90 / −360 – 360 |
  * | sun.color | number[3] | sRGB | [1.0, 0.96, 0.88] | 0 – 1 each |
  * | sun.intensity | number | – | 1 | 0 – 100000 |
- * | look.water_deep / water_shallow / foam / sky_zenith / sky_horizon | number[3] | sRGB | as the ocean effect | 0 – 1 each |
+ * | look.water_deep / water_shallow / foam / sky_zenith / sky_horizon | number[3] | sRGB | as ocean | 0 – 1 |
  * | look.cel_bands | integer | – | 3 | 0 – 16 |
  * | look.map_resolution | integer | texels | 1024 | 16 – 8192 |
  *
@@ -79,8 +79,8 @@
  *   st = rest / patch_size + ½ (the ocean's).
  * - `meshes`: "Beach", the sand over shore space [0, L] × [−limit, limit + beach.width] at
  *   y = slope · w, st = (s / L, (w + limit) / (2 limit + beach.width)); static.
- * - `layers`: "foam" (water; R, G, B premultiplied, A, and data masks `incoming`, `backwash`,
- *   `foam`) over the swash zone, placed on the water's st by `placement`, repeat off;
+ * - `layers`: "foam" (water; R, G, B = look.foam premultiplied, A, and data masks `incoming`,
+ *   `backwash`, `foam`) over the swash zone, placed on the water's st by `placement`, repeat off;
  *   "beach" (target "Beach"; R, G, B, A = 1 sand with wetness and backwash foam blended in, data
  *   mask `wet`). Both resolution².
  * - `fields`: "height" (water surface y, m) and "mask" (foam on the water) over the swash zone,
