@@ -179,6 +179,34 @@ def blender_bake_case(blender, resolution, frames, params):
                        + " ".join(extra) + " --out <tmp>", "run": run}
 
 
+def bpy_usd_export_case(python, resolution, frames, params):
+    """Blender 4.4's Ocean modifier generating the grid + its own USD export with animation
+    (bench/blender_ocean_usd_export.py) through PyPI's bpy in `python` (Debian's Blender 3.4
+    has no USD)."""
+    label = f"blender_ocean_usd_export/grid:{resolution * resolution}"
+    script = os.path.join(HERE, "blender_ocean_usd_export.py")
+    extra = ["--resolution", str(resolution), "--spatial-size", str(params["patch_size"]),
+             "--wind", str(params["wind_speed"]), "--choppiness", str(params["choppiness"]),
+             "--seed", str(params["seed"]), "--start", "1001", "--end", str(1000 + frames)]
+
+    def run(tmp):
+        out = os.path.join(tmp, label.replace("/", "_"))
+        shutil.rmtree(out, ignore_errors=True)
+        wall, cpu, stdout = timed([python, script] + extra + ["--out", out])
+        report = blender_report(stdout)
+        shutil.rmtree(out, ignore_errors=True)
+        return {"wall_s": wall, "cpu_s": cpu, "inner_s": report["export_seconds"], **report}
+
+    return {"label": label, "kind": "blender", "frames": frames,
+            "command": "python bench/blender_ocean_usd_export.py " + " ".join(extra)
+                       + " --out <tmp>", "run": run}
+
+
+def have_bpy(python):
+    return subprocess.run([python, "-c", "import importlib.util, sys; "
+                           "sys.exit(importlib.util.find_spec('bpy') is None)"]).returncode == 0
+
+
 def blender_report(stdout):
     for line in stdout.splitlines():
         if line.startswith("CELWATER_BENCH_JSON "):
@@ -306,6 +334,12 @@ def comparisons(effects, process, peers):
                     f"render, preview)",
             "peer_ms": get(peers, bake, "inner_ms_per_frame"), "ours_ms": ours_all,
             "goal": None})
+    rows.append({
+        "what": "ocean 1024²: Blender 4.4 Ocean modifier (resolution 32) + animated USD export / "
+                "celwater with all outputs",
+        "peer_ms": get(peers, "blender_ocean_usd_export/grid:1024", "inner_ms_per_frame"),
+        "ours_ms": get(process, "ocean_all/grid:1024", "wall_ms_per_frame"),
+        "goal": GOAL_OCEAN})
     pairs = (("cycles_voronoi_2048x2048/cells:100", "caustics_texture_2048/cells:100",
               "caustics 2048² texture, 100 cells: Cycles Voronoi {spp} / celwater evaluate"),
              ("cycles_voronoi_1920x1080/cells:100", "caustics_frame_1920x1080/cells:100",
@@ -529,6 +563,12 @@ def main():
         params = ocean_params()
         for res in (16, 32):
             cases.append(blender_bake_case(blender, res, frames, params))
+    if args.with_blender and args.only is None:
+        if have_bpy(sys.executable):
+            cases.append(bpy_usd_export_case(sys.executable, 32, frames, ocean_params()))
+        else:
+            report["notes"].append("no bpy module in this Python: the Blender 4.4 ocean USD "
+                                   "export peer was skipped (pip install bpy==4.4.0)")
     with tempfile.TemporaryDirectory(prefix="celwater-bench-") as tmp:
         timings = run_cases(cases, reps, tmp)
         report["process"] = {k: v for k, v in timings.items() if v["kind"] == "celwater"}
