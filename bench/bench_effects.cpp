@@ -16,8 +16,8 @@
 //
 // Options of its own (the rest go to Google Benchmark, e.g. --benchmark_repetitions=3):
 //   --frames=N        iterations per run (default 24: the examples' whole frame range)
-//   --jobs-dir=DIR    where ocean.json, caustics.json and longshore.json are (default: the
-//                     source examples/)
+//   --jobs-dir=DIR    where ocean.json, caustics.json, wake.json and longshore.json are
+//                     (default: the source examples/)
 //   --only=SUBSTRING  register only the cases whose name contains SUBSTRING (repeatable)
 // An effect that is not installed is skipped with a message; a job that does not validate is
 // an error (exit 1) after the other cases have run.
@@ -166,22 +166,23 @@ void runOceanFft(benchmark::State& state, int grid, int frames, bool simd) {
     }
 }
 
-/// The longshore (issue 12) next to its baseline, the ocean alone at the same FFT grid (the
-/// longshore example's 128) and map size (2048²), shot at the same 1280×720: evaluate only and
-/// evaluate + render. The longshore frames are 125-148 (a wave washing back while the next comes
-/// in, as in its integration test), not the job's first frames, where the first wave is only just
-/// triggered.
-void appendLongshoreCases(std::vector<Case>& cases) {
-    const std::vector<std::string> longshore = {"frames.start=125", "frames.end=148",
-                                                "output.resolution=2048",
-                                                "output.render_resolution=[1280,720]"};
-    const std::vector<std::string> ocean = {"params.grid=128", "output.resolution=2048",
-                                            "output.render_resolution=[1280,720]"};
+/// An effect next to its baseline, the ocean alone at the same FFT grid and map size (2048²),
+/// shot at the same 1280×720: evaluate only and evaluate + render (bench/run_bench.py's
+/// VS_OCEAN). The wake (issue 11) at grid 512; the longshore (issue 12) at its example's grid
+/// 128 and frames 125-148 (a wave washing back while the next comes in, as in its integration
+/// test), not the job's first frames, where the first wave is only just triggered.
+void appendVsOceanCases(std::vector<Case>& cases, const std::string& name, int grid,
+                        std::vector<std::string> overrides) {
+    const std::vector<std::string> shot = {"output.resolution=2048",
+                                           "output.render_resolution=[1280,720]"};
+    overrides.insert(overrides.end(), shot.begin(), shot.end());
+    std::vector<std::string> ocean = {"params.grid=" + std::to_string(grid)};
+    ocean.insert(ocean.end(), shot.begin(), shot.end());
     for (bool render : {false, true}) {
         const std::string what = render ? "frame" : "eval";
-        cases.push_back({"longshore_" + what + "_2048", "longshore.json", longshore, render});
-        cases.push_back({"longshore_base_ocean_" + what + "_2048/grid:128", "ocean.json", ocean,
-                         render});
+        cases.push_back({name + "_" + what + "_2048", name + ".json", overrides, render});
+        cases.push_back({name + "_base_ocean_" + what + "_2048/grid:" + std::to_string(grid),
+                         "ocean.json", ocean, render});
     }
 }
 
@@ -207,7 +208,8 @@ std::vector<Case> allCases() {
                           "output.render_resolution=[1920,1080]"},
                          true});
     }
-    appendLongshoreCases(cases);
+    appendVsOceanCases(cases, "wake", 512, {"params.ocean.grid=512"});
+    appendVsOceanCases(cases, "longshore", 128, {"frames.start=125", "frames.end=148"});
     return cases;
 }
 

@@ -23,18 +23,33 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 OCEAN_JOB = os.path.join(ROOT, "examples", "ocean.json")
 CAUSTICS_JOB = os.path.join(ROOT, "examples", "caustics.json")
-LONGSHORE_JOB = os.path.join(ROOT, "examples", "longshore.json")
 BLENDER_ARGS = ["-b", "--factory-startup", "-noaudio", "--python-exit-code", "1", "-P"]
 GOAL_OCEAN = 3.0      # product goal: >= 3x Blender's ocean bake at equal grid
 GOAL_CAUSTICS = 500.0  # product goal: >= 500x Cycles' Voronoi render (quality-matched)
-# Longshore (issue 12): a frame at 2048² maps next to the ocean alone at the same FFT grid (the
-# longshore example's 128) and map size, shot at 1280×720. Its frames show a wave washing back
-# while the next comes in (the job's first frames have only the first wave, just triggered).
-LONGSHORE_START = 125
-LONGSHORE_SETS = ["output.resolution=2048", "output.render_resolution=[1280,720]"]
-LONGSHORE_OCEAN_SETS = ["params.grid=128"] + LONGSHORE_SETS
-GOAL_LONGSHORE_EVAL_MS = 100.0  # evaluation, ms per frame (Table 1: 99.5 ms at preview size)
-GOAL_LONGSHORE_FRAME = 2.0      # whole frame, every output written: at most 2x the ocean's
+# The wake (issue 11) and the longshore (issue 12), each next to the ocean alone at the same FFT
+# grid and map size (2048²), shot at 1280×720, measured in one run: an evaluation goal in ms per
+# frame and a whole-frame goal as a ratio to the ocean's. The longshore's frames start at 125 (a
+# wave washing back while the next comes in; its first frames have only the first wave).
+VS_OCEAN = [
+    {"name": "wake", "job": os.path.join(ROOT, "examples", "wake.json"), "start": None,
+     "grid": 512, "sets": ["params.ocean.grid=512", "output.resolution=2048",
+                           "output.render_resolution=[1280,720]"],
+     "goal_eval_ms": 40.0,   # Table 1: the wake totals 83 ms at preview size
+     "goal_frame": 1.5},
+    {"name": "longshore", "job": os.path.join(ROOT, "examples", "longshore.json"), "start": 125,
+     "grid": 128, "sets": ["output.resolution=2048", "output.render_resolution=[1280,720]"],
+     "goal_eval_ms": 100.0,  # Table 1: 99.5 ms at preview size
+     "goal_frame": 2.0},
+]
+
+
+def ocean_sets(spec):
+    """The ocean baseline of a VS_OCEAN entry: its grid, map size and shot."""
+    return [f"params.grid={spec['grid']}"] + [x for x in spec["sets"] if x.startswith("output.")]
+
+
+def base_label(spec, what):
+    return f"{spec['name']}_base_ocean_{what}_2048/grid:{spec['grid']}"
 # Cycles' Voronoi picture, (width, height, cells) -> the fewest fixed samples per pixel that are
 # converged: RMSE < 0.5/255 (sRGB × 255) against a 1024-spp reference, found by
 # bench/cycles_convergence.py (see bench/README.md). 1 spp is kept as an aliased lower bound.
@@ -373,28 +388,28 @@ def comparisons(effects, process, peers):
     return rows
 
 
-def longshore_rows(effects, process):
-    """The longshore next to the ocean alone at the same grid and map size, same run."""
+def vs_ocean_rows(spec, effects, process):
+    """An effect next to the ocean alone at the same grid and map size, same run."""
     def get(table, label, key):
         return table.get(label, {}).get(key)
 
-    base = "longshore_base_ocean_{}_2048/grid:128"
+    name = spec["name"]
     rows = [
         {"what": "evaluation, 2048² maps (in-process, no I/O)",
-         "ours_ms": get(effects, "longshore_eval_2048", "median_ms"),
-         "base_ms": get(effects, base.format("eval"), "median_ms"),
-         "goal": f"≤ {GOAL_LONGSHORE_EVAL_MS:g} ms",
-         "goal_met_by": lambda r: r["ours_ms"] <= GOAL_LONGSHORE_EVAL_MS},
+         "ours_ms": get(effects, f"{name}_eval_2048", "median_ms"),
+         "base_ms": get(effects, base_label(spec, "eval"), "median_ms"),
+         "goal": f"≤ {spec['goal_eval_ms']:g} ms",
+         "goal_met_by": lambda r: r["ours_ms"] <= spec["goal_eval_ms"]},
         {"what": "evaluate + shot render 1280×720 (in-process, no I/O)",
-         "ours_ms": get(effects, "longshore_frame_2048", "median_ms"),
-         "base_ms": get(effects, base.format("frame"), "median_ms"),
+         "ours_ms": get(effects, f"{name}_frame_2048", "median_ms"),
+         "base_ms": get(effects, base_label(spec, "frame"), "median_ms"),
          "goal": None, "goal_met_by": None},
         {"what": "whole frame, every output written (whole process: USD, EXR, VDB, render, "
                  "preview)",
-         "ours_ms": get(process, "longshore_all_2048", "wall_ms_per_frame"),
-         "base_ms": get(process, base.format("all"), "wall_ms_per_frame"),
-         "goal": f"≤ {GOAL_LONGSHORE_FRAME:g}× the ocean",
-         "goal_met_by": lambda r: r["ratio"] <= GOAL_LONGSHORE_FRAME},
+         "ours_ms": get(process, f"{name}_all_2048", "wall_ms_per_frame"),
+         "base_ms": get(process, base_label(spec, "all"), "wall_ms_per_frame"),
+         "goal": f"≤ {spec['goal_frame']:g}× the ocean",
+         "goal_met_by": lambda r: r["ratio"] <= spec["goal_frame"]},
     ]
     for r in rows:
         r["ratio"] = ratio(r["ours_ms"], r["base_ms"])
@@ -466,12 +481,15 @@ def markdown(report):
     for r in report["ratios"]:
         lines.append(ratio_row(r["what"], r["peer_ms"], r["ours_ms"], r["ratio"],
                                None if r["goal"] is None else f"≥{r['goal']:g}×", r["goal_met"]))
-    if report.get("longshore"):
-        lines += ["", "## Longshore next to the ocean (ocean alone at grid 128, 2048² maps, same "
-                  "run)", "",
-                  "| figure | longshore ms/frame | ocean ms/frame | longshore ÷ ocean | goal |",
+    for spec in VS_OCEAN:
+        name = spec["name"]
+        if not report.get("vs_ocean", {}).get(name):
+            continue
+        lines += ["", f"## {name.capitalize()} next to the ocean (ocean alone at grid "
+                  f"{spec['grid']}, 2048² maps, same run)", "",
+                  f"| figure | {name} ms/frame | ocean ms/frame | {name} ÷ ocean | goal |",
                   "|---|---:|---:|---:|---|"]
-        for r in report["longshore"]:
+        for r in report["vs_ocean"][name]:
             lines.append(ratio_row(r["what"], r["ours_ms"], r["base_ms"], r["ratio"], r["goal"],
                                    r["goal_met"], digits=2))
     if report["notes"]:
@@ -514,21 +532,23 @@ def main():
               "repetitions": reps, "notes": []}
 
     report["effects"] = {}
-    longshore_only = args.only is not None and (args.only in "longshore" or
-                                                "longshore" in args.only)
-    if not longshore_only:
+    # --only=wake or --only=longshore: that effect and its baseline alone.
+    picked = [v for v in VS_OCEAN if args.only is not None and
+              (args.only in v["name"] or v["name"] in args.only)]
+    if not picked:
         only = [f"--only={args.only}"] if args.only else []
+        skip = ",".join(v["name"] for v in VS_OCEAN)
         effects, notes = run_effects(args.build_dir, bench_frames, reps, args.results,
-                                     extra=only + ["--benchmark_filter=-longshore"])
+                                     extra=only + [f"--benchmark_filter=-({skip.replace(',', '|')})"])
         report["effects"] = effects
         report["notes"] += notes
-    # The longshore and its ocean baseline in one invocation of their own, repetitions in random
+    # Each effect and its ocean baseline in one invocation of their own, repetitions in random
     # order, so that a change of the machine's load hits both alike.
-    if args.only is None or longshore_only:
+    for spec in (picked if picked else (VS_OCEAN if args.only is None else [])):
         effects, notes = run_effects(args.build_dir, bench_frames, reps, args.results,
-                                     extra=[f"--only={args.only or 'longshore'}",
+                                     extra=[f"--only={spec['name']}",
                                             "--benchmark_enable_random_interleaving=true"],
-                                     out_name="celwater_bench_longshore.json")
+                                     out_name=f"celwater_bench_{spec['name']}.json")
         report["effects"].update(effects)
         report["notes"] += notes
 
@@ -549,11 +569,11 @@ def main():
                                        "caustics_textures_2048/cells:100", write=["textures"]))
         else:
             report["notes"].append("examples/caustics.json missing: no caustics process figure")
-        if os.path.exists(LONGSHORE_JOB):
-            cases.append(celwater_case(celwater, LONGSHORE_JOB, LONGSHORE_SETS, frames,
-                                       "longshore_all_2048", start=LONGSHORE_START))
-            cases.append(celwater_case(celwater, OCEAN_JOB, LONGSHORE_OCEAN_SETS, frames,
-                                       "longshore_base_ocean_all_2048/grid:128"))
+        for spec in VS_OCEAN:
+            cases.append(celwater_case(celwater, spec["job"], spec["sets"], frames,
+                                       f"{spec['name']}_all_2048", start=spec["start"]))
+            cases.append(celwater_case(celwater, OCEAN_JOB, ocean_sets(spec), frames,
+                                       base_label(spec, "all")))
     if args.only is not None:
         cases = [c for c in cases if args.only in c["label"]]
     blender = shutil.which("blender") if args.with_blender and args.only is None else None
@@ -577,7 +597,8 @@ def main():
             report["peers"].update(cycles_cases(blender, cycles_frames, converged_frames, tmp))
     report["machine"]["load_after"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
     report["ratios"] = comparisons(report["effects"], report["process"], report["peers"])
-    report["longshore"] = longshore_rows(report["effects"], report["process"])
+    report["vs_ocean"] = {spec["name"]: vs_ocean_rows(spec, report["effects"], report["process"])
+                          for spec in VS_OCEAN}
 
     with open(os.path.join(args.results, "latest.json"), "w") as f:
         json.dump(report, f, indent=2)

@@ -232,6 +232,17 @@ public:
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
         FrameData data;
+        evaluateInto(frame, data, interrupt);
+        return data;
+    }
+
+    /// Reuses the wake map's image of the FrameData it is given (overwritten whole): a 2048²
+    /// map is 170 MB, and fresh pages cost more than drawing it.
+    void evaluateInto(double frame, FrameData& data, const Interrupter* interrupt) const override {
+        Image spare;
+        for (TextureLayer& l : data.layers)
+            if (l.name == "wake") spare = std::move(l.image);
+        data = FrameData();
         data.frame = frame;
         const double t = frame / mFps;
         const PathPose pose = mModel->ship().pose(t);
@@ -239,9 +250,10 @@ public:
             ocean::OceanFrame& f = mScratch.local();
             mOcean->evaluateInto(t, f, mOutputs, interrupt);
             TextureLayer wakeLayer;
+            wakeLayer.image = std::move(spare);
             tbb::parallel_invoke(
                 [&] { if (mNeeds.surface) data.surface = surface(f, pose, t); },
-                [&] { if (mNeeds.layers || mNeeds.fields) wakeLayer = wakeMap(f, pose, t); },
+                [&] { if (mNeeds.layers || mNeeds.fields) wakeMap(f, pose, t, wakeLayer); },
                 [&] {
                     if (!mNeeds.layers) return;
                     data.layers.push_back(ocean::displacementLayer(f, mResolution));
@@ -260,7 +272,6 @@ public:
         ship.xform.rotateXYZ = glm::vec3(0.0f, static_cast<float>(pose.headingDegrees()), 0.0f);
         data.props.push_back(ship);
         for (const PropTrack& track : mProps) data.props.push_back(track.at(t));
-        return data;
     }
 
     void render(FrameData& data, const RenderSettings& settings) const override {
@@ -389,8 +400,9 @@ private:
         return m;
     }
 
-    TextureLayer wakeMap(const ocean::OceanFrame& f, const PathPose& pose, double t) const {
-        TextureLayer layer;
+    /// The wake map into `layer` (its image's storage reused).
+    void wakeMap(const ocean::OceanFrame& f, const PathPose& pose, double t,
+                 TextureLayer& layer) const {
         layer.name = "wake";
         layer.hasColor = true;
         layer.materialInput = "diffuse";
@@ -403,7 +415,6 @@ private:
                                      step.y * toSamples, count, out);
         };
         mModel->renderMap(t, mResolution, mLook.foamColor, caps, layer.image);
-        return layer;
     }
 
     /// Height and union foam on a world square around the ship, on the ocean's lattice.
