@@ -2,11 +2,7 @@
 #include "core/foam/foam.h"
 #include "core/longshore/maps.h"
 #include "core/longshore/swash.h"
-#include "core/math/srgb.h"
-#include "job/job.h"
-#include "job/plugin_loader.h"
-
-#include <celwater/effect.h>
+#include "TestEffects.h"
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -213,44 +209,19 @@ TEST(TestLongshore, MapsAreThePureFunctionOfTimeWhateverCameBeforeAndTheThreads)
 
 // ---- the built effect ----
 
+using celwater::test::expectSameFrame;
+using celwater::test::Loaded;
+
 namespace {
 
-struct Loaded {
-    std::shared_ptr<job::EffectPlugin> plugin;
-    EffectContext context;
-    RenderSettings settings;
-};
-
+/// The longshore example with `overrides`, loaded as the CLI loads it (TestEffects.h).
 Loaded load(const std::vector<std::string>& overrides) {
-    nlohmann::json doc =
-        job::readJobFile(std::filesystem::path(CELWATER_SOURCE_DIR) / "examples" / "longshore.json");
-    for (const std::string& o : overrides) job::applyOverride(doc, o);
-    job::Job parsed = job::parseJob(std::move(doc));
-    Loaded l;
-    l.plugin = job::loadEffect(
-        parsed.effect, {std::filesystem::path(CELWATER_BINARY_DIR) / "lib" / "celwater" / "plugins"});
-    job::checkParams(parsed, l.plugin->paramsSchema());
-    l.context = job::effectContext(parsed, "Linear Rec.709 (sRGB)",
-                                   [](const glm::vec3& v) { return srgbToLinear(v); });
-    l.settings = {parsed.output.renderWidth, parsed.output.renderHeight};
-    return l;
+    return celwater::test::load("longshore.json", overrides);
 }
 
 const std::vector<std::string> kSmall = {"output.resolution=128", "output.render_resolution=[96,54]",
                                          "params.water.mesh_spacing=1", "params.water.voxel_size=0.5",
                                          "params.water.sea_extent=10", "params.look.map_resolution=64"};
-
-void expectSame(const FrameData& a, const FrameData& b) {
-    EXPECT_TRUE(a.surface.points == b.surface.points);
-    EXPECT_TRUE(a.surface.velocities == b.surface.velocities);
-    ASSERT_EQ(a.layers.size(), b.layers.size());
-    for (std::size_t i = 0; i < a.layers.size(); ++i)
-        EXPECT_TRUE(a.layers[i].image.pixels == b.layers[i].image.pixels) << a.layers[i].name;
-    ASSERT_EQ(a.fields.size(), b.fields.size());
-    for (std::size_t i = 0; i < a.fields.size(); ++i)
-        EXPECT_TRUE(a.fields[i].values == b.fields[i].values) << a.fields[i].name;
-    EXPECT_TRUE(a.render.pixels == b.render.pixels);
-}
 
 }  // namespace
 
@@ -268,7 +239,7 @@ TEST(TestLongshore, EffectFrameAloneEqualsTheFrameInAFullRunWithOneOrTwoThreads)
     FrameData data;
     for (int f = 150; f <= 200; f += 5) effect->evaluateInto(f, data);
     effect->render(data, l.settings);
-    expectSame(alone, data);
+    expectSameFrame(alone, data);
     ASSERT_EQ(data.meshes.size(), 1u);
     EXPECT_EQ(data.meshes[0].name, "Beach");
     ASSERT_EQ(data.layers.size(), 2u);
