@@ -182,21 +182,12 @@ int runFarm(const FarmOptions& o) {
         printErrors({fmt::format("--chunk: expected frames per task, at least 1, found {}", o.chunk)});
         return kExitBadInput;
     }
-    std::vector<int> frames = jobFrames;
-    if (!o.frames.empty()) {
-        try {
-            frames = uniqueSorted(parseFrameSpec(o.frames));
-        } catch (const std::exception& e) {
-            printErrors({fmt::format("--frames: {}", e.what())});
-            return kExitBadInput;
-        }
-        const std::set<int> inJob(jobFrames.begin(), jobFrames.end());
-        for (int f : frames)
-            if (!inJob.count(f)) {
-                printErrors({fmt::format("--frames: expected frames of the job ({}), found {}",
-                                         formatFrameList(jobFrames), f)});
-                return kExitBadInput;
-            }
+    std::vector<int> frames;
+    try {
+        frames = selectFrames(o.frames, jobFrames);
+    } catch (const job::JobError& e) {
+        printErrors(e.problems());
+        return kExitBadInput;
     }
     for (const std::string& s : o.common.overrides)
         if (s.find("{{") != std::string::npos) {

@@ -1,10 +1,12 @@
 #include "cli/prepare.h"
 
+#include "core/framespec/framespec.h"
 #include "job/schema_check.h"
 
 #include <fmt/format.h>
 
 #include <cstdlib>
+#include <set>
 
 namespace celwater::cli {
 
@@ -60,6 +62,25 @@ EffectContext makeContext(const PreparedJob& prepared) {
     auto color = prepared.color;
     return job::effectContext(prepared.job, color->workingSpace(),
                               [color](const glm::vec3& c) { return color->srgbToWorking(c); });
+}
+
+std::vector<int> selectFrames(const std::string& spec, const std::vector<int>& jobFrames) {
+    if (spec.empty()) return jobFrames;
+    std::string grammar = spec;  // OpenJD says "1001-1009:2" where celwater says "1001-1009x2"
+    for (char& c : grammar)
+        if (c == ':') c = 'x';
+    std::vector<int> frames;
+    try {
+        frames = uniqueSorted(parseFrameSpec(grammar));
+    } catch (const std::exception& e) {
+        throw job::JobError({fmt::format("--frames: {}", e.what())});
+    }
+    const std::set<int> inJob(jobFrames.begin(), jobFrames.end());
+    for (int f : frames)
+        if (!inJob.count(f))
+            throw job::JobError({fmt::format("--frames: expected frames of the job ({}), found {}",
+                                             formatFrameList(jobFrames), f)});
+    return frames;
 }
 
 }  // namespace celwater::cli

@@ -25,6 +25,11 @@ PreparedJob prepareJob(const std::string& jobFile, const std::vector<std::string
 /// The effect's context from a prepared job.
 EffectContext makeContext(const PreparedJob& prepared);
 
+/// The frames a --frames SPEC selects of the job's, sorted, each once ("" = all of them);
+/// OpenJD's stepped chunks ("1001-1009:2") are taken too. Throws job::JobError naming --frames
+/// for a spec that does not parse or names a frame outside the job.
+std::vector<int> selectFrames(const std::string& spec, const std::vector<int>& jobFrames);
+
 /// $CELWATER_PLUGIN_PATH's folders, then the installation's.
 std::vector<std::filesystem::path> effectSearchPath();
 

@@ -67,13 +67,6 @@ private:
     std::string mText;
 };
 
-/// OpenJD chunks of a stepped range come as "1001-1009:2"; celwater's grammar says "1001-1009x2".
-std::string acceptOpenJdSteps(std::string spec) {
-    for (std::size_t i = 0; i < spec.size(); ++i)
-        if (spec[i] == ':') spec[i] = 'x';
-    return spec;
-}
-
 class SignalInterrupter : public Interrupter {
 public:
     bool wasInterrupted() const override { return gInterrupted.load(); }
@@ -105,21 +98,12 @@ int runRender(const RenderOptions& o) {
     const double prepareMs = msSince(t0);
     const job::Job& job = p.job;
     const std::vector<int> jobFrames = job.frameList();
-    std::vector<int> frames = jobFrames;
-    if (!o.frames.empty()) {
-        try {
-            frames = uniqueSorted(parseFrameSpec(acceptOpenJdSteps(o.frames)));
-        } catch (const std::exception& e) {
-            printErrors({fmt::format("--frames: {}", e.what())});
-            return kExitBadInput;
-        }
-        const std::set<int> inJob(jobFrames.begin(), jobFrames.end());
-        for (int f : frames)
-            if (!inJob.count(f)) {
-                printErrors({fmt::format("--frames: expected frames of the job ({}), found {}",
-                                         formatFrameList(jobFrames), f)});
-                return kExitBadInput;
-            }
+    std::vector<int> frames;
+    try {
+        frames = selectFrames(o.frames, jobFrames);
+    } catch (const job::JobError& e) {
+        printErrors(e.problems());
+        return kExitBadInput;
     }
     const bool wholeJob = frames == jobFrames;
     const std::string usdMode = o.usdMode.empty() ? job.output.usdMode : o.usdMode;
