@@ -50,11 +50,12 @@ def samples_again(tmp_path_factory, samples):
     return _run_unit(tmp_path_factory.mktemp("writers_b"))
 
 
-def _tool(*args):
+def _tool(*args, check_exit=True):
     if shutil.which(args[0]) is None:
         pytest.skip(f"{args[0]} not installed")
     result = subprocess.run(list(map(str, args)), capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, f"{args}: {result.stdout}\n{result.stderr}"
+    if check_exit:
+        assert result.returncode == 0, f"{args}: {result.stdout}\n{result.stderr}"
     return result.stdout + result.stderr
 
 
@@ -91,10 +92,15 @@ def test_exrheader_data_layer(samples):
 
 
 def test_exrinfo_verbose(samples):
+    # Debian's exrinfo -v (OpenEXR 3.1) exits with an arbitrary status on some valid files: the
+    # same file gave 0, 57, 173 and 210 in a row, with the same complete output. Its errors are
+    # printed as "ERROR '<file>' (<code>): ...", so the output decides instead.
     for rel in (EXR_COLOUR, EXR_DATA):
-        text = _tool("exrinfo", "-v", samples / rel)
+        text = _tool("exrinfo", "-v", samples / rel, check_exit=False)
+        assert "ERROR" not in text
         assert "compression 'piz'" in text
         assert "half" in text
+        assert "dataWindow" in text and "lineOrder" in text, "the whole header was read"
 
 
 def test_iinfo_verbose(samples):
