@@ -355,17 +355,24 @@ private:
         return c;
     }
 
-    /// The ocean over the path, raised near the ship (normals and velocities of the raise by
-    /// central differences of its closed form).
-    SurfaceMesh surface(const ocean::OceanFrame& f, const PathPose& pose, double t) const {
-        SurfaceMesh m = ocean::buildRegionMesh(f, mMesh.lo, mMesh.hi(), mMesh.nu, mMesh.nv);
-        // The world box that holds the raise: the ship-space box's corners, transformed.
-        glm::dvec2 lo(std::numeric_limits<double>::max()), hi = -lo;
+    /// The world box outside which the raise is 0 at `pose`: the ship-space box's corners,
+    /// transformed (the mesh and the height field skip the raise beyond it).
+    void raiseBox(const PathPose& pose, glm::dvec2& lo, glm::dvec2& hi) const {
+        lo = glm::dvec2(std::numeric_limits<double>::max());
+        hi = -lo;
         for (glm::dvec2 c : {mRaiseLo, mRaiseHi, glm::dvec2(mRaiseLo.x, mRaiseHi.y),
                              glm::dvec2(mRaiseHi.x, mRaiseLo.y)}) {
             lo = glm::min(lo, pose.toWorld(c));
             hi = glm::max(hi, pose.toWorld(c));
         }
+    }
+
+    /// The ocean over the path, raised near the ship (normals and velocities of the raise by
+    /// central differences of its closed form).
+    SurfaceMesh surface(const ocean::OceanFrame& f, const PathPose& pose, double t) const {
+        SurfaceMesh m = ocean::buildRegionMesh(f, mMesh.lo, mMesh.hi(), mMesh.nu, mMesh.nv);
+        glm::dvec2 lo, hi;
+        raiseBox(pose, lo, hi);
         const int i0 = std::max(0, int(std::floor((lo.x - mMesh.lo.x) / mMesh.spacing)));
         const int i1 = std::min(mMesh.nu - 1, int(std::ceil((hi.x - mMesh.lo.x) / mMesh.spacing)));
         const int j0 = std::max(0, int(std::floor((lo.y - mMesh.lo.y) / mMesh.spacing)));
@@ -427,11 +434,14 @@ private:
             ocean::regionHeightFields(f, origin, mVoxel, mVdbCount, mVdbCount);
         if (out.size() < 2) return out;
         const int foamCh = map.channelIndex("foam");
+        glm::dvec2 lo, hi;
+        raiseBox(pose, lo, hi);
         tbb::parallel_for(0, mVdbCount, [&](int k) {
             for (int i = 0; i < mVdbCount; ++i) {
                 const glm::dvec2 w = origin + mVoxel * glm::dvec2(i, k);
                 const std::size_t q = std::size_t(k) * mVdbCount + i;
-                out[0].values[q] += static_cast<float>(mModel->raise(pose, w, t));
+                if (w.x >= lo.x && w.x <= hi.x && w.y >= lo.y && w.y <= hi.y)
+                    out[0].values[q] += static_cast<float>(mModel->raise(pose, w, t));
                 if (foamCh < 0) continue;
                 const glm::dvec2 px = mModel->shipToMap(pose.toLocal(w), map.width);
                 const int x = int(std::floor(px.x)), y = int(std::floor(px.y));
