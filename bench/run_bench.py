@@ -172,12 +172,17 @@ def celwater_case(celwater, job, sets, frames, label, write=None, start=None):
                 job, os.path.relpath(job, ROOT)), "run": run}
 
 
+def ocean_peer_args(resolution, frames, params):
+    """The arguments both Blender ocean peers take: the job's ocean, frames 1001 on."""
+    return ["--resolution", str(resolution), "--spatial-size", str(params["patch_size"]),
+            "--wind", str(params["wind_speed"]), "--choppiness", str(params["choppiness"]),
+            "--seed", str(params["seed"]), "--start", "1001", "--end", str(1000 + frames)]
+
+
 def blender_bake_case(blender, resolution, frames, params):
     label = f"blender_ocean_bake/grid:{resolution * resolution}"
     script = os.path.join(HERE, "blender_ocean_bake.py")
-    extra = ["--resolution", str(resolution), "--spatial-size", str(params["patch_size"]),
-             "--wind", str(params["wind_speed"]), "--choppiness", str(params["choppiness"]),
-             "--seed", str(params["seed"]), "--start", "1001", "--end", str(1000 + frames)]
+    extra = ocean_peer_args(resolution, frames, params)
 
     def run(tmp):
         out = os.path.join(tmp, label.replace("/", "_"))
@@ -200,9 +205,7 @@ def bpy_usd_export_case(python, resolution, frames, params):
     has no USD)."""
     label = f"blender_ocean_usd_export/grid:{resolution * resolution}"
     script = os.path.join(HERE, "blender_ocean_usd_export.py")
-    extra = ["--resolution", str(resolution), "--spatial-size", str(params["patch_size"]),
-             "--wind", str(params["wind_speed"]), "--choppiness", str(params["choppiness"]),
-             "--seed", str(params["seed"]), "--start", "1001", "--end", str(1000 + frames)]
+    extra = ocean_peer_args(resolution, frames, params)
 
     def run(tmp):
         out = os.path.join(tmp, label.replace("/", "_"))
