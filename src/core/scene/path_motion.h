@@ -6,8 +6,8 @@
 //
 // Heading: the traveller's local +X (its bow, or a fish's nose) points along the path tangent
 // (tx, tz); USD's rotateXYZ about Y is then atan2(−tz, tx) degrees, and its local +Z maps to
-// (−tz, tx), its port side seen from above... ship space in this project: x forward, z to the
-// local +Z side, 2-D vectors as (x, z).
+// (−tz, tx) (PathPose::side): with x forward and y up that is its starboard (right) side.
+// Ship space in this project: x forward, z to that side, 2-D vectors as (x, z).
 #ifndef CELWATER_CORE_SCENE_PATH_MOTION_H
 #define CELWATER_CORE_SCENE_PATH_MOTION_H
 
