@@ -100,16 +100,18 @@ glm::vec3 surfaceNormal(float hx, float hz, float dxx, float dzz, float dxz) {
 
 // Texture layer texels: texel (px, py) samples st = ((px + 0.5) / R, 1 − (py + 0.5) / R), i.e.
 // sample coordinates (s N, t N). With R = N those are exactly (px + ½, N − py − ½): every texel
-// is the lerp of four samples with weights ½, computed here without the general sampler.
-void fillTextureRows(Image& img, int py0, int py1, int n,
-                     const std::vector<const Field*>& fields) {
+// is the lerp of four samples with weights ½, computed here without the general sampler. On a
+// power-of-two grid the taps of a column are the same on every row and those of a row the same
+// in every column, so they are found once (`columns`) and once per row: the same arithmetic as
+// tapsAt per texel, without its floors and masks in the inner loop.
+void fillTextureRows(Image& img, int py0, int py1, int n, const std::vector<const Field*>& fields,
+                     const std::vector<Taps>& columns) {
     const int resolution = img.width;
     const int nc = static_cast<int>(fields.size());
     const std::size_t stride = static_cast<std::size_t>(nc);
-    const bool powerOfTwo = isPowerOfTwo(n);
     for (int py = py0; py != py1; ++py) {
         float* row = &img.pixels[static_cast<std::size_t>(py) * resolution * stride];
-        if (resolution == n && powerOfTwo) {
+        if (resolution == n && !columns.empty()) {
             const std::size_t r0 = static_cast<std::size_t>(n - 1 - py) * n;
             const std::size_t r1 = static_cast<std::size_t>((n - py) & (n - 1)) * n;
             for (int c = 0; c < nc; ++c) {
@@ -124,18 +126,27 @@ void fillTextureRows(Image& img, int py0, int py1, int n,
             continue;
         }
         const double t = 1.0 - (py + 0.5) / resolution;
+        if (!columns.empty()) {
+            const Taps rowTaps = tapsAt(n, 0.0, t * n);
+            for (int c = 0; c < nc; ++c) {
+                if (fields[c]->empty()) continue;
+                const float* f0 = fields[c]->data() + rowTaps.r0;
+                const float* f1 = fields[c]->data() + rowTaps.r1;
+                float* out = row + c;
+                for (int px = 0; px < resolution; ++px) {
+                    const Taps& col = columns[px];
+                    const double a = f0[col.c0] + (double(f0[col.c1]) - f0[col.c0]) * col.au;
+                    const double b = f1[col.c0] + (double(f1[col.c1]) - f1[col.c0]) * col.au;
+                    out[px * stride] = static_cast<float>(a + (b - a) * rowTaps.av);
+                }
+            }
+            continue;
+        }
         for (int px = 0; px < resolution; ++px) {
             const double s = (px + 0.5) / resolution;
-            if (powerOfTwo) {
-                const Taps taps = tapsAt(n, s * n, t * n);
-                for (int c = 0; c < nc; ++c)
-                    if (!fields[c]->empty())
-                        row[px * stride + c] = lerpTaps(fields[c]->data(), taps);
-            } else {
-                for (int c = 0; c < nc; ++c)
-                    if (!fields[c]->empty())
-                        row[px * stride + c] = samplePeriodic(*fields[c], n, s * n, t * n);
-            }
+            for (int c = 0; c < nc; ++c)
+                if (!fields[c]->empty())
+                    row[px * stride + c] = samplePeriodic(*fields[c], n, s * n, t * n);
         }
     }
 }
@@ -154,9 +165,13 @@ TextureLayer textureLayer(const OceanFrame& frame, int resolution, const char* n
     img.channels = std::move(channels);
     resizeFresh(img.pixels,
                 static_cast<std::size_t>(resolution) * resolution * img.channels.size());
+    std::vector<Taps> columns;  // a power-of-two grid's column taps (see fillTextureRows)
+    if (isPowerOfTwo(frame.n))
+        for (int px = 0; px < resolution; ++px)
+            columns.push_back(tapsAt(frame.n, (px + 0.5) / resolution * frame.n, 0.0));
     tbb::parallel_for(tbb::blocked_range<int>(0, resolution, 16),
                       [&](const tbb::blocked_range<int>& r) {
-        fillTextureRows(img, r.begin(), r.end(), frame.n, fields);
+        fillTextureRows(img, r.begin(), r.end(), frame.n, fields, columns);
     });
     return layer;
 }
