@@ -13,13 +13,14 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 
 namespace celwater {
 
 /// Bumped whenever a type in this header or in framedata.h / image.h / params.h changes layout.
-constexpr int kEffectApiVersion = 3;
+constexpr int kEffectApiVersion = 4;
 
 /// Polled by long computations; `true` means stop as soon as possible (OpenVDB's interrupter idea).
 class Interrupter {
@@ -57,6 +58,11 @@ struct EffectContext {
     std::string workingSpace;    ///< name of the scene-linear working space (e.g. "ACEScg")
     /// Converts a colour given in the job (sRGB texture encoding) to the working space.
     std::function<glm::vec3(const glm::vec3&)> srgbToWorking;
+    /// The image files the params name, read by the host before `create` (effects read no
+    /// files): every non-empty string field whose schema has `"x-image"`, keyed by its path
+    /// (e.g. "params.beach.texture" = Params::path() + "." + key), channels R, G, B in the
+    /// working space, top row first.
+    std::map<std::string, std::shared_ptr<const Image>> images;
 };
 
 /// Settings of the shot render (the paper's "Rendering" step).

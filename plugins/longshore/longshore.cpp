@@ -43,6 +43,9 @@
  * | foam.tension | number | – | 0 | −1 – 1 |
  * | beach.slope | number | rise per m | 0.08 | 0 – 10 |
  * | beach.width | number | m beyond the limit | 8 | 0 – 100000 |
+ * | beach.texture | string | image file (relative to the job) | "" (procedural sand) | any format OIIO reads, ≤ 16384² |
+ * | beach.texture_colorspace | string | OCIO colour space | "" (file's tag, else sRGB / linear) | a space of the config |
+ * | beach.texture_size | number | m per tile | 4 | > 0 – 100000 |
  * | beach.color | number[3] | sRGB (dry sand) | [0.87, 0.76, 0.55] | 0 – 1 each |
  * | beach.wet_darkening | number | – | 0.4 | 0 – 1 |
  * | beach.dry_time | number | s | 3 | 0.01 – 100000 |
@@ -67,8 +70,9 @@
  *
  * Timing: wave k = m·waves + i is triggered at t_k = m·T_set + i·spacing/speed; it comes in for
  * T_in = (trigger + limit)/speed, washes back for T_back = (limit + width_end)/speed;
- * T_set = (waves − 1)·spacing/speed + T_in + T_back. The beach texture is procedural sand (a
- * beach image file would be a file the effect reads itself, which effects may not do).
+ * T_set = (waves − 1)·spacing/speed + T_in + T_back. The dry sand is procedural (beach.color
+ * with a grain) or beach.texture, an image the host reads and colour converts before create
+ * (EffectContext::images; effects read no files), tiled along the shore's arc length.
  *
  * Outputs per frame
  * - `surface`: the water mesh over the world rectangle around shore space
@@ -191,6 +195,9 @@ public:
         buildBeachMesh(spacing);
         buildHeightGrid(voxel);
         mBeachGrid = longshore::BeachGrid(shore, mBeachW0, mBeachW1, mResolution, context.seed);
+        if (const auto image = context.images.find(beach.path() + ".texture");
+            image != context.images.end())
+            mBeachGrid.setTexture(*image->second, beach.get<double>("texture_size"));
 
         readLook(context, p);
         mBeachLook.sand = toWorkingColor(context, beach.getVec3("color"));

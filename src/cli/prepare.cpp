@@ -1,6 +1,7 @@
 #include "cli/prepare.h"
 
 #include "core/framespec/framespec.h"
+#include "io/image/image_reader.h"
 #include "job/schema_check.h"
 
 #include <fmt/format.h>
@@ -14,6 +15,65 @@ std::vector<std::filesystem::path> effectSearchPath() {
     const char* env = std::getenv("CELWATER_PLUGIN_PATH");
     return job::pluginSearchPath(env ? env : "");
 }
+
+namespace {
+
+namespace fs = std::filesystem;
+
+/// The colour space an image is read from: the job's choice, else the file's own tag when the
+/// config knows it, else sRGB for integer files (PNG, JPEG: sRGB-encoded by convention) and the
+/// working space for floating-point ones (EXR: scene-linear).
+std::string imageColorSpace(const std::string& chosen, const io::ReadImage& read,
+                            const io::ColorManager& color) {
+    if (!chosen.empty()) return chosen;
+    if (!read.colorSpace.empty() && color.hasColorSpace(read.colorSpace)) return read.colorSpace;
+    if (read.floatingPoint || color.srgbSpace().empty()) return color.workingSpace();
+    return color.srgbSpace();
+}
+
+/// One image field: read `file` (relative to the job's folder) into the working space.
+std::shared_ptr<const Image> loadImage(const std::string& where, const std::string& file,
+                                       const std::string& space, const fs::path& jobDir,
+                                       const io::ColorManager& color) {
+    const fs::path path = fs::path(file).is_absolute() ? fs::path(file) : jobDir / file;
+    io::ReadImage read;
+    try {
+        read = io::readImageRgb(path);
+    } catch (const std::exception& e) {
+        throw job::JobError({fmt::format("{}: '{}': {}", where, file, e.what())});
+    }
+    const std::string from = imageColorSpace(space, read, color);
+    try {
+        color.toWorking(read.image, from);
+    } catch (const std::exception& e) {
+        throw job::JobError({fmt::format("{}: colour space: {}", where, e.what())});
+    }
+    return std::make_shared<const Image>(std::move(read.image));
+}
+
+/// Every string field of `params` whose schema has "x-image" ({"colorspace": sibling field
+/// naming the file's colour space, "" = automatic}), walking objects through "properties".
+void loadParamImages(const nlohmann::json& schema, const nlohmann::json& params,
+                     const std::string& path, const fs::path& jobDir,
+                     const io::ColorManager& color,
+                     std::map<std::string, std::shared_ptr<const Image>>& out) {
+    if (!params.is_object() || !schema.contains("properties")) return;
+    for (const auto& [key, sub] : schema.at("properties").items()) {
+        if (!params.contains(key)) continue;
+        const nlohmann::json& value = params.at(key);
+        const std::string where = path + "." + key;
+        if (sub.contains("x-image") && value.is_string() && !value.get<std::string>().empty()) {
+            const std::string spaceKey = sub.at("x-image").value("colorspace", "");
+            const std::string space = spaceKey.empty() || !params.contains(spaceKey)
+                                          ? std::string()
+                                          : params.at(spaceKey).get<std::string>();
+            out[where] = loadImage(where, value.get<std::string>(), space, jobDir, color);
+        }
+        loadParamImages(sub, value, where, jobDir, color, out);
+    }
+}
+
+}  // namespace
 
 PreparedJob prepareJob(const std::string& jobFile, const std::vector<std::string>& overrides,
                        const std::string& ocioConfig) {
@@ -55,13 +115,17 @@ PreparedJob prepareJob(const std::string& jobFile, const std::vector<std::string
         problems.push_back(fmt::format("output.display/view: {}", e.what()));
     }
     if (!problems.empty()) throw job::JobError(problems);
+    loadParamImages(prepared.plugin->paramsSchema(), prepared.job.document.at("params"), "params",
+                    fs::absolute(jobFile).parent_path(), *prepared.color, prepared.images);
     return prepared;
 }
 
 EffectContext makeContext(const PreparedJob& prepared) {
     auto color = prepared.color;
-    return job::effectContext(prepared.job, color->workingSpace(),
-                              [color](const glm::vec3& c) { return color->srgbToWorking(c); });
+    EffectContext ctx = job::effectContext(prepared.job, color->workingSpace(),
+                                           [color](const glm::vec3& c) { return color->srgbToWorking(c); });
+    ctx.images = prepared.images;
+    return ctx;
 }
 
 std::vector<int> selectFrames(const std::string& spec, const std::vector<int>& jobFrames) {

@@ -7,6 +7,7 @@
 #include "job/job.h"
 #include "job/plugin_loader.h"
 
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -17,6 +18,8 @@ struct PreparedJob {
     job::Job job;
     std::shared_ptr<job::EffectPlugin> plugin;
     std::shared_ptr<io::ColorManager> color;
+    /// The images the params name (EffectContext::images), read and colour converted.
+    std::map<std::string, std::shared_ptr<const Image>> images;
 };
 
 PreparedJob prepareJob(const std::string& jobFile, const std::vector<std::string>& overrides,

@@ -295,3 +295,43 @@ def test_modules_that_crash_or_hang_while_loading_only_warn(tmp_path):
     r = run(["render", job, "--out", out], env=env)
     assert r.returncode == 2 and "crashes.so: crashed while loading" in r.stderr, r.stderr
     assert not out.exists()
+
+
+LONGSHORE = EXAMPLES / "longshore.json"
+
+
+def _text_file(path):
+    path.write_text("not a PNG")
+    return path
+
+
+def _oiio_image(path, size, pattern="constant:color=0.5,0.5,0.5"):
+    subprocess.run(["oiiotool", "--pattern", pattern, size, "3", "-d", "uint8", "-o", str(path)],
+                   check=True, capture_output=True)
+    return path
+
+
+# An image the params name (params.beach.texture) that cannot be used: (id, set-up returning
+# the --set overrides, words the message must contain).
+BAD_IMAGES = [
+    ("missing", lambda d: ["params.beach.texture=" + str(d / "nope.png")],
+     ["params.beach.texture", "nope.png", "expected an image file, found nothing there"]),
+    ("folder", lambda d: ["params.beach.texture=" + str(d)],
+     ["params.beach.texture", "found a folder or a special file"]),
+    ("not_an_image", lambda d: ["params.beach.texture=" + str(_text_file(d / "notes.png"))],
+     ["params.beach.texture", "expected an image OpenImageIO reads"]),
+    ("too_wide", lambda d: ["params.beach.texture=" + str(_oiio_image(d / "wide.png", "20000x1"))],
+     ["params.beach.texture", "at most 16384×16384 pixels", "found 20000×1"]),
+    ("unknown_colorspace", lambda d: ["params.beach.texture=" + str(_oiio_image(d / "t.png", "4x4")),
+                                      "params.beach.texture_colorspace=Kodachrome"],
+     ["params.beach.texture: colour space", "no colour space 'Kodachrome'"]),
+]
+
+
+@pytest.mark.parametrize("case,make,expected", BAD_IMAGES, ids=[c[0] for c in BAD_IMAGES])
+@pytest.mark.parametrize("command", ["validate", "render"])
+def test_an_image_the_params_name_must_be_readable(tmp_path, case, make, expected, command):
+    images = tmp_path / "images"
+    images.mkdir()
+    sets = [a for s in make(images) for a in ("--set", s)]
+    expect_bad(tmp_path, [command, LONGSHORE, *sets], expected)

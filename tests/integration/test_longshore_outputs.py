@@ -149,3 +149,57 @@ def test_same_bytes_with_one_thread(single, tmp_path):
     two = all_files(single)
     assert one.keys() == two.keys()
     assert [k for k in one if one[k] != two[k] and k != "manifest.json"] == []
+
+
+# beach.texture: an image file the host reads and colour converts (EffectContext::images).
+TEXTURE_RUN = SMALL[:2] + ["--set", f"frames.end={FIRST}"] + SMALL[4:]
+
+
+def _dry_sand(out):
+    """R, G, B of the beach map's dry pixels in its landward quarter (no wetness, no foam)."""
+    _, ch = channels(out / "textures" / f"beach.{FIRST:04d}.exr")
+    rows = ch["wet"].shape[0] // 4
+    dry = ch["wet"][:rows] == 0
+    assert dry.mean() > 0.9, "the landward quarter of the beach is dry"
+    return np.stack([ch[c][:rows][dry] for c in "RGB"], axis=-1)
+
+
+def test_a_float_texture_is_the_dry_sand_as_stored(tmp_path):
+    """An EXR (float: scene-linear, the working space) tiled over the beach gives exactly its
+    colours: two vertical stripes, both present, nothing else."""
+    stripes = np.zeros((8, 8, 3), np.float32)
+    stripes[:, :4] = (0.6, 0.3, 0.1)
+    stripes[:, 4:] = (0.05, 0.2, 0.5)
+    path = tmp_path / "stripes.exr"
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with OpenEXR.File(header, {"RGB": stripes}) as f:
+        f.write(str(path))
+    out = render(EXAMPLES / "longshore.json", tmp_path / "out", *TEXTURE_RUN,
+                 "--set", f"params.beach.texture={path}", "--set", "params.beach.texture_size=2")
+    sand = _dry_sand(out)
+    for colour in stripes[0, 0], stripes[0, 7]:
+        near = np.abs(sand - colour).max(axis=1) < 2e-3
+        assert near.mean() > 0.3, f"{colour} covers a good part of the dry sand"
+    # Between the two only where a texel's bilinear footprint straddles a stripe edge.
+    between = np.abs(sand - stripes[0, 0]).max(axis=1) > 2e-3
+    between &= np.abs(sand - stripes[0, 7]).max(axis=1) > 2e-3
+    assert between.mean() < 0.3
+
+
+def test_an_srgb_texture_is_colour_managed_like_beach_color(tmp_path):
+    """A PNG (8-bit: sRGB-encoded) of one colour gives the dry sand that beach.color of the same
+    sRGB values gives (up to the procedural grain, ±10 % around 1); read as if it were already
+    in the working space (texture_colorspace = ACEScg) it gives another colour."""
+    png = tmp_path / "sand.png"
+    subprocess.run(["oiiotool", "--pattern", "constant:color=0.8,0.6,0.35", "16x16", "3",
+                    "-d", "uint8", "-o", str(png)], check=True, capture_output=True)
+    textured = _dry_sand(render(EXAMPLES / "longshore.json", tmp_path / "png", *TEXTURE_RUN,
+                                "--set", f"params.beach.texture={png}"))
+    procedural = _dry_sand(render(EXAMPLES / "longshore.json", tmp_path / "proc", *TEXTURE_RUN,
+                                  "--set", "params.beach.color=[0.8,0.6,0.35]"))
+    assert np.ptp(textured, axis=0).max() < 1e-3, "a one-colour texture has no grain"
+    assert np.allclose(textured[0], np.median(procedural, axis=0), rtol=0.03)
+    raw = _dry_sand(render(EXAMPLES / "longshore.json", tmp_path / "raw", *TEXTURE_RUN,
+                           "--set", f"params.beach.texture={png}",
+                           "--set", "params.beach.texture_colorspace=ACEScg"))
+    assert np.abs(raw[0] - textured[0]).max() > 0.05

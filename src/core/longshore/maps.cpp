@@ -14,6 +14,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace celwater {
 namespace longshore {
@@ -182,6 +183,45 @@ BeachGrid::BeachGrid(const Shore& shore, double w0, double w1, int size, std::ui
     });
 }
 
+namespace {
+
+/// Bilinear sample of R, G, B of `image` at pixel coordinates (x, y) (centres at +½), the image
+/// repeating in both directions.
+glm::vec3 sampleWrapped(const Image& image, double x, double y) {
+    const double fx = x - 0.5, fy = y - 0.5;
+    const double x0 = std::floor(fx), y0 = std::floor(fy);
+    const float tx = static_cast<float>(fx - x0), ty = static_cast<float>(fy - y0);
+    auto wrap = [](double v, int n) {
+        const long long i = static_cast<long long>(v) % n;
+        return static_cast<int>(i < 0 ? i + n : i);
+    };
+    const int xa = wrap(x0, image.width), xb = wrap(x0 + 1, image.width);
+    const int ya = wrap(y0, image.height), yb = wrap(y0 + 1, image.height);
+    glm::vec3 out;
+    for (int c = 0; c < 3; ++c) {
+        const float top = image.at(xa, ya, c) + (image.at(xb, ya, c) - image.at(xa, ya, c)) * tx;
+        const float bot = image.at(xa, yb, c) + (image.at(xb, yb, c) - image.at(xa, yb, c)) * tx;
+        out[c] = top + (bot - top) * ty;
+    }
+    return out;
+}
+
+}  // namespace
+
+void BeachGrid::setTexture(const Image& texture, double tileSize) {
+    if (texture.empty() || texture.channelIndex("B") != 2 || !(tileSize > 0.0))
+        throw std::invalid_argument("longshore: a beach texture needs R, G, B and a tile size > 0");
+    const std::size_t n = static_cast<std::size_t>(mSize);
+    mTexture.resize(n * n);
+    tbb::parallel_for(0, mSize, [&](int y) {
+        // Up the beach is up in the image: its row index falls as w grows.
+        const double ty = -w(y) / tileSize * texture.height;
+        for (int x = 0; x < mSize; ++x)
+            mTexture[static_cast<std::size_t>(y) * n + x] =
+                sampleWrapped(texture, mS[x] / tileSize * texture.width, ty);
+    });
+}
+
 void renderBeach(const Swash& swash, const std::vector<WaveState>& recent, double t,
                  const BeachGrid& grid, const BeachLook& look, const Image& waterFoam,
                  const WorldRect& waterRect, Image& out) {
@@ -261,9 +301,9 @@ void renderBeach(const Swash& swash, const std::vector<WaveState>& recent, doubl
                 const glm::dvec2 p = waterRect.toPixel(grid.world(x, w), wfSize);
                 residue = clampf(sampleClamped(waterFoam, back, p.x, p.y), 0.0f, 1.0f) * look.residue;
             }
-            const float g = grid.grain(x, y) * (1.0f - look.wetDarkening * static_cast<float>(wet));
-            for (int k = 0; k < 3; ++k)
-                px[k] = look.sand[k] * g + (look.foam[k] - look.sand[k] * g) * residue;
+            const glm::vec3 dry = grid.textured() ? grid.texture(x, y) : look.sand * grid.grain(x, y);
+            const glm::vec3 sand = dry * (1.0f - look.wetDarkening * static_cast<float>(wet));
+            for (int k = 0; k < 3; ++k) px[k] = sand[k] + (look.foam[k] - sand[k]) * residue;
             px[3] = 1.0f;
             px[4] = static_cast<float>(wet);
         }

@@ -68,6 +68,14 @@ public:
     float grain(int x, int y) const {
         return mGrain[static_cast<std::size_t>(y) * mSize + x];
     }
+    /// Dry sand from an image instead of the procedural colour and grain: `texture` (R, G, B,
+    /// working space) tiled over shore space, one tile every `tileSize` metres along the shore
+    /// (image +x) and up the beach (image up), bilinear with wrap-around; made once per job.
+    void setTexture(const Image& texture, double tileSize);
+    bool textured() const { return !mTexture.empty(); }
+    glm::vec3 texture(int x, int y) const {
+        return mTexture[static_cast<std::size_t>(y) * mSize + x];
+    }
 
 private:
     int mSize = 0;
@@ -75,10 +83,11 @@ private:
     std::vector<double> mS;
     std::vector<glm::dvec2> mPoint, mNormal;
     std::vector<float> mGrain;
+    std::vector<glm::vec3> mTexture;  ///< empty: procedural sand
 };
 
 struct BeachLook {
-    glm::vec3 sand{0.8f, 0.7f, 0.5f};  ///< dry sand, working space
+    glm::vec3 sand{0.8f, 0.7f, 0.5f};  ///< dry sand, working space (unless the grid is textured)
     float wetDarkening = 0.45f;        ///< wet sand = sand · (1 − wetDarkening)
     glm::vec3 foam{1.0f};              ///< foam colour
     float residue = 0.85f;             ///< opacity of the backwash foam on the sand

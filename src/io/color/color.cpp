@@ -518,6 +518,15 @@ void applyRgb(Image& image, const OCIO::ConstCPUProcessorRcPtr& cpu);
 
 void ColorManager::toDisplay(Image& image) const { applyRgb(image, mImpl->toDisplay); }
 
+void ColorManager::toWorking(Image& image, const std::string& from) const {
+    if (!hasColorSpace(from))
+        throw std::runtime_error(mImpl->where() + " has no colour space '" + from + "'; it has " +
+                                 joinNames(colorSpaceNames()));
+    applyRgb(image, mImpl->processor(from, mImpl->working));
+}
+
+const std::string& ColorManager::srgbSpace() const { return mImpl->srgbSpace; }
+
 void ColorManager::toDisplayPreview(Image& image) const { applyRgb(image, mImpl->previewCpu()); }
 
 namespace {

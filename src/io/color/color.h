@@ -63,6 +63,12 @@ public:
     glm::vec3 srgbToWorking(glm::vec3 rgb) const;
     /// Any colour space to any other (processors cached per pair).
     glm::vec3 convert(glm::vec3 rgb, const std::string& from, const std::string& to) const;
+    /// The R, G, B channels of `image` from colour space `from` to the working space, in place
+    /// (other channels untouched). Throws std::runtime_error for an unknown `from`.
+    void toWorking(Image& image, const std::string& from) const;
+    /// The colour space sRGB-encoded values are read from (role `color_picking`, else
+    /// `sRGB - Texture`), or "" when the config has neither.
+    const std::string& srgbSpace() const;
 
     const std::string& displayName() const;
     const std::string& viewName() const;
