@@ -14,11 +14,18 @@ Runs in Blender (the Python console, `blender -b -P`, or PyPI's `bpy` 4.4 module
    the scene frame (file number = scene frame), refreshed on frame change.
 3. Placements sampled over time (the wake's map follows its ship through a UsdTransform2d whose
    inputs change every frame): the Mapping node Blender makes of it is keyed at every frame.
-4. The scene's frame range follows the stage, and the shot camera (ShotCam) is the scene's
+4. The sky: Blender's importer turns the stage's DomeLight into the world's background only
+   when the scene has a world, so one is made first when there is none.
+5. Colours: celwater's colours are scene-linear in its working space (ACEScg with the built-in
+   config), tagged with `colorSpace` metadata; Blender's importer takes every value as its own
+   scene-linear space (Linear Rec.709). Every tagged colour the importer copied (the
+   materials' colours, the overlay's scale and bias on its Multiply Add node, the world's and
+   the lights' colours) is converted, and colour textures get their colour space.
+6. The scene's frame range follows the stage, and the shot camera (ShotCam) is the scene's
    camera when the scene had none, so that a first render looks through the shot.
 
 Returns a dict: the imported objects' names, per sequenced image its name, first and last
-frame, and the keyed placement nodes.
+frame, the keyed placement nodes and the converted colours.
 """
 from __future__ import annotations
 
@@ -143,6 +150,113 @@ def _animate_placements(path):
     return keyed
 
 
+# Working spaces to Blender's scene-linear Linear Rec.709 (D65): ACEScg (AP1, D60) through the
+# Bradford adaptation, as celwater's built-in config's reference transforms do.
+_TO_REC709 = {
+    "ACEScg": ((1.70505, -0.62179, -0.08326),
+               (-0.13026, 1.14080, -0.01055),
+               (-0.02400, -0.12897, 1.15297)),
+}
+_REC709 = ("Linear Rec.709", "lin_rec709", "Linear Rec.709 (sRGB)", "scene_linear")
+
+
+def _convert(value, space):
+    """`value` (3 or more floats: the first three a colour in `space`) in Linear Rec.709; None
+    for a space Blender's side has no matrix for (left alone)."""
+    if space in _REC709:
+        return list(value)
+    m = _TO_REC709.get(space)
+    if m is None:
+        return None
+    rgb = [sum(m[i][k] * value[k] for k in range(3)) for i in range(3)]
+    return rgb + list(value[3:])
+
+
+def _tagged_colours(path):
+    """What the stage tags with a colour space, from the USD itself (usd-core's `pxr`): per
+    material name {Surface input name: (value, space)}, per texture file {"scale"/"bias":
+    (value, space)} and "colour texture": space, per light name (value, space). Empty without
+    `pxr`."""
+    try:
+        from pxr import Usd, UsdLux, UsdShade
+    except ImportError:
+        return {}, {}, {}
+    stage = Usd.Stage.Open(path)
+    materials, textures, lights = {}, {}, {}
+    for prim in stage.Traverse():
+        tagged = {a.GetName().split(":", 1)[-1]: (a.Get(), a.GetColorSpace())
+                  for a in prim.GetAttributes()
+                  if a.HasColorSpace() and a.GetName().startswith("inputs:")}
+        if prim.IsA(UsdLux.DomeLight) or prim.IsA(UsdLux.DistantLight):
+            if "color" in tagged:
+                lights[prim.GetName()] = tagged["color"]
+        elif prim.IsA(UsdShade.Shader) and prim.GetAttribute("info:id").Get() == "UsdUVTexture":
+            file = tagged.pop("file", None)
+            default = prim.GetAttribute("inputs:file").Get()
+            if default and default.resolvedPath:
+                if file:
+                    tagged["colour texture"] = file[1]
+                textures[os.path.normpath(default.resolvedPath)] = tagged
+        elif prim.IsA(UsdShade.Shader):
+            materials.setdefault(prim.GetParent().GetName(), {}).update(tagged)
+    return materials, textures, lights
+
+
+_SOCKETS = {"diffuseColor": "Base Color", "emissiveColor": "Emission Color"}
+
+
+def _set_converted(socket, value, space, done, what):
+    rgb = _convert(value, space)
+    if rgb is not None:
+        socket.default_value = (rgb + [1.0])[:len(socket.default_value)]
+        done.append(what)
+
+
+def _convert_materials(materials, textures, done):
+    for mat in bpy.data.materials:
+        if not mat.use_nodes or mat.name not in materials:
+            continue
+        for node in mat.node_tree.nodes:
+            if node.type == "BSDF_PRINCIPLED":
+                for name, (value, space) in materials[mat.name].items():
+                    socket = node.inputs.get(_SOCKETS.get(name, ""))
+                    if socket is not None and not socket.is_linked:
+                        _set_converted(socket, value, space, done, f"{mat.name}.{name}")
+            if node.type != "TEX_IMAGE" or not node.image:
+                continue
+            tagged = textures.get(os.path.normpath(bpy.path.abspath(node.image.filepath)), {})
+            space = tagged.get("colour texture")
+            names = [c.name for c in bpy.types.ColorManagedInputColorspaceSettings.bl_rna
+                     .properties["name"].enum_items]
+            if space in names and node.image.colorspace_settings.name != space:
+                node.image.colorspace_settings.name = space
+                done.append(f"{node.image.name} as {space}")
+            # The importer's Multiply Add of UsdUVTexture's scale and bias: inputs 1 and 2.
+            for link in node.outputs["Color"].links:
+                math = link.to_node
+                if math.type == "VECT_MATH" and math.operation == "MULTIPLY_ADD":
+                    for index, name in ((1, "scale"), (2, "bias")):
+                        if name in tagged:
+                            _set_converted(math.inputs[index], tagged[name][0], tagged[name][1],
+                                           done, f"{mat.name}.{node.image.name}.{name}")
+
+
+def _convert_lights(lights, done):
+    for obj in bpy.data.objects:
+        if obj.type == "LIGHT" and obj.name in lights:
+            value, space = lights[obj.name]
+            rgb = _convert(value, space)
+            if rgb is not None:
+                obj.data.color = rgb[:3]
+                done.append(obj.name)
+    world = bpy.context.scene.world
+    sky = next((v for k, v in lights.items() if k not in bpy.data.objects), None)
+    if world and world.use_nodes and sky:
+        for node in world.node_tree.nodes:
+            if node.type == "BACKGROUND" and not node.inputs["Color"].is_linked:
+                _set_converted(node.inputs["Color"], sky[0], sky[1], done, "world")
+
+
 def import_stage(path, *, scale=1.0):
     """Imports the celwater stage at `path` with Blender's own USD importer and turns every
     time-sampled texture into an image sequence that follows the frame. Returns what it did."""
@@ -150,6 +264,9 @@ def import_stage(path, *, scale=1.0):
     if not os.path.isfile(path):
         raise FileNotFoundError(path)
     before = set(bpy.data.objects.keys())
+    scene = bpy.context.scene
+    if scene.world is None:  # the importer puts the DomeLight into an existing world only
+        scene.world = bpy.data.worlds.new("World")
     result = bpy.ops.wm.usd_import(filepath=path, scale=scale, set_frame_range=True,
                                    import_usd_preview=True, set_material_blend=True)
     if "FINISHED" not in result:
@@ -182,7 +299,11 @@ def import_stage(path, *, scale=1.0):
         sequences.append({"image": image.name, "file": file, "first": frames[0],
                           "last": frames[-1]})
     placements = _animate_placements(path)
-    scene = bpy.context.scene
+    materials, textures, lights = _tagged_colours(path)
+    converted = []
+    _convert_materials(materials, textures, converted)
+    _convert_lights(lights, converted)
     if scene.camera is None and "ShotCam" in bpy.data.objects:
         scene.camera = bpy.data.objects["ShotCam"]
-    return {"objects": imported, "sequences": sequences, "placements": placements}
+    return {"objects": imported, "sequences": sequences, "placements": placements,
+            "converted": converted}

@@ -117,6 +117,36 @@ struct SceneMesh {
     SurfaceMesh mesh;  ///< normals required; velocities may be empty (static)
 };
 
+/// What a material looks like in the effect's own preview, for the USD stage's UsdPreviewSurface
+/// (docs/LOOK.md): the base colour with one texture layer laid over it. Constant over a job.
+struct MaterialLook {
+    /// The mesh: "" = the water surface, else the name of one of FrameData::meshes.
+    std::string target;
+    glm::vec3 color{0.0f};  ///< base colour, working space, linear
+    /// The TextureLayer laid over the base colour ("" = none; it must target the same mesh).
+    /// A data layer (hasColor false) holds the mask alone, in its one channel: the colour is
+    /// base + mask · (overlayColor − base). A colour layer (hasColor) holds its colour
+    /// premultiplied by its alpha: the colour is base + overlayColor · rgb (per channel gain).
+    std::string overlayLayer;
+    std::string overlayChannel;  ///< the mask's channel (data layer) or the alpha's ("A")
+    /// Data layer: the colour where the mask is 1 (foam), working space, linear. Colour layer:
+    /// the gain on its rgb (1 = as is).
+    glm::vec3 overlayColor{0.0f};
+    float roughness = 0.0f;        ///< specular roughness, 0 (mirror) – 1
+    float ior = 1.0f;              ///< index of refraction (specular strength)
+    float opacity = 1.0f;          ///< 0 (clear) – 1 (opaque)
+    /// true: the colour is emitted and the diffuse is black, so the surface looks the same
+    /// under any light (the cel look is flat); false: the colour is the diffuse albedo.
+    bool emissive = false;
+};
+
+/// The light of the sky as a dome around the scene (a UsdLux DomeLight), so a render of the
+/// stage alone is lit and has a background.
+struct SkyLook {
+    glm::vec3 color{0.0f};  ///< working space, linear
+    float intensity = 0.0f;  ///< 0 = no dome
+};
+
 /// The whole answer of `Effect::evaluate(frame)`.
 struct FrameData {
     double frame = 0.0;                ///< the frame number (USD time code)
@@ -127,6 +157,9 @@ struct FrameData {
     std::vector<Prop> props;           ///< ship, fish, ... (same paths every frame)
     std::vector<SceneMesh> meshes;     ///< static meshes besides the water (the beach)
     std::vector<DistantLight> lights;
+    /// The materials' looks (at most one per target; the same every frame) and the sky.
+    std::vector<MaterialLook> looks;
+    SkyLook sky;
     Image render;                      ///< the shot through the camera, filled by Effect::render
     /// Opaque to hosts and writers: what an effect hands from evaluate to render of the same
     /// frame (e.g. a mip pyramid of a layer), and its buffers to the next evaluateInto. Hosts

@@ -92,6 +92,9 @@
  * - camera: camera.*; lights: DistantLight "Sun" pointing from the sun seen at sky.sun.
  * - render: the underwater composite (own projection, see underwater.h: the background image
  *   surface and the mip-mapped texture are not what the core shot renderer draws).
+ * - looks: the plane's USD material (docs/LOOK.md): water.color emitted at water.opacity, the
+ *   `caustics` layer's lines added (× water.line_opacity / water.opacity); sky: a dome of the
+ *   mean of sky.top_color and sky.bottom_color.
  *
  * Checks before any work: line.u1 < line.u2, scatter.h1 < scatter.h2 < 1 − sky.sun[1],
  * scatter.central_beams ≤ scatter.beams, camera below the water and not at its target.
@@ -232,6 +235,8 @@ public:
         mSun.intensity = mSunIntensity;
         mScatterHeight = std::max(1, static_cast<int>(std::lround(mResolution * ah / double(aw))));
         buildSurface();
+        mWaterLook = waterLook(mLook, mLineOpacity);
+        mSkyLook = {0.5f * (mSky.top + mSky.bottom), 1.0f};
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
@@ -261,6 +266,8 @@ public:
         for (const PropTrack& track : mProps) data.props.push_back(track.at(frame / mFps));
         data.meshes.clear();
         data.lights.assign(1, mSun);
+        data.looks.assign(1, mWaterLook);
+        data.sky = mSkyLook;
         data.layers.resize(2);
 
         // The two layers side by side: each thread picks up the other's work while one is in a
@@ -423,6 +430,22 @@ private:
         return frame / mFps;
     }
 
+    /// The USD look (docs/LOOK.md): the plane emits the water colour with the caustic lines
+    /// added, as see-through as the view draws it. A renderer multiplies emission by the
+    /// opacity; the lines' gain undoes that, so they keep their strength.
+    static MaterialLook waterLook(const UnderwaterLook& look, double lineOpacity) {
+        MaterialLook m;
+        m.color = look.surfaceColor;
+        m.overlayLayer = "caustics";
+        m.overlayChannel = "A";
+        m.opacity = static_cast<float>(look.surfaceOpacity);
+        m.overlayColor = glm::vec3(static_cast<float>(lineOpacity) / std::max(m.opacity, 1e-3f));
+        m.roughness = 1.0f;  // the underside shows no mirror image of the deep
+        m.ior = 1.333f;
+        m.emissive = true;
+        return m;
+    }
+
     static CausticTextureParams readTexture(const Params& p) {
         CausticTextureParams tp;
         tp.cells = p.get<int>("cells", 100);
@@ -484,6 +507,8 @@ private:
     int mScatterHeight = 1;
     Camera mCamera;
     DistantLight mSun;
+    MaterialLook mWaterLook;
+    SkyLook mSkyLook;
     SurfaceMesh mSurface;
     mutable std::mutex mBackgroundMutex;
     mutable std::shared_ptr<const Image> mBackground;

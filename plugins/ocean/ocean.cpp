@@ -77,6 +77,9 @@
  *   light "Sun" shining from (elevation, azimuth).
  * - `render`: the core shot renderer over a sky, the patch repeated look.tile_repeat times on
  *   each side, foam from the "foam" layer.
+ * - `looks`: the water's USD material (docs/LOOK.md): the colour this renderer gives calm water
+ *   under the sun (look.water_deep/water_shallow, the sun's band), emitted; look.foam over it
+ *   by the "foam" mask; `sky`: a dome of look.sky_horizon/sky_zenith's mean.
  *
  * `simd_fft` lets FFTW use the CPU's SIMD codelets: on this project's 2-core bench machine the
  * FFT synthesis at 1024² takes ~25 ms instead of ~50–58 ms a frame, at the price of bytes that
@@ -198,6 +201,9 @@ public:
         readWaterColors(context, look, mLook);
         mLook.tileRepeat = integer(look, "tile_repeat", 2, 0, 64);
         mLook.foamLayers = {"foam"};
+        // The USD look (docs/LOOK.md): the cel colour of calm water, foam over it, the sky.
+        mWaterLook = calmWaterLook(mLook, &mSun, "foam", "foam");
+        mSky = skyDomeLook(mLook);
 
         mOcean = std::make_unique<ocean::Ocean>(s);
     }
@@ -220,6 +226,8 @@ public:
         });
         data.camera = mCamera;
         data.lights.push_back(mSun);
+        data.looks.push_back(mWaterLook);
+        data.sky = mSky;
         return data;
     }
 
@@ -236,6 +244,8 @@ private:
     Camera mCamera;
     DistantLight mSun;
     ShotLook mLook;
+    MaterialLook mWaterLook;
+    SkyLook mSky;
     std::unique_ptr<ocean::Ocean> mOcean;
     mutable tbb::enumerable_thread_specific<ocean::OceanFrame> mScratch;
 };

@@ -236,6 +236,8 @@ int runRender(const RenderOptions& o) {
         structure.props = first->props;
         structure.meshes = first->meshes;
         structure.lights = first->lights;
+        structure.looks = first->looks;
+        structure.sky = first->sky;
         structure.fields = first->fields;
         for (const TextureLayer& layer : first->layers) {
             TextureLayer named;

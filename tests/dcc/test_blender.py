@@ -1,7 +1,9 @@
 """dcc/blender/celwater_blender.py with the real client: PyPI `bpy` 4.4.0 (Blender built with USD).
 
 Each check runs Blender in a child process (bpy is a whole Blender: one per process, and it keeps
-its own state), on the ocean example rendered once per session at a small size."""
+its own state), on the ocean and caustics examples rendered once per module at a small size. The
+previews use the un-tone-mapped view (the sRGB encoding of the scene-linear frame), which is what
+Blender's "Standard" view does, so a render and a preview compare by the look alone."""
 import json
 import subprocess
 import sys
@@ -20,6 +22,8 @@ pytestmark = pytest.mark.skipif(not HAVE_BPY, reason="PyPI bpy==4.4.0 (scripts/r
 
 HELPER = ROOT / "dcc" / "blender"
 FRAMES = "1001-1003"
+# Preview and Blender render through the same display transform (see the module's doc).
+SAME_VIEW = ("--set", "output.view=Un-tone-mapped", "--set", "output.render_resolution=[160,90]")
 
 
 def blender(script, *args):
@@ -37,7 +41,13 @@ def blender(script, *args):
 def ocean_small(tmp_path_factory):
     return render(EXAMPLES / "ocean.json", tmp_path_factory.mktemp("blender_ocean"), "--usd-mode", "single",
                   "--frames", FRAMES, "--set", "params.grid=64", "--set", "output.resolution=64",
-                  "--set", "output.render_resolution=[160,90]")
+                  *SAME_VIEW)
+
+
+@pytest.fixture(scope="module")
+def caustics_small(tmp_path_factory):
+    return render(EXAMPLES / "caustics.json", tmp_path_factory.mktemp("blender_caustics"), "--usd-mode",
+                  "single", "--frames", "1-3", "--set", "output.resolution=256", *SAME_VIEW)
 
 
 IMPORT = """
@@ -53,7 +63,8 @@ if len(sys.argv) < 3:
     print(json.dumps(out))
     raise SystemExit(0)
 # Blender updates an image user's frame in its editors only; a render works it out itself, so
-# the check renders: at 1001 the sequence shows what the stage's default file shows, at 1003 not.
+# the check renders: at the first frame (argv[3]) the sequence shows what the stage's default file
+# shows, two frames later (argv[4]) not.
 scene.render.engine = "CYCLES"
 scene.cycles.samples = 1
 scene.cycles.use_denoising = False
@@ -64,26 +75,33 @@ def shot(f, tag):
     scene.render.filepath = sys.argv[2] + f"/{tag}.{f}.exr"
     bpy.ops.render.render(write_still=True)
     return list(bpy.data.images.load(scene.render.filepath).pixels)
-seq = {f: shot(f, "seq") for f in (1001, 1003)}
+first, later = int(sys.argv[3]), int(sys.argv[4])
+seq = {f: shot(f, "seq") for f in (first, later)}
 for img in bpy.data.images:
     if img.source == "SEQUENCE":
         img.source = "FILE"  # what the importer alone gives: the default (first) file
-still = {f: shot(f, "still") for f in (1001, 1003)}
-out["same_at_first"] = seq[1001] == still[1001]
-out["differ_later"] = seq[1003] != still[1003]
+still = {f: shot(f, "still") for f in (first, later)}
+out["same_at_first"] = seq[first] == still[first]
+out["differ_later"] = seq[later] != still[later]
 print(json.dumps(out))
 """
 
 
-def test_import_stage_sequences_follow_the_frame(ocean_small, tmp_path):
-    got = blender(IMPORT, ocean_small / "ocean.usda", tmp_path)
+# effect: (fixture, stage, the images Blender imports, frame range). The ocean's displacement
+# map is not connected (the mesh is displaced), so Blender imports no image for it.
+SEQUENCES = {"ocean": ("ocean_small", "ocean.usda", {"foam.1001.exr"}, [1001, 1003]),
+             "caustics": ("caustics_small", "caustics.usda", {"caustics.0001.exr"}, [1, 3])}
+
+
+@pytest.mark.parametrize("effect", SEQUENCES)
+def test_import_stage_sequences_follow_the_frame(effect, request, tmp_path):
+    fixture, usda, images, frames = SEQUENCES[effect]
+    got = blender(IMPORT, request.getfixturevalue(fixture) / usda, tmp_path, *frames)
     seqs = {s["image"]: s for s in got["result"]["sequences"]}
-    # The foam map drives the colour; the displacement map is not connected (the mesh is
-    # displaced), so Blender imports no image for it.
-    assert set(seqs) == {"foam.1001.exr"}, got["result"]
-    assert all((s["first"], s["last"]) == (1001, 1003) for s in seqs.values())
+    assert set(seqs) == images, got["result"]
+    assert all([s["first"], s["last"]] == frames for s in seqs.values())
     assert got["same_at_first"] and got["differ_later"], got
-    assert got["range"] == [1001, 1003]
+    assert got["range"] == frames
     assert got["camera"] == "ShotCam"
     assert "WaterSurface" in got["result"]["objects"]
 
@@ -100,33 +118,57 @@ scene = bpy.context.scene
 scene.frame_set(int(sys.argv[3]))
 scene.render.engine = "CYCLES"
 scene.cycles.device = "CPU"
-scene.cycles.samples = 4
+scene.cycles.samples = 8
+scene.cycles.seed = 0
 scene.cycles.use_denoising = False
 scene.render.resolution_x, scene.render.resolution_y = 160, 90
 scene.render.resolution_percentage = 100
 scene.view_settings.view_transform = "Standard"
+scene.view_settings.look = "None"
 scene.render.image_settings.file_format = "PNG"
 scene.render.filepath = sys.argv[2]
 bpy.ops.render.render(write_still=True)
+top, bottom = float(sys.argv[5]), float(sys.argv[6])
 
-def water(path):  # mean of the lower third of the frame (Blender's rows run bottom-up)
+def water(path):  # mean RGB of the rows from `top` to `bottom` (fractions from the top)
     img = bpy.data.images.load(path)
     w, h = img.size
-    px = list(img.pixels)
-    rows = h // 3
-    n = w * rows
-    return [sum(px[4 * i + c] for i in range(n)) / n for c in range(3)]
+    px, c = list(img.pixels), img.channels
+    rows = [y for y in range(h) if top <= 1 - (y + 0.5) / h < bottom]  # Blender's rows run bottom-up
+    n = w * len(rows)
+    return [sum(px[(y * w + x) * c + k] for y in rows for x in range(w)) / n for k in range(3)]
 
-print(json.dumps({"blender": water(sys.argv[2]), "preview": water(sys.argv[4])}))
+print(json.dumps({"blender": water(sys.argv[2]), "preview": water(sys.argv[4]),
+                  "world": list(scene.world.node_tree.nodes["Background"].inputs["Color"].default_value)
+                  if scene.world and scene.world.use_nodes else None, "converted": r["converted"]}))
 """
 
+# effect: (fixture, stage, frame, preview, water rows from the top as fractions): the ocean's
+# near water (the lower third), the caustics' water plane seen from below (the upper half).
+LOOKS = {"ocean": ("ocean_small", "ocean.usda", 1002, "ocean.1002.png", (2 / 3, 1.0)),
+         "caustics": ("caustics_small", "caustics.usda", 2, "caustics.0002.png", (0.0, 0.5))}
 
-@pytest.mark.xfail(strict=True, reason="issue 8, the look in USD: the material's diffuse colour is "
-                   "still the foam mask alone (white foam on black), not the water colour")
-def test_cycles_render_resembles_the_preview(ocean_small, tmp_path):
-    png = tmp_path / "blender.png"
-    got = blender(RENDER, ocean_small / "ocean.usda", png, 1002, ocean_small / "preview" / "ocean.1002.png")
+
+def compare(got):
+    """Brightness ratio (sum of RGB) and chromaticity distance (largest difference of r, g, b
+    over their sum) of the Blender render's water against the preview's."""
     mine, ref = got["blender"], got["preview"]
     brightness = sum(mine) / sum(ref)
     chroma = max(abs(m / sum(mine) - r / sum(ref)) for m, r in zip(mine, ref))
-    assert 0.7 < brightness < 1.4 and chroma < 0.05, (mine, ref)
+    return brightness, chroma
+
+
+@pytest.mark.parametrize("effect", LOOKS)
+def test_cycles_render_resembles_the_preview(effect, request, tmp_path):
+    """The stage alone, imported and rendered with Cycles, gives the preview's water colour.
+    Before the look was in the stage (issue 8) the ocean measured 0.11x the brightness and 0.18
+    away in chromaticity; measured now: ocean about 1.1x, 0.01; caustics about 1.0x, 0.005."""
+    fixture, usda, frame, preview, (top, bottom) = LOOKS[effect]
+    out = request.getfixturevalue(fixture)
+    png = tmp_path / "blender.png"
+    got = blender(RENDER, out / usda, png, frame, out / "preview" / preview, top, bottom)
+    brightness, chroma = compare(got)
+    print(f"{effect}: brightness {brightness:.3f}, chromaticity distance {chroma:.4f}")
+    assert 0.8 < brightness < 1.25 and chroma < 0.03, (effect, brightness, chroma, got)
+    # The sky is the world (not Blender's grey default): the render is not black around the water.
+    assert got["world"] and got["world"][2] > got["world"][0], got

@@ -660,6 +660,34 @@ glm::vec3 sunDirection(const FrameData& data) {
     return glm::normalize(glm::vec3(d));
 }
 
+MaterialLook calmWaterLook(const ShotLook& look, const DistantLight* sun,
+                           const std::string& foamLayer, const std::string& foamChannel) {
+    const glm::vec3 towards =
+        sun ? glm::normalize(glm::vec3(rotationXYZ(sun->xform.rotateXYZ) * glm::dvec3(0, 0, 1)))
+            : kDefaultSun;
+    const glm::vec3 tint = sun ? sun->color * sun->intensity : glm::vec3(1.0f);
+    // Shaded as surface() shades a fragment whose normal is +Y, before its Fresnel sky (the
+    // material's specular reflects the dome instead).
+    const float band = quantize(std::max(0.0f, towards.y), look.celBands);
+    MaterialLook m;
+    m.color = mix3(look.waterDeep, look.waterShallow * tint, band);
+    m.overlayLayer = foamLayer;
+    m.overlayChannel = foamChannel;
+    m.overlayColor = look.foamColor * mix3(glm::vec3(kFoamShadow), tint, band);
+    // GGX α = roughness², α ≈ tan of the half-vector's spread (half the glint's radius).
+    const float halfGlint = 0.5f * std::max(0.0f, look.glintSize) * glm::pi<float>() / 180.0f;
+    m.roughness = std::sqrt(std::tan(halfGlint));
+    m.ior = kWaterIor;
+    m.opacity = 1.0f;
+    m.emissive = true;
+    return m;
+}
+
+SkyLook skyDomeLook(const ShotLook& look) {
+    // sky() mixes by e = sqrt(d.y); over the hemisphere d.y is uniform in solid angle: E[e] = 2/3.
+    return {mix3(look.skyHorizon, look.skyZenith, 2.0f / 3.0f), 1.0f};
+}
+
 Image renderShot(const FrameData& data, const RenderSettings& settings, const ShotLook& look) {
     const int W = settings.width, H = settings.height;
     if (W <= 0 || H <= 0) return Image(0, 0, {"R", "G", "B", "A"});

@@ -120,6 +120,17 @@ struct ShotLook {
     float lodPixels = 0.0f;
 };
 
+/// The water surface's look for a USD material (docs/LOOK.md): what this renderer draws on calm
+/// water facing up under `sun` (lights[0] of the frames; nullptr = the default sun), emitted so
+/// that any renderer shows the flat cel colour whatever its lights, with `foamLayer` ("" =
+/// none; channel `foamChannel`) mixing in the foam as lit by the same band; roughness from the
+/// glint's size, water's index of refraction.
+MaterialLook calmWaterLook(const ShotLook& look, const DistantLight* sun,
+                           const std::string& foamLayer, const std::string& foamChannel);
+
+/// The sky of `look` as one dome colour: the mean of the renderer's sky over the hemisphere.
+SkyLook skyDomeLook(const ShotLook& look);
+
 /// The unit direction towards the sun used for `data` (lights[0], or the default sun).
 glm::vec3 sunDirection(const FrameData& data);
 

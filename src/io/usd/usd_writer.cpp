@@ -179,6 +179,29 @@ SmallSamples smallFrom(const json& j) {
     return s;
 }
 
+// The looks and sky as the structure record carries them (floats exact through doubles).
+json toJson(const glm::vec3& v) { return {v.x, v.y, v.z}; }
+glm::vec3 vec3From(const json& j) { return {num(j.at(0)), num(j.at(1)), num(j.at(2))}; }
+json toJson(const MaterialLook& m) {
+    return {{"target", m.target}, {"color", toJson(m.color)}, {"overlay", m.overlayLayer},
+            {"channel", m.overlayChannel}, {"overlayColor", toJson(m.overlayColor)},
+            {"roughness", m.roughness}, {"ior", m.ior}, {"opacity", m.opacity},
+            {"emissive", m.emissive}};
+}
+MaterialLook lookFrom(const json& j) {
+    MaterialLook m;
+    m.target = j.at("target").get<std::string>();
+    m.color = vec3From(j.at("color"));
+    m.overlayLayer = j.at("overlay").get<std::string>();
+    m.overlayChannel = j.at("channel").get<std::string>();
+    m.overlayColor = vec3From(j.at("overlayColor"));
+    m.roughness = num(j.at("roughness"));
+    m.ior = num(j.at("ior"));
+    m.opacity = num(j.at("opacity"));
+    m.emissive = j.at("emissive").get<bool>();
+    return m;
+}
+
 struct MeshSamples {
     VtVec3fArray points, normals, velocities, accelerations;
     VtVec3fArray extent;
@@ -205,6 +228,8 @@ XformSample toSample(const Xform& x) {
     return {GfVec3d(x.translate.x, x.translate.y, x.translate.z),
             GfVec3f(x.rotateXYZ.x, x.rotateXYZ.y, x.rotateXYZ.z)};
 }
+
+GfVec3f gf(const glm::vec3& v) { return GfVec3f(v.x, v.y, v.z); }
 
 VtVec3fArray toArray(const std::vector<glm::vec3>& v) {
     VtVec3fArray out(v.size());
@@ -402,6 +427,8 @@ struct UsdStageWriter::Impl {
     std::vector<std::string> fields;  // grid names, structure order
     std::vector<std::string> lightNames;
     std::vector<PropInfo> props;
+    std::vector<MaterialLook> looks;  // at most one per target
+    SkyLook sky;
     std::vector<SceneMesh> sceneMeshes;  // static: authored from the structure frame
     std::vector<std::string> sceneMeshNames;  // the same, by name (all a record carries)
     std::string structureJson;  // the names and flags above, for the first frame's record
@@ -440,6 +467,16 @@ struct UsdStageWriter::Impl {
                         const std::string& target) const;
     SdfPath authorPlacement(const SdfLayerHandle& layer, const SdfPath& material,
                             const TextureInfo& t, const SdfPath& in) const;
+    const MaterialLook* lookOf(const std::string& target) const;
+    void authorSurfaceLook(const SdfPrimSpecHandle& surface, const MaterialLook* look,
+                           const SdfPath& overlay) const;
+    void authorOverlay(const SdfPrimSpecHandle& tex, const MaterialLook& look, bool hasColor) const;
+    void checkLooks() const;
+    void checkOverlays(const FrameData& frame) const;
+    void authorSky(const SdfLayerHandle& layer) const;
+    void tagWorkingSpace(const SdfAttributeSpecHandle& colour) const {
+        if (colour && !info.workingSpace.empty()) colour->SetColorSpace(TfToken(info.workingSpace));
+    }
     void writeLook() const;
     std::vector<std::string> writeSceneMesh(const SceneMesh& m) const;
     bool sceneMeshHasLook(const std::string& name) const;
@@ -515,6 +552,11 @@ void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skelet
     for (const HeightField& f : structure.fields) sj["fields"].push_back(f.name);
     sj["lights"] = nlohmann::json::array();
     for (const DistantLight& l : structure.lights) sj["lights"].push_back(l.name);
+    looks = structure.looks;
+    sky = structure.sky;
+    sj["looks"] = json::array();
+    for (const MaterialLook& m : looks) sj["looks"].push_back(toJson(m));
+    sj["sky"] = {{"color", toJson(sky.color)}, {"intensity", sky.intensity}};
     structureJson = sj.dump();
 
     std::set<std::string> seen;
@@ -544,13 +586,15 @@ void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skelet
             t.connectTo.clear();
         textures.push_back(t);
     }
+    checkLooks();
     std::set<std::string> fieldSeen;
     for (const HeightField& f : structure.fields) {
         if (f.name.empty()) throw std::runtime_error("USD stage: a height field has no name");
         if (fieldSeen.insert(identifier(f.name)).second) fields.push_back(f.name);
     }
     for (const DistantLight& l : structure.lights) {
-        if (std::find(lightNames.begin(), lightNames.end(), identifier(l.name)) != lightNames.end())
+        if (std::find(lightNames.begin(), lightNames.end(), identifier(l.name)) != lightNames.end() ||
+            (identifier(l.name) == "Sky" && structure.sky.intensity > 0.0f))
             throw std::runtime_error("USD stage: two lights named " + l.name);
         lightNames.push_back(identifier(l.name));
     }
@@ -598,6 +642,8 @@ void UsdStageWriter::Impl::fromRecord(const std::string& record) {
             light.name = l.get<std::string>();
             skeleton.lights.push_back(std::move(light));
         }
+        for (const auto& m : sj.at("looks")) skeleton.looks.push_back(lookFrom(m));
+        skeleton.sky = {vec3From(sj.at("sky").at("color")), num(sj.at("sky").at("intensity"))};
         initStructure(skeleton, true);
         const SmallSamples first = smallFrom(r);
         fallbackCamera = first.camera;
@@ -625,6 +671,7 @@ void UsdStageWriter::Impl::checkJobFrame(const FrameData& frame) const {
 
 void UsdStageWriter::Impl::checkFrame(const FrameData& frame) const {
     checkJobFrame(frame);
+    checkOverlays(frame);
     const int f = frameNumber(frame.frame);
     if (!hasMesh) return;
     const SurfaceMesh& m = frame.surface;
@@ -864,11 +911,23 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
         connect(attr(mat, "outputs:displacement", SdfValueTypeNames->Token),
                 surfacePath.AppendProperty(TfToken("outputs:displacement")));
 
+    // The effect's look sets the colour inputs: its overlay layer feeds one of them, other
+    // colour layers stay in the material unconnected.
+    const MaterialLook* look = lookOf(target);
+    const TextureInfo* overlay = nullptr;
+    for (const TextureInfo* t : mine)
+        if (look && t->name == look->overlayLayer) overlay = t;
+    auto lookSets = [&](const TextureInfo* t) {
+        return look && (t == overlay || t->connectTo == "diffuseColor" ||
+                        t->connectTo == "emissiveColor");
+    };
+
     SdfPrimSpecHandle surface = definePrim(layer, surfacePath, "Shader");
     attr(surface, "info:id", SdfValueTypeNames->Token, TfToken("UsdPreviewSurface"),
          SdfVariabilityUniform);
     for (const TextureInfo* t : mine) {
-        if (t->connectTo.empty() || (t->connectTo == "displacement" && !displaced)) continue;
+        if (t->connectTo.empty() || (t->connectTo == "displacement" && !displaced) || lookSets(t))
+            continue;
         const SdfPath tex = material.AppendChild(TfToken(t->shader));
         if (t->connectTo == "displacement")
             connect(attr(surface, "inputs:displacement", SdfValueTypeNames->Float),
@@ -877,8 +936,10 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
             connect(attr(surface, "inputs:" + t->connectTo, SdfValueTypeNames->Color3f),
                     tex.AppendProperty(TfToken("outputs:rgb")));
     }
-    // Effects give no shading parameters; a glossy water default.
-    attr(surface, "inputs:roughness", SdfValueTypeNames->Float, 0.1f);
+    authorSurfaceLook(surface, look,
+                      overlay ? material.AppendChild(TfToken(overlay->shader))
+                                    .AppendProperty(TfToken("outputs:rgb"))
+                              : SdfPath());
     attr(surface, "outputs:surface", SdfValueTypeNames->Token);
     if (displaced) attr(surface, "outputs:displacement", SdfValueTypeNames->Token);
 
@@ -905,6 +966,7 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
         const TfToken wrap(t->placed ? "black" : "repeat");
         attr(tex, "inputs:wrapS", SdfValueTypeNames->Token, wrap);
         attr(tex, "inputs:wrapT", SdfValueTypeNames->Token, wrap);
+        if (t == overlay) authorOverlay(tex, *look, t->hasColor);
         attr(tex, "outputs:rgb", SdfValueTypeNames->Float3);
         if (t->connectTo == "displacement") attr(tex, "outputs:g", SdfValueTypeNames->Float);
     }
@@ -914,6 +976,75 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
          SdfVariabilityUniform);
     attr(reader, "inputs:varname", SdfValueTypeNames->String, std::string("st"));
     attr(reader, "outputs:result", SdfValueTypeNames->Float2);
+}
+
+const MaterialLook* UsdStageWriter::Impl::lookOf(const std::string& target) const {
+    for (const MaterialLook& m : looks)
+        if (m.target == target) return &m;
+    return nullptr;
+}
+
+// A look names a known mesh, once per mesh.
+void UsdStageWriter::Impl::checkLooks() const {
+    std::set<std::string> targets;
+    for (const MaterialLook& m : looks) {
+        const bool meshKnown = m.target.empty() ||
+                               std::find(sceneMeshNames.begin(), sceneMeshNames.end(), m.target) !=
+                                   sceneMeshNames.end();
+        if (!meshKnown || !targets.insert(m.target).second)
+            throw std::runtime_error("USD stage: a look for unknown or repeated mesh '" +
+                                     m.target + "'");
+    }
+}
+
+// A data overlay is its one channel (UsdUVTexture reads it as r = g = b): checked on frames,
+// which have the images (the structure has names only).
+void UsdStageWriter::Impl::checkOverlays(const FrameData& frame) const {
+    for (const MaterialLook& m : looks)
+        for (const TextureLayer& l : frame.layers)
+            if (l.name == m.overlayLayer && l.target == m.target && !l.hasColor &&
+                l.image.channels != std::vector<std::string>{m.overlayChannel})
+                throw std::runtime_error("USD stage: the look's overlay '" + l.name +
+                                         "' is not the one channel '" + m.overlayChannel + "'");
+}
+
+// UsdPreviewSurface inputs of a look (none: the former glossy default). `overlay`: the
+// overlay texture's output, or empty for the base colour alone.
+void UsdStageWriter::Impl::authorSurfaceLook(const SdfPrimSpecHandle& surface,
+                                             const MaterialLook* look,
+                                             const SdfPath& overlay) const {
+    if (!look) {
+        attr(surface, "inputs:roughness", SdfValueTypeNames->Float, 0.1f);
+        return;
+    }
+    auto colour = [&](const std::string& name, const GfVec3f& value) {
+        auto a = attr(surface, "inputs:" + name, SdfValueTypeNames->Color3f, value);
+        tagWorkingSpace(a);
+        return a;
+    };
+    // Emissive: black diffuse, so lights change nothing but the specular (the cel look is flat).
+    const std::string input = look->emissive ? "emissiveColor" : "diffuseColor";
+    if (look->emissive) colour("diffuseColor", GfVec3f(0.0f));
+    auto base = colour(input, gf(look->color));
+    if (!overlay.IsEmpty()) connect(base, overlay);
+    attr(surface, "inputs:roughness", SdfValueTypeNames->Float, look->roughness);
+    attr(surface, "inputs:ior", SdfValueTypeNames->Float, look->ior);
+    attr(surface, "inputs:opacity", SdfValueTypeNames->Float, look->opacity);
+}
+
+// UsdUVTexture's out = texel · scale + bias on the overlay: a mask m (r = g = b) gives
+// base + m · (overlay − base); a premultiplied colour layer gives base + overlay · rgb.
+void UsdStageWriter::Impl::authorOverlay(const SdfPrimSpecHandle& tex, const MaterialLook& look,
+                                         bool hasColor) const {
+    const glm::vec3 scale = hasColor ? look.overlayColor : look.overlayColor - look.color;
+    auto s = attr(tex, "inputs:scale", SdfValueTypeNames->Float4,
+                  GfVec4f(scale.x, scale.y, scale.z, 1.0f));
+    auto b = attr(tex, "inputs:bias", SdfValueTypeNames->Float4,
+                  GfVec4f(look.color.x, look.color.y, look.color.z, 0.0f));
+    // The bias is a colour, and so is a data layer's scale (a difference of two); a colour
+    // layer's gain is not (a per-channel factor stays what it is in any space).
+    tagWorkingSpace(b);
+    if (!hasColor) tagWorkingSpace(s);
 }
 
 // <Tex>Placement: UsdTransform2d of the reader's st, its inputs sampled at every frame.
@@ -1057,10 +1188,19 @@ void UsdStageWriter::Impl::writeCamera() const {
     });
 }
 
+// The sky as a DomeLight "Sky" (constant over the job).
+void UsdStageWriter::Impl::authorSky(const SdfLayerHandle& layer) const {
+    if (!(sky.intensity > 0.0f)) return;
+    SdfPrimSpecHandle dome = definePrim(layer, kLights.AppendChild(TfToken("Sky")), "DomeLight");
+    tagWorkingSpace(attr(dome, "inputs:color", SdfValueTypeNames->Color3f, gf(sky.color)));
+    attr(dome, "inputs:intensity", SdfValueTypeNames->Float, sky.intensity);
+}
+
 void UsdStageWriter::Impl::writeLights() const {
     writeLayer(info.paths.layer("lights.usda"), [&](const SdfLayerHandle& layer) {
         defineWorld(layer);
         definePrim(layer, kLights, "Scope");
+        authorSky(layer);
         for (const std::string& name : lightNames) {
             SdfPrimSpecHandle light =
                 definePrim(layer, kLights.AppendChild(TfToken(name)), "DistantLight");
@@ -1082,6 +1222,8 @@ void UsdStageWriter::Impl::writeLights() const {
                                 intensity, fb.intensity);
             authorMaybeAnimated(layer, light, "inputs:color", SdfValueTypeNames->Color3f, color,
                                 fb.color);
+            tagWorkingSpace(layer->GetAttributeAtPath(
+                light->GetPath().AppendProperty(TfToken("inputs:color"))));
             authorMaybeAnimated(layer, light, "inputs:angle", SdfValueTypeNames->Float, angle,
                                 fb.angle);
         }
@@ -1222,7 +1364,7 @@ std::vector<std::string> UsdStageWriter::finish() {
     d.writeCamera();
     written.push_back(p.layer("camera.usda"));
     subLayers.push_back(p.layer("camera.usda"));
-    if (!d.lightNames.empty()) {
+    if (!d.lightNames.empty() || d.sky.intensity > 0.0f) {
         d.writeLights();
         written.push_back(p.layer("lights.usda"));
         subLayers.push_back(p.layer("lights.usda"));
