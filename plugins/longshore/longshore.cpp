@@ -118,6 +118,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -150,6 +151,26 @@ void gridNormals(SurfaceMesh& m) {
                 len > 0.0f ? n / len : glm::vec3(0.0f, 1.0f, 0.0f);
         }
     });
+}
+
+/// Refuses a shore that bends more tightly than the distances measured along its normals: past
+/// its radius of curvature, on the inside of a bend, the normals cross and shore space (the foam
+/// band, the beach) would fold over itself.
+void checkShoreBends(const longshore::Shore& shore, double beachReach, double seaReach) {
+    const auto bends = shore.tightestBends();
+    const struct { const longshore::Shore::Bend& bend; double reach; const char* side; const char* what; }
+        sides[] = {{bends[0], beachReach, "beach", "limit + beach.width"},
+                   {bends[1], seaReach, "sea", "trigger + the wave's amplitude and width"}};
+    for (const auto& c : sides)
+        if (c.bend.radius <= c.reach) {
+            char text[512];
+            std::snprintf(text, sizeof text,
+                          "params.shore: expected a radius of curvature above %.2f m towards the "
+                          "%s (%s), found %.2f m near (%.2f, %.2f): the distances along the "
+                          "shore's normals would cross; smooth the bend or shorten the reach",
+                          c.reach, c.side, c.what, c.bend.radius, c.bend.at.x, c.bend.at.y);
+            throw ParamError(text);
+        }
 }
 
 int gridCount(double extent, double spacing, const std::string& what) {
@@ -191,6 +212,7 @@ public:
             margin);
         mBeachW0 = -s.limit;
         mBeachW1 = s.limit + beachWidth;
+        checkShoreBends(shore, mBeachW1, s.trigger + s.amplitude * (1.0 + s.amplitudeJitter) + s.widthEnd);
         buildWaterGrid(spacing);
         buildBeachMesh(spacing);
         buildHeightGrid(voxel);

@@ -335,3 +335,15 @@ def test_an_image_the_params_name_must_be_readable(tmp_path, case, make, expecte
     images.mkdir()
     sets = [a for s in make(images) for a in ("--set", s)]
     expect_bad(tmp_path, [command, LONGSHORE, *sets], expected)
+
+
+@pytest.mark.parametrize("command", ["validate", "render"])
+def test_a_shore_bending_tighter_than_its_reach_is_refused(tmp_path, command):
+    """A headland of radius ≈ 13 m with the example's beach reaching 15 m up its inside (limit +
+    beach.width): the normals would cross. A gentle bay of the same reach is fine."""
+    headland = "params.shore=[[0,-30],[20,-20],[30,0],[20,20],[0,30]]"
+    expect_bad(tmp_path, [command, LONGSHORE, "--set", headland],
+               ["params.shore: expected a radius of curvature above 15.00 m towards the beach",
+                "found 13."])
+    bay = run(["validate", LONGSHORE, "--set", "params.shore=[[-40,0],[-10,-20],[10,-20],[40,0]]"])
+    assert bay.returncode == 0, bay.stderr

@@ -4,6 +4,7 @@
 #include "core/longshore/swash.h"
 #include "TestEffects.h"
 
+#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
@@ -256,4 +257,31 @@ TEST(TestLongshore, BadShoreIsAParamError) {
         message = e.what();
     }
     EXPECT_NE(message.find("params.shore"), std::string::npos) << message;
+}
+
+// A shore through 13 points of a half circle of radius 20 m, run counter-clockwise (it turns
+// towards its left, the beach): it bends towards the beach with a radius of 19–20.5 m between
+// its ends and more tightly in its end segments, where a cardinal spline's end tangents make an
+// S (≈ 10 m one way, then ≈ 20 m the other way). Run the other way round, the sides swap. A
+// straight shore bends nowhere.
+TEST(TestLongshore, TightestBendsAreTheRadiusOfCurvatureOnTheInside) {
+    std::vector<glm::dvec2> arc;
+    for (int i = 0; i <= 12; ++i) {
+        const double a = -0.5 * M_PI + M_PI * i / 12.0;
+        arc.push_back(20.0 * glm::dvec2(std::cos(a), std::sin(a)));
+    }
+    auto nearAnEnd = [&](glm::dvec2 p) {
+        return std::min(glm::length(p - arc.front()), glm::length(p - arc.back())) < 5.3;  // one segment
+    };
+    for (int turn = 0; turn < 2; ++turn) {
+        const auto bends = Shore(arc, 0.0).tightestBends();
+        const Shore::Bend& inside = bends[turn == 0 ? 0 : 1];
+        const Shore::Bend& outside = bends[turn == 0 ? 1 : 0];
+        EXPECT_NEAR(inside.radius, 10.0, 1.0) << "turn " << turn;
+        EXPECT_NEAR(outside.radius, 20.4, 0.5) << "turn " << turn;
+        EXPECT_TRUE(nearAnEnd(inside.at) && nearAnEnd(outside.at)) << "turn " << turn;
+        std::reverse(arc.begin(), arc.end());
+    }
+    const auto straight = Shore({{-20.0, 0.0}, {20.0, 0.0}}, 0.0).tightestBends();
+    EXPECT_GT(std::min(straight[0].radius, straight[1].radius), 1e6);
 }

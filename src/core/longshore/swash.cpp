@@ -92,6 +92,24 @@ glm::dvec2 Shore::shoreSpaceFrom(glm::dvec2 p, double s) const {
     return {s, glm::dot(p - world(s, 0.0), n)};
 }
 
+std::array<Shore::Bend, 2> Shore::tightestBends() const {
+    // Frenet: dN/ds = −κ T, κ > 0 where the shore turns towards its left normal (the beach).
+    std::array<Bend, 2> out;
+    const int steps = 2048;
+    const double ds = mLength / steps;
+    for (int i = 0; i < steps; ++i) {
+        const double s0 = i * ds, s1 = s0 + ds;
+        const glm::dvec2 chord = world(s1, 0.0) - world(s0, 0.0);
+        const double len = glm::length(chord);
+        if (!(len > 0.0)) continue;
+        const double kappa = -glm::dot(normal(s1) - normal(s0), chord / len) / ds;
+        Bend& side = out[kappa > 0.0 ? 0 : 1];
+        if (kappa != 0.0 && 1.0 / std::abs(kappa) < side.radius)
+            side = {1.0 / std::abs(kappa), world(0.5 * (s0 + s1), 0.0)};
+    }
+    return out;
+}
+
 void Shore::shoreSpaceRow(glm::dvec2 first, glm::dvec2 step, int count, glm::dvec2* out) const {
     double s = 0.0;
     for (int i = 0; i < count; ++i) {

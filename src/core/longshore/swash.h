@@ -42,7 +42,9 @@
 
 #include <glm/vec2.hpp>
 
+#include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -95,6 +97,14 @@ public:
     glm::dvec2 shoreSpaceFrom(glm::dvec2 p, double sGuess) const;
     /// shoreSpace of the points `first + i · step`, i < count (one search, then warm starts).
     void shoreSpaceRow(glm::dvec2 first, glm::dvec2 step, int count, glm::dvec2* out) const;
+    /// A tightest bend: the smallest radius of curvature on one side, and where (world x, z).
+    struct Bend {
+        double radius = std::numeric_limits<double>::infinity();
+        glm::dvec2 at{0.0};
+    };
+    /// [0]: where the shore bends towards the beach (its left; the normals meet `radius` up the
+    /// beach), [1]: towards the sea. Shore space is one-to-one only within these distances.
+    std::array<Bend, 2> tightestBends() const;
 
 private:
     foam::CurveDistance mCurve;
