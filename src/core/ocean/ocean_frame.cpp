@@ -5,7 +5,9 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
 
+#include <glm/common.hpp>
 #include <glm/geometric.hpp>
+#include <glm/vector_relational.hpp>
 
 #include <cmath>
 #include <cstdint>
@@ -127,17 +129,24 @@ void fillTextureRows(Image& img, int py0, int py1, int n, const std::vector<cons
         }
         const double t = 1.0 - (py + 0.5) / resolution;
         if (!columns.empty()) {
+            // Texel by texel, its channels side by side: the row is written once, in order.
             const Taps rowTaps = tapsAt(n, 0.0, t * n);
-            for (int c = 0; c < nc; ++c) {
-                if (fields[c]->empty()) continue;
-                const float* f0 = fields[c]->data() + rowTaps.r0;
-                const float* f1 = fields[c]->data() + rowTaps.r1;
-                float* out = row + c;
-                for (int px = 0; px < resolution; ++px) {
-                    const Taps& col = columns[px];
-                    const double a = f0[col.c0] + (double(f0[col.c1]) - f0[col.c0]) * col.au;
-                    const double b = f1[col.c0] + (double(f1[col.c1]) - f1[col.c0]) * col.au;
-                    out[px * stride] = static_cast<float>(a + (b - a) * rowTaps.av);
+            const float* f0[8];
+            const float* f1[8];
+            int used[8], nu = 0;
+            for (int c = 0; c < nc && nu < 8; ++c)
+                if (!fields[c]->empty()) {
+                    f0[nu] = fields[c]->data() + rowTaps.r0;
+                    f1[nu] = fields[c]->data() + rowTaps.r1;
+                    used[nu++] = c;
+                }
+            for (int px = 0; px < resolution; ++px) {
+                const Taps& col = columns[px];
+                float* out = row + px * stride;
+                for (int k = 0; k < nu; ++k) {
+                    const double a = f0[k][col.c0] + (double(f0[k][col.c1]) - f0[k][col.c0]) * col.au;
+                    const double b = f1[k][col.c0] + (double(f1[k][col.c1]) - f1[k][col.c0]) * col.au;
+                    out[used[k]] = static_cast<float>(a + (b - a) * rowTaps.av);
                 }
             }
             continue;
@@ -166,7 +175,7 @@ TextureLayer textureLayer(const OceanFrame& frame, int resolution, const char* n
     resizeFresh(img.pixels,
                 static_cast<std::size_t>(resolution) * resolution * img.channels.size());
     std::vector<Taps> columns;  // a power-of-two grid's column taps (see fillTextureRows)
-    if (isPowerOfTwo(frame.n))
+    if (isPowerOfTwo(frame.n) && fields.size() <= 8)
         for (int px = 0; px < resolution; ++px)
             columns.push_back(tapsAt(frame.n, (px + 0.5) / resolution * frame.n, 0.0));
     tbb::parallel_for(tbb::blocked_range<int>(0, resolution, 16),
@@ -430,6 +439,29 @@ std::vector<HeightField> regionHeightFields(const OceanFrame& frame, glm::dvec2 
         resizeFresh(hf.values, static_cast<std::size_t>(nx) * nz);
         return hf;
     };
+    // On the patch's own lattice (the wake's square) every sample is one of the N² samples
+    // worldHeightFields makes, row by row with its dependent steps overlapped: when the region
+    // holds at least as many, make those once and copy them periodically.
+    const double spacing = frame.spacing();
+    const glm::dvec2 offset = (origin + 0.5 * frame.patchSize) / spacing;
+    const bool onLattice = powerOfTwo && std::abs(voxelSize - spacing) <= 1e-9 * spacing &&
+                           glm::all(glm::lessThanEqual(glm::abs(offset - glm::round(offset)),
+                                                       glm::dvec2(1e-6)));
+    if (onLattice && static_cast<long long>(nx) * nz >= static_cast<long long>(n) * n) {
+        const std::vector<HeightField> world = worldHeightFields(frame, fixedPointSteps);
+        const long long mask = n - 1;
+        const long long i0 = std::llround(offset.x), k0 = std::llround(offset.y);
+        for (const HeightField& w : world) {
+            out.push_back(makeField(w.name.c_str()));
+            float* dst = out.back().values.data();
+            tbb::parallel_for(0, nz, [&](int k) {
+                const float* row = w.values.data() + ((k + k0) & mask) * n;
+                for (int i = 0; i < nx; ++i)
+                    dst[static_cast<std::size_t>(k) * nx + i] = row[(i + i0) & mask];
+            });
+        }
+        return out;
+    }
     out.push_back(makeField("height"));
     if (withMask) out.push_back(makeField("mask"));
     tbb::parallel_for(tbb::blocked_range<int>(0, nz, 4), [&](const tbb::blocked_range<int>& r) {
