@@ -284,6 +284,19 @@ def test_camera_ship_lights(out, mode):
 
 
 @pytest.mark.parametrize("mode", MODES)
+def test_static_transforms_are_one_default_moving_ones_samples(out, mode):
+    """The sun is the same in every frame: one default value, not a sample per frame (a 10,000-frame
+    job's lights layer stays small); the camera moves: a sample per frame, no default."""
+    stage = _stage(out, mode)
+    for name in ("xformOp:translate", "xformOp:rotateXYZ"):
+        sun = stage.GetPrimAtPath("/World/Lights/Sun").GetAttribute(name)
+        assert sun.GetTimeSamples() == [] and sun.Get() is not None, name
+    cam = stage.GetPrimAtPath("/World/Cameras/ShotCam").GetAttribute("xformOp:translate")
+    assert cam.GetTimeSamples() == FRAMES
+    assert cam.Get(1004) == Gf.Vec3d(4, 3.3, 12)
+
+
+@pytest.mark.parametrize("mode", MODES)
 def test_every_asset_resolves(out, mode):
     stage = _stage(out, mode)
     for p in _asset_paths(stage):

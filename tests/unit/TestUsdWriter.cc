@@ -174,7 +174,7 @@ TEST(UsdWriter, Clips) {
         writeStage(dir, UsdMode::Clips, {1002, 1004, 1001, 1003}, 4);
     std::vector<std::string> expected = expectedCommon();
     for (const char* s : {"layers/water_mesh.topology.usdc", "layers/water_mesh.manifest.usdc",
-                          "layers/clips/water_mesh.1001.usdc", "layers/clips/water_mesh.1002.usdc",
+                          "layers/water_mesh.extent.usda", "layers/clips/water_mesh.1001.usdc", "layers/clips/water_mesh.1002.usdc",
                           "layers/clips/water_mesh.1003.usdc", "layers/clips/water_mesh.1004.usdc"})
         expected.push_back(s);
     std::sort(expected.begin(), expected.end());

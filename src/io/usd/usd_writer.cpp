@@ -322,7 +322,17 @@ void setInterpolation(const SdfLayerHandle& layer, const SdfAttributeSpecHandle&
     layer->SetField(a->GetPath(), TfToken("interpolation"), VtValue(TfToken("vertex")));
 }
 
-// Xform ops in XformCommonAPI order, sampled at every recorded frame.
+// Whether a value differs between two of the recorded frames.
+template <class T>
+bool varies(const std::map<int, T>& samples) {
+    return std::any_of(samples.begin(), samples.end(),
+                       [&](const auto& s) { return !(s.second == samples.begin()->second); });
+}
+
+// Xform ops in XformCommonAPI order: one default value when the transform is the same in every
+// recorded frame (a fixed camera, the sun), else a time sample at each. Decided where every frame
+// of the stage is known (single mode's frames, or the last step reading every task's record),
+// never by a task guessing at frames it did not render, so the bytes do not depend on chunking.
 void authorXformOps(const SdfLayerHandle& layer, const SdfPrimSpecHandle& prim,
                     const std::map<int, XformSample>& samples) {
     auto t = attr(prim, "xformOp:translate", SdfValueTypeNames->Double3);
@@ -330,6 +340,11 @@ void authorXformOps(const SdfLayerHandle& layer, const SdfPrimSpecHandle& prim,
     attr(prim, "xformOpOrder", SdfValueTypeNames->TokenArray,
          VtTokenArray{TfToken("xformOp:translate"), TfToken("xformOp:rotateXYZ")},
          SdfVariabilityUniform);
+    if (!samples.empty() && !varies(samples)) {
+        t->SetDefaultValue(VtValue(samples.begin()->second.translate));
+        r->SetDefaultValue(VtValue(samples.begin()->second.rotate));
+        return;
+    }
     for (const auto& [frame, s] : samples) {
         layer->SetTimeSample(t->GetPath(), frame, s.translate);
         layer->SetTimeSample(r->GetPath(), frame, s.rotate);
@@ -342,9 +357,7 @@ void authorMaybeAnimated(const SdfLayerHandle& layer, const SdfPrimSpecHandle& p
                          const std::string& name, const SdfValueTypeName& type,
                          const std::map<int, T>& samples, const T& fallback) {
     auto a = attr(prim, name, type, samples.empty() ? fallback : samples.begin()->second);
-    bool varies = false;
-    for (const auto& [frame, v] : samples) varies |= !(v == samples.begin()->second);
-    if (!varies) return;
+    if (!varies(samples)) return;
     for (const auto& [frame, v] : samples) layer->SetTimeSample(a->GetPath(), frame, v);
 }
 
@@ -456,13 +469,14 @@ struct UsdStageWriter::Impl {
                     const std::function<void(const SdfLayerHandle&)>& author) const;
 
     Bounds meshBoundsUnion() const;
-    void authorMeshStatics(const SdfLayerHandle& layer, const Bounds& extent) const;
+    void authorMeshStatics(const SdfLayerHandle& layer, const Bounds* extent) const;
     void authorMeshSampleSpecs(const SdfLayerHandle& layer, bool withMetadata) const;
     void authorMeshSamples(const SdfLayerHandle& layer, int frame, const MeshSamples& s) const;
 
     void writeClip(int frame, const MeshSamples& s) const;
     std::vector<std::string> writeMeshLayers();
-    std::vector<std::string> writeClipStructure(const Bounds& firstExtent) const;
+    std::vector<std::string> writeClipStructure() const;
+    std::string writeClipExtent() const;
     void authorMaterial(const SdfLayerHandle& layer, const SdfPath& material,
                         const std::string& target) const;
     SdfPath authorPlacement(const SdfLayerHandle& layer, const SdfPath& material,
@@ -771,16 +785,18 @@ Bounds UsdStageWriter::Impl::meshBoundsUnion() const {
     return b.empty() ? fallbackMeshBounds : b;
 }
 
-// Statics of WaterSurface: topology, st, binding, metadata, conservative extent default.
-void UsdStageWriter::Impl::authorMeshStatics(const SdfLayerHandle& layer, const Bounds& extent) const {
+// Statics of WaterSurface: topology, st, binding, metadata, and the conservative extent default
+// when given (single mode; in clips mode a layer of the last step holds it: writeMeshLayers).
+void UsdStageWriter::Impl::authorMeshStatics(const SdfLayerHandle& layer, const Bounds* extent) const {
     defineWater(layer);
     definePrim(layer, kGeom, "Scope");
     const bool hasLook = std::any_of(textures.begin(), textures.end(),
                                      [](const TextureInfo& t) { return t.target.empty(); });
     authorGridStatics(layer, kSurface, topology, hasLook ? kMaterial : SdfPath());
     authorMeshSampleSpecs(layer, true);
-    layer->GetAttributeAtPath(kSurface.AppendProperty(TfToken("extent")))
-        ->SetDefaultValue(VtValue(extent.extent()));
+    if (extent)
+        layer->GetAttributeAtPath(kSurface.AppendProperty(TfToken("extent")))
+            ->SetDefaultValue(VtValue(extent->extent()));
 }
 
 // Specs of the sampled attributes (topology and single layers with metadata; manifest, clips).
@@ -828,7 +844,8 @@ std::vector<std::string> UsdStageWriter::Impl::writeMeshLayers() {
                                          std::to_string(f) + " (add every frame, or use clips)");
         const std::string data = info.paths.layer(kMeshStem + ".usdc");
         writeLayer(data, [&](const SdfLayerHandle& layer) {
-            authorMeshStatics(layer, meshBoundsUnion());
+            const Bounds extent = meshBoundsUnion();
+            authorMeshStatics(layer, &extent);
             for (const auto& [frame, s] : mesh) authorMeshSamples(layer, frame, s);
         });
         written.push_back(data);
@@ -841,9 +858,11 @@ std::vector<std::string> UsdStageWriter::Impl::writeMeshLayers() {
     }
 
     // Clips: the topology and the clip manifest were written with the first frame
-    // (writeClipStructure); the anchor names every frame's clip.
+    // (writeClipStructure); the anchor names every frame's clip, above the extent default.
     const std::string topology = info.paths.layer(kMeshStem + ".topology.usdc");
     const std::string manifest = info.paths.layer(kMeshStem + ".manifest.usdc");
+    const std::string extent = writeClipExtent();
+    written.push_back(extent);
     writeLayer(anchor, [&](const SdfLayerHandle& layer) {
         defineWater(layer);
         // Explicit clips (not a template): a missing clip warns instead of interpolating (§8).
@@ -864,18 +883,33 @@ std::vector<std::string> UsdStageWriter::Impl::writeMeshLayers() {
         VtDictionary clips;
         clips["default"] = VtValue(set);
         layer->SetField(kWater, TfToken("clips"), VtValue(clips));
-        layer->SetSubLayerPaths({fromLayers(topology)});
+        layer->SetSubLayerPaths({fromLayers(extent), fromLayers(topology)});
     });
     written.push_back(anchor);
     return written;
 }
 
-// The clip set's frame-independent layers: statics (the first frame's extent as the default:
-// the union over the job would need every frame) and the clip manifest.
-std::vector<std::string> UsdStageWriter::Impl::writeClipStructure(const Bounds& firstExtent) const {
+// The conservative extent default (§4), the union of every frame's extent as the records give
+// it: known to the last step only, so a small layer of its own below the anchor (a default in
+// the anchor itself would be stronger than the clips' samples; one below it is weaker, as the
+// topology's would be).
+std::string UsdStageWriter::Impl::writeClipExtent() const {
+    const std::string extent = info.paths.layer(kMeshStem + ".extent.usda");
+    writeLayer(extent, [&](const SdfLayerHandle& layer) {
+        defineWater(layer);
+        definePrim(layer, kGeom, "Scope");
+        attr(definePrim(layer, kSurface, "Mesh"), "extent", SdfValueTypeNames->Float3Array,
+             meshBoundsUnion().extent());
+    });
+    return extent;
+}
+
+// The clip set's frame-independent layers: statics (no extent default: a task knows only its
+// own frames; the last step writes the job's) and the clip manifest.
+std::vector<std::string> UsdStageWriter::Impl::writeClipStructure() const {
     const std::string topology = info.paths.layer(kMeshStem + ".topology.usdc");
     const std::string manifest = info.paths.layer(kMeshStem + ".manifest.usdc");
-    writeLayer(topology, [&](const SdfLayerHandle& layer) { authorMeshStatics(layer, firstExtent); });
+    writeLayer(topology, [&](const SdfLayerHandle& layer) { authorMeshStatics(layer, nullptr); });
     writeLayer(manifest, [&](const SdfLayerHandle& layer) {
         defineWater(layer);
         definePrim(layer, kGeom, "Scope");
@@ -1344,7 +1378,7 @@ std::vector<std::string> UsdStageWriter::writeStructureLayers(const FrameData& f
     if (d.info.mode != UsdMode::Clips) return {};
     d.checkFrame(firstFrame);
     std::vector<std::string> written;
-    if (d.hasMesh) written = d.writeClipStructure(d.smallSamples(firstFrame).meshBounds);
+    if (d.hasMesh) written = d.writeClipStructure();
     for (const SceneMesh& m : d.sceneMeshes)
         for (std::string& f : d.writeSceneMesh(m)) written.push_back(std::move(f));
     return written;

@@ -31,7 +31,8 @@ struct UsdStageInfo {
 /// Writes the stage of one job:
 ///
 ///   NAME.usda                        root: stage metadata + subLayers (strongest first) of
-///   layers/camera.usda               /World/Cameras/ShotCam (sampled xform ops, lens)
+///   layers/camera.usda               /World/Cameras/ShotCam (xform ops, lens: one default
+///                                    value when the same in every frame, else time samples)
 ///   layers/lights.usda               /World/Lights/<name> DistantLights (only if any light)
 ///   layers/props.usda                /World/<prop.path> Xforms referencing their assets, sampled
 ///                                    xform ops (only if FrameData::props)
@@ -40,7 +41,8 @@ struct UsdStageInfo {
 ///   layers/water_look.usda           /World/FX/Water/Looks/WaterMat (only if texture layers)
 ///   layers/water_mesh.usda           anchor of /World/FX/Water/Geom/WaterSurface (if a mesh):
 ///     Single: subLayers water_mesh.usdc (statics + all samples)
-///     Clips:  `clips` metadata + subLayers water_mesh.topology.usdc (statics),
+///     Clips:  `clips` metadata + subLayers water_mesh.extent.usda (the extent default:
+///             union of every frame's), water_mesh.topology.usdc (statics),
 ///             water_mesh.manifest.usdc, clips/water_mesh.####.usdc (samples at t = frame)
 ///   layers/<mesh>_mesh.usdc          each FrameData::meshes entry N: /World/FX/N/Geom/NSurface,
 ///   layers/<mesh>_look.usda          static, and its material /World/FX/N/Looks/NMat
@@ -81,9 +83,9 @@ public:
     /// Throws std::runtime_error on a record that does not parse.
     void addSamplesRecord(int frame, const std::string& record);
 
-    /// Clips mode: the layers that are the same for every frame (topology with the first
-    /// frame's extent as default, the clip manifest, static scene meshes' geometry), from the
-    /// stage's first frame. Returns the relative paths written.
+    /// Clips mode: the layers that are the same for every frame (topology, the clip manifest,
+    /// static scene meshes' geometry), from the stage's first frame. The mesh's extent default,
+    /// the union of every frame's, is finish()'s. Returns the relative paths written.
     std::vector<std::string> writeStructureLayers(const FrameData& firstFrame);
 
     /// Writes every layer that spans the frames (the root last): Single mode all of them (it
