@@ -55,7 +55,19 @@ int runShipB(const ShipBOptions& options);
 int runFarm(const FarmOptions& options);
 /// "1001-1024", "1-9:2", "1,5": an OpenJD range expression of sorted frames.
 std::string openJdRange(const std::vector<int>& frames);
-int runValidate(const CommonOptions& options);
+/// The tasks OpenJD makes of sorted `frames` in chunks of at most `chunk` (the template's
+/// CONTIGUOUS chunking): ceil(frames / chunk) for a plain range.
+std::size_t openJdTaskCount(const std::vector<int>& frames, int chunk);
+
+struct ValidateOptions {
+    CommonOptions common;
+    bool estimate = false;  ///< --estimate: render one frame into a private folder and measure it
+    std::string frames;     ///< --frames (with --estimate); default the job's range
+    int chunk = 0;          ///< --chunk (with --estimate); 0 = suggest one from the measured frame
+};
+
+/// Checks the job; with `estimate`, also says how many frames, tasks and bytes to expect.
+int runValidate(const ValidateOptions& options);
 int runEffects(const std::optional<std::string>& name, Verbosity verbosity);
 
 /// Prints `celwater: error: <line>` for each line to stderr.

@@ -56,6 +56,20 @@ std::string openJdRange(const std::vector<int>& frames) {
     return out;
 }
 
+std::size_t openJdTaskCount(const std::vector<int>& frames, int chunk) {
+    // As openjd-model divides a CHUNK[INT] range with rangeConstraint CONTIGUOUS: each run of
+    // consecutive integers alone, into ceil(run / chunk) chunks (a stepped range is runs of one).
+    std::size_t tasks = 0;
+    std::size_t i = 0;
+    while (i < frames.size()) {
+        std::size_t j = i + 1;
+        while (j < frames.size() && frames[j] == frames[j - 1] + 1) ++j;
+        tasks += (j - i + static_cast<std::size_t>(chunk) - 1) / static_cast<std::size_t>(chunk);
+        i = j;
+    }
+    return tasks;
+}
+
 std::string farmTemplate(const std::string& jobName, const std::string& celwater, const std::string& jobFile,
                          const std::string& outDir, const std::string& frames, int chunk,
                          const std::vector<std::string>& overrides) {
@@ -205,18 +219,9 @@ int runFarm(const FarmOptions& o) {
                                           o.chunk, o.common.overrides);
     std::fwrite(text.data(), 1, text.size(), stdout);
     if (o.common.verbosity != Verbosity::Quiet) {
-        std::size_t tasks = 0, run = 0;
-        for (std::size_t i = 0; i < frames.size(); ++i) {
-            // CONTIGUOUS chunks: a gap in the frames starts a new task.
-            const bool gap = i > 0 && frames[i] - frames[i - 1] != (job.frames.step > 0 ? job.frames.step : 1);
-            if (run == 0 || gap || run == static_cast<std::size_t>(o.chunk)) {
-                ++tasks;
-                run = 0;
-            }
-            ++run;
-        }
+        const std::size_t tasks = openJdTaskCount(frames, o.chunk);
         std::fprintf(stderr, "celwater: %s: %zu frames in %zu tasks of up to %d frames, then Finish; "
-                             "`celwater validate` estimates the bytes\n",
+                             "`celwater validate --estimate` says the bytes\n",
                      job.name.c_str(), frames.size(), tasks, o.chunk);
     }
     return kExitOk;

@@ -1,5 +1,6 @@
 // celwater validate / celwater effects.
 #include "cli/commands.h"
+#include "cli/estimate.h"
 #include "cli/prepare.h"
 
 #include "core/framespec/framespec.h"
@@ -11,16 +12,23 @@
 
 namespace celwater::cli {
 
-int runValidate(const CommonOptions& o) {
+int runValidate(const ValidateOptions& v) {
+    const CommonOptions& o = v.common;
     try {
         PreparedJob p = prepareJob(o.jobFile, o.overrides, o.ocioConfig);
         // Let the effect read its params too: problems it finds are bad input as well.
-        p.plugin->create(makeContext(p));
+        std::unique_ptr<Effect> effect = p.plugin->create(makeContext(p));
+        // The frames are checked before anything is said to be ok.
+        const std::vector<int> frames = selectFrames(v.frames, p.job.frameList());
         if (o.verbosity != Verbosity::Quiet)
             std::printf("%s: ok: job '%s', effect %s, frames %s (%zu), working space %s\n", o.jobFile.c_str(),
                         p.job.name.c_str(), p.job.effect.c_str(), formatFrameList(p.job.frameList()).c_str(),
                         p.job.frameList().size(), p.color->workingSpace().c_str());
         if (o.verbosity == Verbosity::Verbose) std::printf("%s\n", p.job.document.dump(2).c_str());
+        if (v.estimate) {
+            std::fflush(stdout);
+            return runEstimate(p, *effect, frames, v);
+        }
         return kExitOk;
     } catch (const job::JobError& e) {
         printErrors(e.problems(), o.jobFile);

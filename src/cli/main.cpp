@@ -60,9 +60,22 @@ int main(int argc, char** argv) {
                           "single: one .usdc with all samples; clips: one value clip per frame")
         ->check(CLI::IsMember({"single", "clips"}));
 
-    CommonOptions validate;
-    CLI::App* validateCmd = app.add_subcommand("validate", "Check a job file (and its effect's params); write nothing");
-    addCommon(validateCmd, validate);
+    ValidateOptions validate;
+    CLI::App* validateCmd = app.add_subcommand(
+        "validate", "Check a job file (and its effect's params); write nothing. --estimate: also the frames, "
+                    "tasks and bytes to expect, from one frame rendered into a temporary folder");
+    addCommon(validateCmd, validate.common);
+    CLI::Option* estimateFlag = validateCmd->add_flag(
+        "--estimate", validate.estimate,
+        "Render the first frame (of --frames) into a temporary folder, removed afterwards, and say how many "
+        "frames, farm tasks and bytes the job makes");
+    validateCmd->add_option("--frames", validate.frames, "Frames to estimate (default: the job's range)")
+        ->type_name("SPEC")
+        ->needs(estimateFlag);
+    validateCmd->add_option("--chunk", validate.chunk,
+                            "Frames per farm task, as celwater farm --chunk (default: suggested from the frame)")
+        ->check(CLI::Range(1, 10000000))
+        ->needs(estimateFlag);
 
     std::string effectName;
     CLI::App* effectsCmd = app.add_subcommand("effects", "List the effects, or print one effect's parameters");
@@ -165,7 +178,7 @@ int main(int argc, char** argv) {
     }
     const Verbosity verbosity = quiet ? Verbosity::Quiet : (verbose ? Verbosity::Verbose : Verbosity::Normal);
     render.common.verbosity = verbosity;
-    validate.verbosity = verbosity;
+    validate.common.verbosity = verbosity;
     try {
         if (*renderCmd) return runRender(render);
         if (*validateCmd) return runValidate(validate);

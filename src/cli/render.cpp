@@ -8,17 +8,15 @@
 // one stage with the samples of the frames it renders (all the job's by default).
 #include "cli/commands.h"
 #include "cli/finish.h"
+#include "cli/frame_output.h"
 #include "cli/prepare.h"
 
 #include "core/framespec/framespec.h"
 #include "core/memory/pool.h"
 #include "io/atomic_file.h"
-#include "io/exr/exr_writer.h"
 #include "io/manifest/manifest.h"
 #include "io/paths.h"
-#include "io/preview/preview_writer.h"
 #include "io/usd/usd_writer.h"
-#include "io/vdb/vdb_writer.h"
 
 #include <fmt/format.h>
 
@@ -28,7 +26,6 @@
 #include <atomic>
 #include <filesystem>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <mutex>
 #include <set>
@@ -44,33 +41,6 @@ namespace celwater::cli {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::atomic<bool> gInterrupted{false};
-
-extern "C" void onSignal(int) { gInterrupted.store(true); }
-
-/// Per-frame stage times for -v: where a frame's seconds go (evaluate, textures, vdb, ...).
-class StageClock {
-public:
-    void lap(const char* stage) {
-        const auto now = std::chrono::steady_clock::now();
-        mText += fmt::format("{}{} {:.0f} ms", mText.empty() ? "" : ", ", stage,
-                             std::chrono::duration<double, std::milli>(now - mLast).count());
-        mLast = now;
-    }
-    double total() const { return std::chrono::duration<double>(mLast - mStart).count(); }
-    const std::string& text() const { return mText; }
-
-private:
-    std::chrono::steady_clock::time_point mStart = std::chrono::steady_clock::now();
-    std::chrono::steady_clock::time_point mLast = mStart;
-    std::string mText;
-};
-
-class SignalInterrupter : public Interrupter {
-public:
-    bool wasInterrupted() const override { return gInterrupted.load(); }
-};
 
 }  // namespace
 
@@ -134,8 +104,7 @@ int runRender(const RenderOptions& o) {
     };
 
     // ---- 2. What is already done (--resume): this run's frames only. ----
-    std::signal(SIGINT, onSignal);
-    std::signal(SIGTERM, onSignal);
+    installStopSignals();
     const SignalInterrupter interrupter;
     Progress progress(o.common.verbosity, ::isatty(STDERR_FILENO) == 1);
     const io::OutputPaths paths(outDir, job.name, job.output.padding);
@@ -180,13 +149,7 @@ int runRender(const RenderOptions& o) {
     // in them) go first.
     Pool<FrameData> pool;
 
-    // The stage references only files this job writes: layers kept for the shot render but not
-    // written as EXRs, or fields not written as VDBs, are dropped before the USD writer sees them.
-    auto forStage = [&](FrameData& data) -> FrameData& {
-        if (!job.output.writeTextures) data.layers.clear();
-        if (!job.output.writeVdb) data.fields.clear();
-        return data;
-    };
+    auto forStage = [&](FrameData& data) -> FrameData& { return cli::forStage(data, job.output); };
     // The stage's frames: clips, the job's (the clip set spans them; this run writes its own
     // clips); single, the frames of this run (all their samples in one file).
     const std::vector<int>& stageFrames = clips ? jobFrames : frames;
@@ -229,36 +192,13 @@ int runRender(const RenderOptions& o) {
             return kExitFailure;
         }
         structureMs = msSince(tStructure);
-        FrameData structure;
-        structure.frame = first->frame;
-        structure.surface = first->surface;
-        structure.camera = first->camera;
-        structure.props = first->props;
-        structure.meshes = first->meshes;
-        structure.lights = first->lights;
-        structure.looks = first->looks;
-        structure.sky = first->sky;
-        structure.fields = first->fields;
-        for (const TextureLayer& layer : first->layers) {
-            TextureLayer named;
-            named.name = layer.name;
-            named.hasColor = layer.hasColor;
-            named.materialInput = layer.materialInput;
-            named.floatChannels = layer.floatChannels;
-            named.repeat = layer.repeat;
-            named.target = layer.target;
-            structure.layers.push_back(std::move(named));
-        }
-        usd = std::make_unique<io::UsdStageWriter>(info, forStage(structure));
+        usd = std::make_unique<io::UsdStageWriter>(info, stageStructure(*first, job.output));
     }
     const double usdMs = msSince(tUsd) - structureMs;
     progress.note(fmt::format("start-up: job, plugin and colour config {:.0f} ms, --resume check {:.0f} ms, "
                               "effect set-up {:.0f} ms, USD set-up {:.0f} ms (+ first frame {:.0f} ms)",
                               prepareMs, resumeMs, createMs, usdMs, structureMs));
-    io::ExrOptions exrOptions;
-    exrOptions.compression = job.output.compression;
-    const RenderSettings renderSettings{job.output.renderWidth, job.output.renderHeight};
-    const bool needRender = job.output.writeRender || job.output.writePreview;
+    const FrameOutputContext output{job, paths, *p.color, effect.get(), usd.get(), clips, jobFrames.front()};
 
     std::mutex errorMutex;
     std::string firstError;
@@ -268,7 +208,7 @@ int runRender(const RenderOptions& o) {
 
     progress.start(frames.size(), job.name);
     tbb::parallel_for(std::size_t(0), frames.size(), [&](std::size_t i) {
-        if (failed.load() || gInterrupted.load()) return;
+        if (failed.load() || stopRequested()) return;
         const int frame = frames[i];
         StageClock clock;
         try {
@@ -285,63 +225,11 @@ int runRender(const RenderOptions& o) {
             const Pool<FrameData>::Lease taken(pool, frameData(frame));
             FrameData& data = *taken;
             clock.lap("evaluate");
-            if (gInterrupted.load()) return;
-            std::vector<std::string> files;
-            if (job.output.writeTextures)
-                for (const TextureLayer& layer : data.layers) {
-                    const std::string rel = paths.texture(layer.name, frame);
-                    io::ExrOptions lo = exrOptions;
-                    lo.frame = frame;
-                    io::writeLayerExr(paths.absolute(rel), layer, p.color->workingSpace(), lo);
-                    files.push_back(rel);
-                }
-            if (job.output.writeTextures) clock.lap("textures");
-            if (job.output.writeVdb && !data.fields.empty()) {
-                const std::string rel = paths.vdb(frame);
-                io::VdbOptions vo;
-                vo.frame = frame;
-                io::writeHeightVdb(paths.absolute(rel), data.fields, vo);
-                files.push_back(rel);
-                clock.lap("vdb");
-            }
-            if (needRender) {
-                try {
-                    effect->render(data, renderSettings);
-                } catch (const std::exception& e) {
-                    throw std::runtime_error(fmt::format("effect '{}' failed to render frame {}: {}",
-                                                         effectName, frame, e.what()));
-                }
-                clock.lap("render");
-                if (job.output.writeRender) {
-                    const std::string rel = paths.render(frame);
-                    io::ExrOptions ro = exrOptions;
-                    ro.colorSpace = p.color->workingSpace();
-                    ro.layerName = "render";
-                    ro.frame = frame;
-                    io::writeExr(paths.absolute(rel), data.render, ro);
-                    files.push_back(rel);
-                    clock.lap("render exr");
-                }
-                if (job.output.writePreview) {
-                    const std::string rel = paths.preview(frame);
-                    io::writePreviewPng(paths.absolute(rel), data.render, *p.color);
-                    files.push_back(rel);
-                    clock.lap("preview");
-                }
-            }
-            std::string samples;
-            if (usd) {
-                FrameData& staged = forStage(data);
-                for (auto& f : usd->addFrame(staged)) files.push_back(f);
-                // The clip set's frame-independent layers go with the job's first frame: one
-                // task writes them, and --resume redoes them with that frame.
-                if (clips && frame == jobFrames.front())
-                    for (auto& f : usd->writeStructureLayers(staged)) files.push_back(f);
-                samples = usd->samplesRecord(staged);
-                clock.lap("usd");
-            }
+            if (stopRequested()) return;
+            FrameFiles written = writeFrameFiles(data, output, clock);
+            const std::vector<std::string>& files = written.files;
             // The frame's record, written after its files: the frame's commit point.
-            manifest.addFrame(frame, files, samples);
+            manifest.addFrame(frame, files, written.samples);
             if (wholeJob) {
                 // One process rendering the whole job keeps manifest.json current (amortised).
                 std::unique_lock<std::mutex> one(checkpointMutex, std::try_to_lock);
@@ -357,7 +245,7 @@ int runRender(const RenderOptions& o) {
             progress.frameDone(frame, files.size(), bytes, false, clock.total());
             progress.note(fmt::format("frame {}: {}", frame, clock.text()));
         } catch (const std::exception& e) {
-            if (gInterrupted.load()) return;  // the effect stopped because we asked it to
+            if (stopRequested()) return;  // the effect stopped because we asked it to
             std::lock_guard<std::mutex> lock(errorMutex);
             if (!failed.exchange(true)) firstError = e.what();
         }
@@ -369,7 +257,7 @@ int runRender(const RenderOptions& o) {
                                              "fix the cause and run again with --resume", rendered.load())});
         return kExitFailure;
     }
-    if (gInterrupted.load()) {
+    if (stopRequested()) {
         std::fprintf(stderr, "celwater: interrupted: %d of %zu frames done; run again with --resume\n",
                      rendered.load() + skipped.load(), frames.size());
         return kExitInterrupted;

@@ -5,6 +5,7 @@ written from the frames' records by the run that completes the job. Speed is mea
 bench/farm_bench.py, not here."""
 import json
 import os
+import re
 import pathlib
 import signal
 import subprocess
@@ -204,3 +205,120 @@ def test_32_concurrent_tasks_lose_no_manifest_entry(tmp_path):
     assert [k for k in reference if farm[k] != reference[k]] == []
     r = run(["farm", job, "--out", out, "--finish"])
     assert r.returncode == 0 and "complete" in r.stderr, r.stderr
+
+
+def test_clip_extent_default_bounds_every_frame_and_a_fixed_camera_is_one_value(tmp_path):
+    """USD_LAYOUT §4: the extent default is conservative, the union of every frame's, though the task
+    of the first frame writes the topology knowing only its own frames (the last step writes it from
+    the records). The ocean's fixed camera and sun are one default value each, not a sample a frame."""
+    from pxr import Gf, Usd
+    job = small_job(tmp_path, frames=6, write=["usd"])
+    out = tmp_path / "o"
+    render(job, out, "--usd-mode", "clips", "--frames", "1004-1006")
+    render(job, out, "--usd-mode", "clips", "--frames", "1001-1003")
+    stage = Usd.Stage.Open(str(out / "ocean.usda"))
+    extent = stage.GetPrimAtPath("/World/FX/Water/Geom/WaterSurface").GetAttribute("extent")
+    boxes = [Gf.Range3f(*extent.Get(f)) for f in range(1001, 1007)]
+    union = Gf.Range3f()
+    for box in boxes:
+        union.UnionWith(box)
+    assert boxes[0] != union, "the waves must change the extent for this test to mean anything"
+    assert Gf.Range3f(*extent.Get(Usd.TimeCode.Default())) == union
+    for path in ("/World/Cameras/ShotCam", "/World/Lights/Sun"):
+        for name in ("xformOp:translate", "xformOp:rotateXYZ"):
+            attr = stage.GetPrimAtPath(path).GetAttribute(name)
+            assert attr.GetTimeSamples() == [] and attr.Get() is not None, (path, name)
+
+
+def estimate(job, *args):
+    r = run(["validate", job, "--estimate", *args])
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
+def estimate_field(text, name):
+    """The exact bytes (or the count) on an estimate line: 'name  12.3 MB (12345 bytes)'."""
+    m = re.search(rf"^\s*{name}\s+(?:.*?\((\d+) bytes|(\d+))", text, re.M)
+    assert m, f"no '{name}' in:\n{text}"
+    return int(m.group(1) or m.group(2))
+
+
+def test_estimate_matches_a_real_render_of_the_frame(tmp_path):
+    """validate --estimate renders one frame into a temporary folder of its own: its bytes per frame
+    are those of that frame rendered by `celwater render` (a farm task), kind by kind, and the
+    job's total is within a few % of the real job's; nothing is left behind."""
+    job = small_job(tmp_path, frames=6)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    r = run(["validate", job, "--estimate", "--chunk", "4"], env=clean_env(TMPDIR=str(tmp)))
+    assert r.returncode == 0, r.stderr
+    text = r.stdout
+    assert list(tmp.iterdir()) == [], "the temporary folder is removed"
+    assert sorted(tmp_path.iterdir()) == sorted([job, tmp]), "nothing written beside the job"
+    assert estimate_field(text, "frames") == 6 and estimate_field(text, "tasks") == 2
+    out = render(job, tmp_path / "o", "--usd-mode", "clips")
+    actual = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())
+    assert abs(estimate_field(text, "job total") - actual) < 0.05 * actual
+    # A task's first frame that is not the job's: the bytes of that frame exactly, kind by kind.
+    text = estimate(job, "--frames", "1003-1006", "--chunk", "4")
+    manifest = json.loads((out / "manifest.json").read_text())
+    sizes = {f: (out / f).stat().st_size for f in manifest["frame_files"]["1003"]}
+    kinds = {"usd": "layers/clips/", "textures": "textures/", "vdb": "vdb/", "render": "render/",
+             "preview": "preview/"}
+    for kind, prefix in kinds.items():
+        assert estimate_field(text, kind) == sum(s for f, s in sizes.items() if f.startswith(prefix)), kind
+    assert estimate_field(text, "per frame") == sum(sizes.values())
+    assert estimate_field(text, "frames") == 4 and estimate_field(text, "tasks") == 1
+
+
+def test_estimate_of_ten_thousand_frames_answers_within_seconds(tmp_path):
+    job = small_job(tmp_path, frames=24)
+    t0 = time.monotonic()
+    text = estimate(job, "--set", "frames.end=11000", "--chunk", "3")
+    assert time.monotonic() - t0 < 20  # one frame evaluated, not 10,000
+    assert estimate_field(text, "frames") == 10000
+    assert estimate_field(text, "tasks") == 3334  # ceil(10000 / 3)
+    per_frame = estimate_field(text, "per frame")
+    assert estimate_field(text, "frames total") == 10000 * per_frame
+    assert estimate_field(text, "job total") > 10000 * per_frame
+
+
+def test_estimate_tasks_are_what_openjd_makes_of_the_frames(tmp_path):
+    """A stepped or gapped --frames: OpenJD's CONTIGUOUS chunks split at every gap."""
+    from openjd.model._step_param_space_iter import divide_int_list_into_contiguous_chunks
+    job = small_job(tmp_path, frames=40)
+    for spec, chunk in (("1001-1040", 7), ("1001-1020x2", 4), ("1001-1010,1015-1040", 8)):
+        text = estimate(job, "--frames", spec, "--chunk", str(chunk))
+        frames = sorted(set(parse_spec(spec)))
+        assert estimate_field(text, "frames") == len(frames)
+        assert estimate_field(text, "tasks") == len(divide_int_list_into_contiguous_chunks(chunk, frames)), spec
+        assert f"estimate from frame {frames[0]}," in text
+
+
+def parse_spec(spec):
+    for part in spec.split(","):
+        a, _, rest = part.partition("-")
+        b, _, step = rest.partition("x")
+        yield from range(int(a), int(b or a) + 1, int(step or 1))
+
+
+def test_estimate_without_chunk_suggests_one(tmp_path):
+    text = estimate(small_job(tmp_path, frames=12))
+    chunk = int(re.search(r"chunks of (\d+) frames: suggested", text).group(1))
+    assert estimate_field(text, "tasks") == -(-12 // chunk)
+
+
+def test_estimate_bad_input_exits_2_and_writes_nothing(tmp_path):
+    job = small_job(tmp_path, frames=6)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = clean_env(TMPDIR=str(tmp))
+    for args, expected in ((["--set", "params.grid=7"], "params.grid"),
+                           (["--frames", "2001-2002"], "--frames"),
+                           (["--chunk", "0"], "--chunk"),
+                           (["--set", "output.resolution=-1"], "output.resolution")):
+        r = run(["validate", job, "--estimate", *args], env=env)
+        assert r.returncode == 2 and expected in r.stderr, (args, r.stderr)
+        assert r.stdout == "" and list(tmp.iterdir()) == [], args
+    r = run(["validate", job, "--chunk", "4"], env=env)
+    assert r.returncode == 2 and "--estimate" in r.stderr, r.stderr

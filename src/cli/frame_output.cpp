@@ -1,0 +1,135 @@
+#include "cli/frame_output.h"
+
+#include "io/exr/exr_writer.h"
+#include "io/preview/preview_writer.h"
+#include "io/vdb/vdb_writer.h"
+
+#include <fmt/format.h>
+
+#include <atomic>
+#include <cmath>
+#include <csignal>
+#include <stdexcept>
+
+namespace celwater::cli {
+
+namespace {
+std::atomic<bool> gStopRequested{false};
+extern "C" void onStopSignal(int) { gStopRequested.store(true); }
+}  // namespace
+
+void installStopSignals() {
+    std::signal(SIGINT, onStopSignal);
+    std::signal(SIGTERM, onStopSignal);
+}
+
+bool stopRequested() { return gStopRequested.load(); }
+
+void StageClock::lap(const char* stage) {
+    const auto now = std::chrono::steady_clock::now();
+    mText += fmt::format("{}{} {:.0f} ms", mText.empty() ? "" : ", ", stage,
+                         std::chrono::duration<double, std::milli>(now - mLast).count());
+    mLast = now;
+}
+
+FrameData& forStage(FrameData& data, const job::OutputSettings& out) {
+    if (!out.writeTextures) data.layers.clear();
+    if (!out.writeVdb) data.fields.clear();
+    return data;
+}
+
+FrameData stageStructure(const FrameData& frame, const job::OutputSettings& out) {
+    FrameData structure;
+    structure.frame = frame.frame;
+    structure.surface = frame.surface;
+    structure.camera = frame.camera;
+    structure.props = frame.props;
+    structure.meshes = frame.meshes;
+    structure.lights = frame.lights;
+    structure.looks = frame.looks;
+    structure.sky = frame.sky;
+    structure.fields = frame.fields;
+    for (const TextureLayer& layer : frame.layers) {
+        TextureLayer named;
+        named.name = layer.name;
+        named.hasColor = layer.hasColor;
+        named.materialInput = layer.materialInput;
+        named.floatChannels = layer.floatChannels;
+        named.repeat = layer.repeat;
+        named.target = layer.target;
+        structure.layers.push_back(std::move(named));
+    }
+    return std::move(forStage(structure, out));
+}
+
+namespace {
+
+void add(FrameFiles& out, std::string file, FileKind kind) {
+    out.files.push_back(std::move(file));
+    out.kinds.push_back(kind);
+}
+
+void writeShot(FrameData& data, const FrameOutputContext& c, int frame, const io::ExrOptions& exr,
+               FrameFiles& files, StageClock& clock) {
+    const job::OutputSettings& out = c.job.output;
+    try {
+        c.effect->render(data, RenderSettings{out.renderWidth, out.renderHeight});
+    } catch (const std::exception& e) {
+        throw std::runtime_error(fmt::format("effect '{}' failed to render frame {}: {}", c.job.effect, frame, e.what()));
+    }
+    clock.lap("render");
+    if (out.writeRender) {
+        const std::string rel = c.paths.render(frame);
+        io::ExrOptions ro = exr;
+        ro.colorSpace = c.color.workingSpace();
+        ro.layerName = "render";
+        io::writeExr(c.paths.absolute(rel), data.render, ro);
+        add(files, rel, FileKind::Render);
+        clock.lap("render exr");
+    }
+    if (out.writePreview) {
+        const std::string rel = c.paths.preview(frame);
+        io::writePreviewPng(c.paths.absolute(rel), data.render, c.color);
+        add(files, rel, FileKind::Preview);
+        clock.lap("preview");
+    }
+}
+
+}  // namespace
+
+FrameFiles writeFrameFiles(FrameData& data, const FrameOutputContext& c, StageClock& clock) {
+    const job::OutputSettings& out = c.job.output;
+    const int frame = static_cast<int>(std::lround(data.frame));
+    io::ExrOptions exr;
+    exr.compression = out.compression;
+    exr.frame = frame;
+    FrameFiles result;
+    if (out.writeTextures) {
+        for (const TextureLayer& layer : data.layers) {
+            const std::string rel = c.paths.texture(layer.name, frame);
+            io::writeLayerExr(c.paths.absolute(rel), layer, c.color.workingSpace(), exr);
+            add(result, rel, FileKind::Texture);
+        }
+        clock.lap("textures");
+    }
+    if (out.writeVdb && !data.fields.empty()) {
+        const std::string rel = c.paths.vdb(frame);
+        io::VdbOptions vo;
+        vo.frame = frame;
+        io::writeHeightVdb(c.paths.absolute(rel), data.fields, vo);
+        add(result, rel, FileKind::Vdb);
+        clock.lap("vdb");
+    }
+    if (out.writeRender || out.writePreview) writeShot(data, c, frame, exr, result, clock);
+    if (c.usd) {
+        FrameData& staged = forStage(data, out);
+        for (auto& f : c.usd->addFrame(staged)) add(result, std::move(f), FileKind::UsdClip);
+        if (c.clips && frame == c.jobFirstFrame)
+            for (auto& f : c.usd->writeStructureLayers(staged)) add(result, std::move(f), FileKind::UsdStructure);
+        result.samples = c.usd->samplesRecord(staged);
+        clock.lap("usd");
+    }
+    return result;
+}
+
+}  // namespace celwater::cli

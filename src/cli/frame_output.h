@@ -1,0 +1,78 @@
+// celwater — one evaluated frame's files, as `celwater render` writes them: texture EXRs, the
+// height VDB, the shot render and its preview, the USD clip and small samples. Shared with
+// `celwater validate --estimate`, which renders one frame the same way into a folder of its own
+// to measure what a frame costs on disk.
+#ifndef CELWATER_CLI_FRAME_OUTPUT_H
+#define CELWATER_CLI_FRAME_OUTPUT_H
+
+#include "io/color/color.h"
+#include "io/paths.h"
+#include "io/usd/usd_writer.h"
+#include "job/job.h"
+
+#include <celwater/effect.h>
+
+#include <chrono>
+#include <string>
+#include <vector>
+
+namespace celwater::cli {
+
+/// SIGINT and SIGTERM set a flag instead of ending the process: the frames in flight stop (the
+/// effect through SignalInterrupter) or finish, and no file is left half written.
+void installStopSignals();
+bool stopRequested();
+
+class SignalInterrupter : public Interrupter {
+public:
+    bool wasInterrupted() const override { return stopRequested(); }
+};
+
+/// Per-frame stage times for -v: where a frame's seconds go (evaluate, textures, vdb, ...).
+class StageClock {
+public:
+    void lap(const char* stage);
+    double total() const { return std::chrono::duration<double>(mLast - mStart).count(); }
+    const std::string& text() const { return mText; }
+
+private:
+    std::chrono::steady_clock::time_point mStart = std::chrono::steady_clock::now();
+    std::chrono::steady_clock::time_point mLast = mStart;
+    std::string mText;
+};
+
+/// The stage references only files the job writes: layers kept for the shot render but not
+/// written as EXRs, and fields not written as VDBs, are dropped before the USD writer sees them.
+FrameData& forStage(FrameData& data, const job::OutputSettings& out);
+
+/// The stage writer's structure frame: a copy of an evaluated frame without texels, as forStage.
+FrameData stageStructure(const FrameData& frame, const job::OutputSettings& out);
+
+struct FrameOutputContext {
+    const job::Job& job;
+    const io::OutputPaths& paths;
+    const io::ColorManager& color;
+    const Effect* effect = nullptr;  ///< renders the shot (null: no frame to write)
+    io::UsdStageWriter* usd = nullptr;  ///< null: no USD
+    bool clips = false;
+    int jobFirstFrame = 0;  ///< the job's first frame (it writes the clip set's structure layers)
+};
+
+/// What a written file is, for `validate --estimate`'s bytes per kind.
+enum class FileKind { Texture, Vdb, Render, Preview, UsdClip, UsdStructure };
+
+struct FrameFiles {
+    std::vector<std::string> files;  ///< relative to the output folder, in the order written
+    std::vector<FileKind> kinds;     ///< of each of files
+    std::string samples;             ///< the frame's USD small samples for its record ("" = none)
+};
+
+/// Writes the files of `data` (an evaluated frame: rendered here when the job writes a render
+/// or preview, then reduced by forStage) and adds the frame to the stage. The clip set's
+/// frame-independent layers go with the job's first frame: one task writes them, and --resume
+/// redoes them with that frame. Throws std::runtime_error.
+FrameFiles writeFrameFiles(FrameData& data, const FrameOutputContext& c, StageClock& clock);
+
+}  // namespace celwater::cli
+
+#endif
