@@ -56,6 +56,21 @@ public:
     glm::dvec3 getVec3(const std::string& key, const glm::dvec3& fallback) const {
         return has(key) ? getVec3(key) : fallback;
     }
+    /// A list of points, each a 2-element number array ([x, z] in the water plane).
+    std::vector<glm::dvec2> getPoints2(const std::string& key) const {
+        const nlohmann::json& v = at(key);
+        if (!v.is_array()) throw ParamError(mPath + "." + key + ": expected an array of points");
+        std::vector<glm::dvec2> out;
+        out.reserve(v.size());
+        for (std::size_t i = 0; i < v.size(); ++i) {
+            const nlohmann::json& e = v[i];
+            if (!e.is_array() || e.size() != 2 || !e[0].is_number() || !e[1].is_number())
+                throw ParamError(mPath + "." + key + "[" + std::to_string(i) +
+                                 "]: expected a point [x, z] of two numbers");
+            out.emplace_back(e[0].get<double>(), e[1].get<double>());
+        }
+        return out;
+    }
     /// A nested object as its own Params (paths stay readable: params.camera.fov).
     Params child(const std::string& key) const { return Params(at(key), mPath + "." + key); }
     /// The nested object, or an empty one (whose reads all take their fallbacks) if absent.

@@ -280,8 +280,7 @@ public:
 private:
     static longshore::SwashSettings readSwash(const Params& p) {
         longshore::SwashSettings s;
-        const nlohmann::json& shore = p.json().at("shore");
-        for (const auto& pt : shore) s.shore.emplace_back(pt.at(0).get<double>(), pt.at(1).get<double>());
+        s.shore = p.getPoints2("shore");
         bool distinct = false;
         for (const glm::dvec2& q : s.shore) distinct |= glm::length(q - s.shore.front()) > 1e-9;
         if (!distinct) throw ParamError(p.path() + ".shore: needs at least two distinct points");

@@ -111,12 +111,6 @@ extern const char* const celwater_schema_wake;
 namespace celwater {
 namespace {
 
-std::vector<glm::dvec2> readPoints(const Params& p, const std::string& key) {
-    std::vector<glm::dvec2> out;
-    for (const auto& v : p.json().at(key)) out.emplace_back(v.at(0), v.at(1));
-    return out;
-}
-
 /// The trapezoid of 5.1 in ship space: top at the stern, `length` long.
 foam::Ring trapezoid(double stern, double length, double top, double base) {
     return {{stern, 0.5 * top}, {stern - length, 0.5 * base}, {stern - length, -0.5 * base},
@@ -130,7 +124,7 @@ wake::WakeSettings readWake(const EffectContext& context) {
     s.seed = context.seed;
     s.shipLength = ship.get<double>("length");
     s.sternWidth = ship.get<double>("stern_width");
-    const std::vector<glm::dvec2> polygon = readPoints(w, "polygon");
+    const std::vector<glm::dvec2> polygon = w.getPoints2("polygon");
     if (!polygon.empty() && polygon.size() < 3)
         throw ParamError(w.path() + ".polygon: expected no points or at least 3");
     const double length = w.get<double>("length") > 0.0 ? w.get<double>("length")
@@ -146,7 +140,7 @@ wake::WakeSettings readWake(const EffectContext& context) {
     s.holeAmplitude = w.get<double>("hole_amplitude");
     s.holeTension = w.get<double>("hole_tension");
     s.trail = w.get<double>("trail");
-    s.shipb = readPoints(shipb, "points");
+    s.shipb = shipb.getPoints2("points");
     s.shipbHeight = shipb.get<double>("height");
     s.shipbRadius = shipb.get<double>("radius");
     s.shipbUnit = shipb.get<double>("unit");
@@ -171,7 +165,7 @@ PathMotion readShipPath(const EffectContext& context) {
     const Params ship = context.params.child("ship");
     const double t0 = context.frames.start / context.frames.fps;
     try {
-        return PathMotion(readPoints(ship, "path"), ship.get<double>("speed"),
+        return PathMotion(ship.getPoints2("path"), ship.get<double>("speed"),
                           ship.get<double>("offset"), t0);
     } catch (const std::invalid_argument&) {
         throw ParamError(ship.path() + ".path: expected at least two distinct points");

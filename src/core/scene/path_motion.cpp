@@ -63,10 +63,8 @@ std::vector<PropTrack> readPropTracks(const Params& params, double t0, std::uint
         if (!names.insert(track.name).second)
             throw ParamError(e.path() + ".name: \"" + track.name + "\" is used twice");
         track.asset = e.get<std::string>("asset");
-        std::vector<glm::dvec2> points;
-        for (const auto& p : e.json().at("path")) points.emplace_back(p.at(0), p.at(1));
         try {
-            track.motion = PathMotion(points, e.get<double>("speed"), e.get<double>("offset"), t0);
+            track.motion = PathMotion(e.getPoints2("path"), e.get<double>("speed"), e.get<double>("offset"), t0);
         } catch (const std::invalid_argument&) {
             throw ParamError(e.path() + ".path: expected at least two distinct points");
         }
