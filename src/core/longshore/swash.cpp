@@ -81,15 +81,23 @@ glm::dvec2 Shore::shoreSpace(glm::dvec2 p) const {
 }
 
 glm::dvec2 Shore::shoreSpaceFrom(glm::dvec2 p, double s) const {
+    // One curve lookup per step: the sample at s gives both the foot point (world(s, 0), straight
+    // on beyond the ends) and the tangent. A straight shore converges in one step.
+    auto foot = [&](double at, glm::dvec2& point, glm::dvec2& tangent) {
+        const double c = std::min(std::max(at, 0.0), mLength);
+        const SplineSample a = mCurve.at(c);
+        point = a.point + (at - c) * a.tangent;
+        tangent = a.tangent;
+    };
+    glm::dvec2 point, tangent;
     for (int i = 0; i < 6; ++i) {
-        const SplineSample a = mCurve.at(std::min(std::max(s, 0.0), mLength));
-        const double step = glm::dot(p - world(s, 0.0), a.tangent);
+        foot(s, point, tangent);
+        const double step = glm::dot(p - point, tangent);
         s += step;
         if (std::abs(step) < 1e-9) break;
     }
-    const SplineSample a = mCurve.at(std::min(std::max(s, 0.0), mLength));
-    const glm::dvec2 n(-a.tangent.y, a.tangent.x);
-    return {s, glm::dot(p - world(s, 0.0), n)};
+    foot(s, point, tangent);
+    return {s, glm::dot(p - point, glm::dvec2(-tangent.y, tangent.x))};
 }
 
 std::array<Shore::Bend, 2> Shore::tightestBends() const {
