@@ -551,3 +551,33 @@ TEST_F(TestOcean, SimdFftAgreesWithTheScalarOneToRoundOff) {
     EXPECT_GT(scale, 0.1f);
     EXPECT_LT(worst, 1e-5f * scale);  // the same waves; only the summation order differs
 }
+
+// A world region on the patch's own lattice, larger than the patch (the wake's height square),
+// is copied from the N² world samples; shifted off the lattice by 10⁻⁵ samples it takes the
+// general path, sample by sample. Both give the same heights and masks (within what the shift
+// moves them), so the copy is indexed right, including its wrap and a negative origin.
+TEST_F(TestOcean, RegionOnTheLatticeEqualsTheRegionSampledPointByPoint) {
+    OceanSettings s = smallSettings(32);
+    s.patchSize = 64.0;
+    const Ocean ocean(s);
+    const OceanFrame f = ocean.evaluate(3.5);
+    const double spacing = s.patchSize / 32;
+    const glm::dvec2 origin = glm::dvec2(-0.5 * s.patchSize) + glm::dvec2(-7.0, 12.0) * spacing;
+    const auto onLattice = regionHeightFields(f, origin, spacing, 41, 37);
+    const auto general = regionHeightFields(f, origin + 1e-5 * spacing, spacing, 41, 37);
+    ASSERT_EQ(onLattice.size(), 2u);
+    ASSERT_EQ(general.size(), 2u);
+    for (std::size_t g = 0; g < 2; ++g) {
+        ASSERT_EQ(onLattice[g].values.size(), general[g].values.size());
+        double worst = 0.0;
+        for (std::size_t q = 0; q < general[g].values.size(); ++q)
+            worst = std::max(worst, double(std::abs(onLattice[g].values[q] - general[g].values[q])));
+        EXPECT_LT(worst, 1e-3) << onLattice[g].name;
+    }
+    // Not vacuous: one sample over, the heights differ by far more.
+    const auto shifted = regionHeightFields(f, origin + glm::dvec2(spacing, 0.0), spacing, 41, 37);
+    double moved = 0.0;
+    for (std::size_t q = 0; q < shifted[0].values.size(); ++q)
+        moved = std::max(moved, double(std::abs(shifted[0].values[q] - general[0].values[q])));
+    EXPECT_GT(moved, 1e-2);
+}
