@@ -123,6 +123,10 @@ std::string probeModule(const fs::path& file, int timeoutSeconds) {
     }
     if (pid == 0) {
         ::close(fds[0]);
+        // A module that crashes must kill the child by its signal, which the parent reports, not
+        // run a handler the process inherited (a sanitizer's, which would exit with a status
+        // instead and file a report about the module's own crash).
+        for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) ::signal(sig, SIG_DFL);
         std::string answer;
         try {
             EffectPlugin::load(file);
