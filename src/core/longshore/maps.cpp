@@ -4,6 +4,7 @@
 #include "core/foam/foam.h"
 #include "core/math/random.h"
 #include "core/raster/raster.h"
+#include "core/raster/sample.h"
 
 #include <glm/common.hpp>
 
@@ -183,42 +184,18 @@ BeachGrid::BeachGrid(const Shore& shore, double w0, double w1, int size, std::ui
     });
 }
 
-namespace {
-
-/// Bilinear sample of R, G, B of `image` at pixel coordinates (x, y) (centres at +½), the image
-/// repeating in both directions.
-glm::vec3 sampleWrapped(const Image& image, double x, double y) {
-    const double fx = x - 0.5, fy = y - 0.5;
-    const double x0 = std::floor(fx), y0 = std::floor(fy);
-    const float tx = static_cast<float>(fx - x0), ty = static_cast<float>(fy - y0);
-    auto wrap = [](double v, int n) {
-        const long long i = static_cast<long long>(v) % n;
-        return static_cast<int>(i < 0 ? i + n : i);
-    };
-    const int xa = wrap(x0, image.width), xb = wrap(x0 + 1, image.width);
-    const int ya = wrap(y0, image.height), yb = wrap(y0 + 1, image.height);
-    glm::vec3 out;
-    for (int c = 0; c < 3; ++c) {
-        const float top = image.at(xa, ya, c) + (image.at(xb, ya, c) - image.at(xa, ya, c)) * tx;
-        const float bot = image.at(xa, yb, c) + (image.at(xb, yb, c) - image.at(xa, yb, c)) * tx;
-        out[c] = top + (bot - top) * ty;
-    }
-    return out;
-}
-
-}  // namespace
-
 void BeachGrid::setTexture(const Image& texture, double tileSize) {
     if (texture.empty() || texture.channelIndex("B") != 2 || !(tileSize > 0.0))
         throw std::invalid_argument("longshore: a beach texture needs R, G, B and a tile size > 0");
     const std::size_t n = static_cast<std::size_t>(mSize);
     mTexture.resize(n * n);
+    const int rgb[3] = {0, 1, 2};
     tbb::parallel_for(0, mSize, [&](int y) {
-        // Up the beach is up in the image: its row index falls as w grows.
-        const double ty = -w(y) / tileSize * texture.height;
+        // st.y = w / tile: up the beach is up in the image.
+        const float t = static_cast<float>(w(y) / tileSize);
         for (int x = 0; x < mSize; ++x)
-            mTexture[static_cast<std::size_t>(y) * n + x] =
-                sampleWrapped(texture, mS[x] / tileSize * texture.width, ty);
+            mTexture[static_cast<std::size_t>(y) * n + x] = glm::vec3(
+                sampleRepeat(texture, rgb, 3, glm::vec2(static_cast<float>(mS[x] / tileSize), t)));
     });
 }
 

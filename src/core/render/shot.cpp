@@ -16,6 +16,8 @@
 //      earlier triangle), shades every sample and box-filters the samples into output pixels.
 #include "core/render/shot.h"
 
+#include "core/raster/sample.h"
+
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -148,34 +150,7 @@ struct Sampler {
         if (placed) st = rotScale * st + translation;
         if (!repeat && !(st.x >= 0.0f && st.x <= 1.0f && st.y >= 0.0f && st.y <= 1.0f))
             return glm::vec4(0.0f);
-        const int w = image->width, h = image->height, nc = image->channelCount();
-        // Wrap into [0, 1) first (NaN and infinities become 0), then find the texels.
-        auto frac = [](float v) {
-            if (!(v > -1e6f && v < 1e6f)) return 0.0f;
-            const float f = v - float(floorInt(v));
-            return f >= 0.0f && f < 1.0f ? f : 0.0f;
-        };
-        const float fx = frac(st.x) * float(w) - 0.5f;
-        const float fy = (1.0f - frac(st.y)) * float(h) - 0.5f;
-        int x0 = floorInt(fx), y0 = floorInt(fy);  // in [-1, w] and [-1, h]
-        const float tx = fx - float(x0), ty = fy - float(y0);
-        x0 = x0 < 0 ? x0 + w : (x0 >= w ? x0 - w : x0);
-        y0 = y0 < 0 ? y0 + h : (y0 >= h ? y0 - h : y0);
-        const int x1 = x0 + 1 >= w ? 0 : x0 + 1, y1 = y0 + 1 >= h ? 0 : y0 + 1;
-        const float* px = image->pixels.data();
-        auto at = [&](int x, int y, int c) {
-            return px[(std::size_t(y) * std::size_t(w) + std::size_t(x)) * std::size_t(nc) +
-                      std::size_t(c)];
-        };
-        glm::vec4 out(1.0f);
-        for (int k = 0; k < count; ++k) {
-            const int c = ch[k];
-            if (c < 0) continue;
-            const float a = at(x0, y0, c) + (at(x1, y0, c) - at(x0, y0, c)) * tx;
-            const float b = at(x0, y1, c) + (at(x1, y1, c) - at(x0, y1, c)) * tx;
-            out[k] = a + (b - a) * ty;
-        }
-        return out;
+        return sampleRepeat(*image, ch, count, st);
     }
 };
 
