@@ -132,13 +132,9 @@ std::string farmTemplate(const std::string& jobName, const std::string& celwater
 }
 
 int runFarm(const FarmOptions& o) {
-    PreparedJob p;
-    try {
-        p = prepareJob(o.common.jobFile, o.common.overrides, o.common.ocioConfig);
-    } catch (const job::JobError& e) {
-        printErrors(e.problems(), o.common.jobFile);
-        return kExitBadInput;
-    }
+    std::optional<PreparedJob> prepared = prepareOrReport(o.common);
+    if (!prepared) return kExitBadInput;
+    PreparedJob& p = *prepared;
     const job::Job& job = p.job;
     const std::vector<int> jobFrames = job.frameList();
     if (o.outDir.empty()) {

@@ -120,6 +120,15 @@ PreparedJob prepareJob(const std::string& jobFile, const std::vector<std::string
     return prepared;
 }
 
+std::optional<PreparedJob> prepareOrReport(const CommonOptions& common) {
+    try {
+        return prepareJob(common.jobFile, common.overrides, common.ocioConfig);
+    } catch (const job::JobError& e) {
+        printErrors(e.problems(), common.jobFile);
+        return std::nullopt;
+    }
+}
+
 EffectContext makeContext(const PreparedJob& prepared) {
     auto color = prepared.color;
     EffectContext ctx = job::effectContext(prepared.job, color->workingSpace(),

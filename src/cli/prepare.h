@@ -3,12 +3,14 @@
 #ifndef CELWATER_CLI_PREPARE_H
 #define CELWATER_CLI_PREPARE_H
 
+#include "cli/commands.h"
 #include "io/color/color.h"
 #include "job/job.h"
 #include "job/plugin_loader.h"
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,6 +26,10 @@ struct PreparedJob {
 
 PreparedJob prepareJob(const std::string& jobFile, const std::vector<std::string>& overrides,
                        const std::string& ocioConfig);
+
+/// prepareJob for a subcommand: on bad input its problems are printed (naming the job file) and
+/// the answer is empty, for the command to return kExitBadInput.
+std::optional<PreparedJob> prepareOrReport(const CommonOptions& common);
 
 /// The effect's context from a prepared job.
 EffectContext makeContext(const PreparedJob& prepared);

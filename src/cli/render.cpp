@@ -58,13 +58,9 @@ int runRender(const RenderOptions& o) {
     const auto t0 = Clock::now();
     auto msSince = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
     // ---- 1. Everything that can be wrong with the input, before anything is written. ----
-    PreparedJob p;
-    try {
-        p = prepareJob(o.common.jobFile, o.common.overrides, o.common.ocioConfig);
-    } catch (const job::JobError& e) {
-        printErrors(e.problems(), o.common.jobFile);
-        return kExitBadInput;
-    }
+    std::optional<PreparedJob> prepared = prepareOrReport(o.common);
+    if (!prepared) return kExitBadInput;
+    PreparedJob& p = *prepared;
     const double prepareMs = msSince(t0);
     const job::Job& job = p.job;
     const std::vector<int> jobFrames = job.frameList();
