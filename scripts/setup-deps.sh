@@ -17,16 +17,7 @@ apt_packages=(
   libgtest-dev libbenchmark-dev
 )
 
-missing=()
-for p in "${apt_packages[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  echo "setup: installing Debian packages: ${missing[*]}"
-  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
-fi
+bash "$here/scripts/apt-install-missing.sh" setup "${apt_packages[@]}"
 
 # The virtual environment must come from Debian's python3: its libpython3.11 matches the wheels.
 venv="$here/.venv"
