@@ -10,7 +10,7 @@ apt_packages=(
   python3-venv python3-dev
   libopenvdb-dev libopenvdb-tools libboost-iostreams-dev python3-openvdb
   libopenimageio-dev openimageio-tools
-  libopenexr-dev openexr libimath-dev
+  libopenexr-dev openexr libimath-dev libpng-dev
   libopencolorio-dev opencolorio-tools
   libcgal-dev libglm-dev libfftw3-dev libtbb-dev
   nlohmann-json3-dev libvalijson-dev libre2-dev libcli11-dev libfmt-dev libxxhash-dev

@@ -14,6 +14,7 @@
 #include "core/framespec/framespec.h"
 #include "core/memory/pool.h"
 #include "io/atomic_file.h"
+#include "io/exr/exr_writer.h"
 #include "io/manifest/manifest.h"
 #include "io/paths.h"
 #include "io/usd/usd_writer.h"
@@ -86,6 +87,7 @@ int runRender(const RenderOptions& o) {
     if (o.threads > 0)
         threadLimit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                             static_cast<std::size_t>(o.threads));
+    io::setExrThreads(o.threads);  // --threads bounds OpenEXR's compression threads too
     // The effect's set-up is checked (bad params are bad input) before anything is written,
     // but only when there is a frame to evaluate: see below.
     std::unique_ptr<Effect> effect;
@@ -169,7 +171,8 @@ int runRender(const RenderOptions& o) {
                               clips ? io::UsdMode::Clips : io::UsdMode::Single,
                               p.color->workingSpace(),
                               // Relative prop assets are relative to the job file.
-                              std::filesystem::absolute(o.common.jobFile).parent_path().string()};
+                              std::filesystem::absolute(o.common.jobFile).parent_path().string(),
+                              job.output.usdShaderDisplacement};
         // A frame this run evaluates anyway gives the stage its structure (constant over the
         // job), then goes on to be that frame. The writer sees a copy without texels.
         firstFrame = frames.front();

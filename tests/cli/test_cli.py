@@ -175,6 +175,21 @@ def test_frames_subset_and_padding(tmp_path):
     assert names == ["height.001001.vdb", "height.001003.vdb"]
 
 
+def test_a_render_without_image_inputs_never_loads_openimageio(tmp_path):
+    """OIIO's ~260 libraries cost every process ~0.45 s before main: the writers use OpenEXR and
+    libpng, and OIIO is a module loaded only to read an image a job names."""
+    linked = subprocess.run(["ldd", str(CELWATER)], capture_output=True, text=True, check=True).stdout
+    assert "libOpenImageIO" not in linked and "libopencv" not in linked
+    out = tmp_path / "o"
+    r = subprocess.run([str(CELWATER), "render", str(small_ocean(tmp_path)), "--out", str(out), "-q",
+                        "--frames", "1001"], capture_output=True, text=True,
+                       env=clean_env(LD_DEBUG="files", LD_DEBUG_OUTPUT=str(tmp_path / "ld")))
+    assert r.returncode == 0, r.stderr
+    loaded = "".join(p.read_text() for p in tmp_path.glob("ld.*"))
+    assert "libOpenEXR" in loaded  # the log is real: the EXR writer's library is in it
+    assert "libOpenImageIO" not in loaded and "celwater_image_input" not in loaded
+
+
 def test_threads_give_identical_bytes(tmp_path):
     job = small_ocean(tmp_path)
     one = all_files(render(job, tmp_path / "t1", "--threads", "1"))

@@ -42,6 +42,24 @@ def test_installed_layout(installed):
     r = subprocess.run([str(installed / "bin" / "celwater"), "effects"], capture_output=True, text=True,
                        env=clean_env())
     assert r.returncode == 0 and "ocean" in r.stdout and "caustics" in r.stdout
+    assert (installed / "lib" / "celwater" / "celwater_image_input.so").is_file()
+
+
+def test_installed_binary_reads_images_through_its_module(installed, tmp_path):
+    """OIIO sits in a module loaded on the first image read: the installed binary finds it."""
+    celwater = installed / "bin" / "celwater"
+    texture = tmp_path / "sand.png"
+    subprocess.run(["oiiotool", "--pattern", "constant:color=0.6,0.5,0.3", "8x8", "3", "-d", "uint8",
+                    "-o", str(texture)], check=True, capture_output=True)
+    (tmp_path / "notes.png").write_text("not a PNG")
+    job = ROOT / "examples" / "longshore.json"
+    ok = subprocess.run([str(celwater), "validate", str(job), "--set", f"params.beach.texture={texture}"],
+                        capture_output=True, text=True, env=clean_env())
+    assert ok.returncode == 0, ok.stderr
+    bad = subprocess.run([str(celwater), "validate", str(job), "--set",
+                          f"params.beach.texture={tmp_path / 'notes.png'}"],
+                         capture_output=True, text=True, env=clean_env())
+    assert bad.returncode == 2 and "expected an image OpenImageIO reads" in bad.stderr, bad.stderr
 
 
 def test_external_effect_renders_with_the_installed_binary(installed, external_plugin_dir, tmp_path):

@@ -151,17 +151,16 @@ TEST_F(WritersTest, ExrSameBytesTwiceAndEveryCompression) {
 TEST_F(WritersTest, SameBytesWhateverTheThreadCount) {
     const Image img = pattern(300, 200, {"R", "G", "B", "A"});
     cio::ColorManager cm;
-    int threads = 0;
-    OIIO::getattribute("exr_threads", threads);
+    cio::setExrThreads(4);
     cio::writeExr(mDir / "many.exr", img, {});
     cio::writePreviewPng(mDir / "many.png", img, cm);
-    OIIO::attribute("exr_threads", 1);
+    cio::setExrThreads(1);
     {
         tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
         cio::writeExr(mDir / "one.exr", img, {});
         cio::writePreviewPng(mDir / "one.png", img, cm);
     }
-    OIIO::attribute("exr_threads", threads);
+    cio::setExrThreads(0);
     EXPECT_EQ(bytesOf(mDir / "many.exr"), bytesOf(mDir / "one.exr"));
     EXPECT_EQ(bytesOf(mDir / "many.png"), bytesOf(mDir / "one.png"));
 }

@@ -2,11 +2,24 @@
 
 #include "io/atomic_file.h"
 
-#include <OpenImageIO/imageio.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfStandardAttributes.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfThreading.h>
+#include <Imath/half.h>
+
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
+#include <map>
 #include <set>
 #include <stdexcept>
+#include <thread>
 
 namespace celwater::io {
 
@@ -73,61 +86,111 @@ std::optional<std::array<float, 8>> exrChromaticities(const std::string& cs) {
     return std::nullopt;
 }
 
+namespace {
+
+Imf::Compression compressionOf(const std::string& name) {
+    static const std::map<std::string, Imf::Compression> byName = {
+        {"none", Imf::NO_COMPRESSION}, {"rle", Imf::RLE_COMPRESSION},
+        {"zips", Imf::ZIPS_COMPRESSION}, {"zip", Imf::ZIP_COMPRESSION},
+        {"piz", Imf::PIZ_COMPRESSION},  {"pxr24", Imf::PXR24_COMPRESSION},
+        {"b44", Imf::B44_COMPRESSION},  {"b44a", Imf::B44A_COMPRESSION},
+        {"dwaa", Imf::DWAA_COMPRESSION}, {"dwab", Imf::DWAB_COMPRESSION}};
+    return byName.at(name);  // validated before
+}
+
+std::atomic<bool> gThreadsSet{false};
+
+int allCores() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+
+Imf::Header headerFor(const Image& img, const ExrOptions& options) {
+    Imf::Header header(img.width, img.height);  // windows [0, w-1] x [0, h-1], increasing y
+    header.compression() = compressionOf(options.compression);
+    for (const auto& name : img.channels) {
+        const bool full = std::find(options.floatChannels.begin(), options.floatChannels.end(),
+                                    name) != options.floatChannels.end();
+        header.channels().insert(name, Imf::Channel(full ? Imf::FLOAT : Imf::HALF));
+    }
+    header.insert("colorspace", Imf::StringAttribute(options.colorSpace.empty()
+                                                         ? std::string("Raw")
+                                                         : options.colorSpace));
+    if (auto c = exrChromaticities(options.chromaticitiesOf.empty() ? options.colorSpace
+                                                                     : options.chromaticitiesOf))
+        Imf::addChromaticities(header, Imf::Chromaticities({(*c)[0], (*c)[1]}, {(*c)[2], (*c)[3]},
+                                                           {(*c)[4], (*c)[5]}, {(*c)[6], (*c)[7]}));
+    if (!options.layerName.empty())
+        header.insert("celwater/layer", Imf::StringAttribute(options.layerName));
+    if (options.frame) header.insert("celwater/frame", Imf::IntAttribute(*options.frame));
+    if (!options.dataChannels.empty())
+        header.insert("celwater/dataChannels",
+                      Imf::StringAttribute(joined(options.dataChannels, ",")));
+    // Only a date the caller gives (reproducible, e.g. from SOURCE_DATE_EPOCH): no wall clock.
+    if (!options.captureDate.empty()) Imf::addCapDate(header, options.captureDate);
+    return header;
+}
+
+/// The pixels in strips of kStrip scanlines (a multiple of every compression's block: 1, 16,
+/// 32, 256 lines): OpenEXR takes each channel in its file type, so half channels are converted
+/// a strip at a time (a whole 4096² 10-channel map in half would be another 335 MB in flight);
+/// float channels are read from the image itself. Each strip still holds several blocks for
+/// OpenEXR's threads to compress at once.
+void writeStrips(Imf::OutputFile& file, const Imf::Header& header, const Image& img) {
+    constexpr int kStrip = 256;
+    const int nch = img.channelCount();
+    std::vector<int> halfIndex(nch, -1);  // channel → its slot in the strip, or -1 (float)
+    int halves = 0;
+    for (int c = 0; c < nch; ++c)
+        if (header.channels().findChannel(img.channels[c])->type == Imf::HALF) halfIndex[c] = halves++;
+    const std::size_t width = static_cast<std::size_t>(img.width);
+    std::vector<Imath::half> strip(width * kStrip * static_cast<std::size_t>(halves));
+    for (int y0 = 0; y0 < img.height; y0 += kStrip) {
+        const int rows = std::min(kStrip, img.height - y0);
+        tbb::parallel_for(0, rows, [&](int r) {
+            const float* src = img.pixels.data() + (y0 + r) * width * nch;
+            Imath::half* dst = strip.data() + r * width * halves;
+            for (std::size_t x = 0; x < width; ++x)
+                for (int c = 0; c < nch; ++c)
+                    if (halfIndex[c] >= 0) dst[x * halves + halfIndex[c]] = Imath::half(src[x * nch + c]);
+        });
+        // Slices address pixel (0, 0): the strip's base is offset back by its first row.
+        Imf::FrameBuffer fb;
+        for (int c = 0; c < nch; ++c) {
+            if (halfIndex[c] >= 0) {
+                const std::size_t xs = sizeof(Imath::half) * halves, ys = xs * width;
+                char* base = reinterpret_cast<char*>(strip.data() + halfIndex[c]) -
+                             static_cast<std::ptrdiff_t>(y0) * static_cast<std::ptrdiff_t>(ys);
+                fb.insert(img.channels[c], Imf::Slice(Imf::HALF, base, xs, ys));
+            } else {
+                const std::size_t xs = sizeof(float) * nch, ys = xs * width;
+                char* base = reinterpret_cast<char*>(const_cast<float*>(img.pixels.data() + c));
+                fb.insert(img.channels[c], Imf::Slice(Imf::FLOAT, base, xs, ys));
+            }
+        }
+        file.setFrameBuffer(fb);
+        file.writePixels(rows);
+    }
+}
+
+}  // namespace
+
+void setExrThreads(int threads) {
+    Imf::setGlobalThreadCount(threads > 0 ? threads : allCores());
+    gThreadsSet = true;
+}
+
 void writeExr(const fs::path& finalPath, const Image& img, const ExrOptions& options) {
     // Everything that can be refused is refused before a file exists.
     validateExrCompression(options.compression);
     checkImage(finalPath, img);
-
-    OIIO::ImageSpec spec(img.width, img.height, img.channelCount(), OIIO::TypeDesc::HALF);
-    spec.channelnames = img.channels;
-    if (!options.floatChannels.empty()) {
-        for (const auto& name : img.channels) {
-            const bool full = std::find(options.floatChannels.begin(), options.floatChannels.end(),
-                                        name) != options.floatChannels.end();
-            spec.channelformats.push_back(full ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::HALF);
-        }
-    }
-    spec.alpha_channel = img.channelIndex("A");
-    spec.z_channel = -1;
-    spec.attribute("compression", options.compression);
-    // OIIO does not write oiio:ColorSpace into EXR; a plain string attribute is what readers see.
-    spec.attribute("colorspace", options.colorSpace.empty() ? "Raw" : options.colorSpace);
-    if (auto chroma = exrChromaticities(options.chromaticitiesOf.empty() ? options.colorSpace
-                                                                         : options.chromaticitiesOf))
-        spec.attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), chroma->data());
-    if (!options.layerName.empty()) spec.attribute("celwater/layer", options.layerName);
-    if (options.frame) spec.attribute("celwater/frame", *options.frame);
-    if (!options.dataChannels.empty())
-        spec.attribute("celwater/dataChannels", joined(options.dataChannels, ","));
-    // OIIO's EXR writer stamps the current time into `capDate` unless the spec has "DateTime";
-    // a clock in the header would make every run's bytes differ. Every way of suppressing the
-    // attribute makes OIIO print a debug line per file, so it holds the caller's reproducible
-    // date (e.g. from SOURCE_DATE_EPOCH) or stays empty.
-    spec.attribute("DateTime", options.captureDate);
+    // OpenEXR's pool starts empty (serial compression); without a caller's choice, every core.
+    if (!gThreadsSet.exchange(true)) Imf::setGlobalThreadCount(allCores());
 
     AtomicPath out(finalPath);
-    {
-        // By format name: a caller's odd extension must not turn the file into another format.
-        auto output = OIIO::ImageOutput::create("openexr");
-        if (!output)
-            throw std::runtime_error("EXR " + finalPath.string() + ": " + OIIO::geterror());
-        if (!output->open(out.temp().string(), spec))
-            throw std::runtime_error("EXR " + finalPath.string() + ": " + output->geterror());
-        // In strips of 256 scanlines (a multiple of every compression's block: 1, 16, 32,
-        // 256 lines), not write_image: OIIO converts what it is given to half in one buffer,
-        // which for a whole 4096² 7-channel map is another 235 MB per frame in flight. The
-        // file is the same (OpenEXR compresses block by block either way), and each strip
-        // still holds several blocks for OpenEXR's threads to compress at once.
-        constexpr int kStrip = 256;
-        const std::size_t rowFloats = static_cast<std::size_t>(img.width) * img.channelCount();
-        for (int y0 = 0; y0 < img.height; y0 += kStrip) {
-            const int y1 = std::min(img.height, y0 + kStrip);
-            if (!output->write_scanlines(y0, y1, 0, OIIO::TypeDesc::FLOAT,
-                                         img.pixels.data() + static_cast<std::size_t>(y0) * rowFloats))
-                throw std::runtime_error("EXR " + finalPath.string() + ": " + output->geterror());
-        }
-        if (!output->close())
-            throw std::runtime_error("EXR " + finalPath.string() + ": " + output->geterror());
+    try {
+        const Imf::Header header = headerFor(img, options);
+        Imf::OutputFile file(out.temp().c_str(), header);
+        writeStrips(file, header, img);
+    } catch (const std::exception& e) {
+        throw std::runtime_error("EXR " + finalPath.string() + ": " + e.what());
     }
     out.commit();
 }

@@ -1,5 +1,6 @@
-// celwater — EXR texture maps and renders through OpenImageIO: half float, named channels, the
-// colour space recorded in the header. Same Image and options → same bytes.
+// celwater — EXR texture maps and renders through OpenEXR itself (not OIIO, whose ~260 shared
+// libraries cost every process ~0.45 s to load): half float, named channels, the colour space
+// recorded in the header. Same Image and options → same bytes, whatever the thread count.
 #ifndef CELWATER_IO_EXR_EXR_WRITER_H
 #define CELWATER_IO_EXR_EXR_WRITER_H
 
@@ -28,8 +29,8 @@ struct ExrOptions {
     std::optional<int> frame;               ///< `celwater/frame`, omitted if unset
     std::vector<std::string> dataChannels;  ///< `celwater/dataChannels` (comma-separated)
     std::vector<std::string> floatChannels;  ///< written as 32-bit float; the rest as half
-    /// `capDate` ("YYYY:MM:DD hh:mm:ss"). Empty by default: OIIO would otherwise write the
-    /// wall clock, and the same Image must give the same bytes. Give a reproducible date only.
+    /// `capDate` ("YYYY:MM:DD hh:mm:ss"), omitted if empty (the default): the same Image must
+    /// give the same bytes, so give a reproducible date only, never the wall clock.
     std::string captureDate;
 };
 
@@ -46,8 +47,12 @@ std::optional<std::array<float, 8>> exrChromaticities(const std::string& colorSp
 
 /// Writes `img` as a half-float scanline EXR, channels in the Image's order, row 0 = first
 /// scanline. Through AtomicPath: the final file appears whole or not at all. Throws
-/// std::runtime_error (bad image, unknown compression, OIIO failure).
+/// std::runtime_error (bad image, unknown compression, OpenEXR failure).
 void writeExr(const std::filesystem::path& finalPath, const Image& img, const ExrOptions& options);
+
+/// OpenEXR's compression threads for every later write (process-wide; 0 = every core, the
+/// default when this is never called). The bytes do not depend on it.
+void setExrThreads(int threads);
 
 /// A texture layer: colorspace = `workingSpace` if layer.hasColor (R, G, B), else "Raw"; every
 /// channel but R, G, B is listed as data. `options` supplies compression and frame.

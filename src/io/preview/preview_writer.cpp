@@ -2,9 +2,13 @@
 
 #include "io/atomic_file.h"
 
-#include <OpenImageIO/imageio.h>
+#include <png.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
 #include <stdexcept>
 
 namespace celwater::io {
@@ -37,6 +41,43 @@ std::vector<std::uint8_t> previewPixels(const Image& sceneLinear, const ColorMan
     return bytes;
 }
 
+namespace {
+
+// libpng reports errors by longjmp: the message goes to the caller's string first, and the
+// frame that calls setjmp holds nothing with a destructor.
+void onPngError(png_structp png, png_const_charp message) {
+    *static_cast<std::string*>(png_get_error_ptr(png)) = message;
+    png_longjmp(png, 1);
+}
+void onPngWarning(png_structp, png_const_charp) {}
+
+/// 8-bit RGB rows → PNG on `file`; false with `error` set on failure.
+bool writePngRgb(std::FILE* file, int width, int height, const std::uint8_t* rgb,
+                 std::string& error) {
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &error, onPngError, onPngWarning);
+    if (!png) return false;
+    png_infop info = png_create_info_struct(png);
+    if (!info || setjmp(png_jmpbuf(png))) {
+        png_destroy_write_struct(&png, info ? &info : nullptr);
+        return false;
+    }
+    png_init_io(png, file);
+    // zlib level 3 instead of 6: half the time for a 1920x1080 preview (~210 against ~420 ms
+    // on one busy core), 11 % more bytes; the pixels are the same (lossless).
+    png_set_compression_level(png, 3);
+    png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,
+                 PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+                 PNG_FILTER_TYPE_DEFAULT);
+    png_write_info(png, info);
+    const std::size_t stride = static_cast<std::size_t>(width) * 3;
+    for (int y = 0; y < height; ++y) png_write_row(png, rgb + stride * static_cast<std::size_t>(y));
+    png_write_end(png, nullptr);
+    png_destroy_write_struct(&png, &info);
+    return true;
+}
+
+}  // namespace
+
 void writePreviewPng(const fs::path& finalPath, const Image& sceneLinear,
                      const ColorManager& color) {
     if (sceneLinear.empty())
@@ -47,19 +88,16 @@ void writePreviewPng(const fs::path& finalPath, const Image& sceneLinear,
         throw std::runtime_error("PNG " + finalPath.string() + ": pixel buffer size mismatch");
     const std::vector<std::uint8_t> bytes = previewPixels(sceneLinear, color);
 
-    OIIO::ImageSpec spec(sceneLinear.width, sceneLinear.height, 3, OIIO::TypeDesc::UINT8);
-    // zlib level 3 instead of OIIO's 6: half the time for a 1920x1080 preview (~210 against
-    // ~420 ms on one busy core), 11 % more bytes; the pixels are the same (lossless).
-    spec.attribute("png:compressionLevel", 3);
     AtomicPath out(finalPath);
-    {
-        auto output = OIIO::ImageOutput::create("png");
-        if (!output)
-            throw std::runtime_error("PNG " + finalPath.string() + ": " + OIIO::geterror());
-        if (!output->open(out.temp().string(), spec) ||
-            !output->write_image(OIIO::TypeDesc::UINT8, bytes.data()) || !output->close())
-            throw std::runtime_error("PNG " + finalPath.string() + ": " + output->geterror());
-    }
+    std::FILE* file = std::fopen(out.temp().c_str(), "wb");
+    if (!file)
+        throw std::runtime_error("PNG " + finalPath.string() + ": " + std::strerror(errno));
+    std::string error;
+    const bool written = writePngRgb(file, sceneLinear.width, sceneLinear.height, bytes.data(), error);
+    const bool closed = std::fclose(file) == 0;
+    if (!written || !closed)
+        throw std::runtime_error("PNG " + finalPath.string() + ": " +
+                                 (error.empty() ? std::string("write failed") : error));
     out.commit();
 }
 

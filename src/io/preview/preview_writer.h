@@ -1,4 +1,5 @@
-// celwater — preview images: scene-linear frames through the OCIO display/view to 8-bit PNG.
+// celwater — preview images: scene-linear frames through the OCIO display/view to 8-bit PNG
+// (written with libpng itself).
 #ifndef CELWATER_IO_PREVIEW_PREVIEW_WRITER_H
 #define CELWATER_IO_PREVIEW_PREVIEW_WRITER_H
 
