@@ -210,25 +210,41 @@ public:
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
         FrameData data;
+        evaluateInto(frame, data, interrupt);
+        return data;
+    }
+
+    /// Reuses the maps' images and the mesh's arrays of the FrameData it is given (overwritten
+    /// whole): two 2048² maps are 64 MB, and fresh pages cost more than filling them.
+    void evaluateInto(double frame, FrameData& data, const Interrupter* interrupt) const override {
+        TextureLayer spare[2];
+        SurfaceMesh mesh = std::move(data.surface);
+        for (TextureLayer& l : data.layers)
+            if (l.name == "displacement") spare[0] = std::move(l);
+            else if (l.name == "foam") spare[1] = std::move(l);
+        data = FrameData();
         data.frame = frame;
         // The FFT fields are scratch, kept per thread; isolated so that this thread cannot
         // start another frame (and reuse them) while it waits for its own parallel loops.
         // The four pieces only read the fields and each writes its own output, side by side.
-        if (mNeeds.layers) data.layers.resize(2);
         tbb::this_task_arena::isolate([&] {
             ocean::OceanFrame& f = mScratch.local();
             mOcean->evaluateInto(frame / mFps, f, mOutputs, interrupt);
             tbb::parallel_invoke(
-                [&] { if (mNeeds.surface) data.surface = ocean::buildSurfaceMesh(f, mMeshGrid); },
-                [&] { if (mNeeds.layers) data.layers[0] = ocean::displacementLayer(f, mResolution); },
-                [&] { if (mNeeds.layers) data.layers[1] = ocean::foamLayer(f, mResolution); },
+                [&] { if (mNeeds.surface) ocean::buildSurfaceMeshInto(f, mMeshGrid, mesh); },
+                [&] { if (mNeeds.layers) ocean::displacementLayerInto(f, mResolution, spare[0]); },
+                [&] { if (mNeeds.layers) ocean::foamLayerInto(f, mResolution, spare[1]); },
                 [&] { if (mNeeds.fields) data.fields = ocean::worldHeightFields(f); });
         });
+        if (mNeeds.surface) data.surface = std::move(mesh);
+        if (mNeeds.layers) {
+            data.layers.push_back(std::move(spare[0]));
+            data.layers.push_back(std::move(spare[1]));
+        }
         data.camera = mCamera;
         data.lights.push_back(mSun);
         data.looks.push_back(mWaterLook);
         data.sky = mSky;
-        return data;
     }
 
     void render(FrameData& data, const RenderSettings& settings) const override {

@@ -230,12 +230,17 @@ public:
         return data;
     }
 
-    /// Reuses the wake map's image of the FrameData it is given (overwritten whole): a 2048²
-    /// map is 170 MB, and fresh pages cost more than drawing it.
+    /// Reuses the wake map's image, the ocean maps' and the mesh's storage of the FrameData it is
+    /// given (overwritten whole): a 2048² wake map is 170 MB, and fresh pages cost more than
+    /// drawing it.
     void evaluateInto(double frame, FrameData& data, const Interrupter* interrupt) const override {
         Image spare;
+        TextureLayer displacement, foam;  // the ocean's maps, their storage reused too
+        SurfaceMesh mesh = std::move(data.surface);
         for (TextureLayer& l : data.layers)
             if (l.name == "wake") spare = std::move(l.image);
+            else if (l.name == "displacement") displacement = std::move(l);
+            else if (l.name == "foam") foam = std::move(l);
         data = FrameData();
         data.frame = frame;
         const double t = frame / mFps;
@@ -246,16 +251,18 @@ public:
             TextureLayer wakeLayer;
             wakeLayer.image = std::move(spare);
             tbb::parallel_invoke(
-                [&] { if (mNeeds.surface) data.surface = surface(f, pose, t); },
+                [&] { if (mNeeds.surface) surface(f, pose, t, mesh); },
                 [&] { if (mNeeds.layers || mNeeds.fields) wakeMap(f, pose, t, wakeLayer); },
-                [&] {
-                    if (!mNeeds.layers) return;
-                    data.layers.push_back(ocean::displacementLayer(f, mResolution));
-                    data.layers.push_back(ocean::foamLayer(f, mResolution));
-                });
+                [&] { if (mNeeds.layers) ocean::displacementLayerInto(f, mResolution, displacement); },
+                [&] { if (mNeeds.layers) ocean::foamLayerInto(f, mResolution, foam); });
+            if (mNeeds.surface) data.surface = std::move(mesh);
             if (mNeeds.fields) data.fields = fields(f, pose, t, wakeLayer.image);
             // The wake map drives the material's diffuse: it goes first.
-            if (mNeeds.layers) data.layers.insert(data.layers.begin(), std::move(wakeLayer));
+            if (mNeeds.layers) {
+                data.layers.push_back(std::move(wakeLayer));
+                data.layers.push_back(std::move(displacement));
+                data.layers.push_back(std::move(foam));
+            }
         });
         data.camera = camera(pose, t);
         data.lights.push_back(mSun);
@@ -362,16 +369,16 @@ private:
     }
 
     /// The ocean over the path, raised near the ship (normals and velocities of the raise by
-    /// central differences of its closed form).
-    SurfaceMesh surface(const ocean::OceanFrame& f, const PathPose& pose, double t) const {
-        SurfaceMesh m = ocean::buildRegionMesh(f, mMesh.lo, mMesh.hi(), mMesh.nu, mMesh.nv);
+    /// central differences of its closed form), into `m` (its arrays reused).
+    void surface(const ocean::OceanFrame& f, const PathPose& pose, double t, SurfaceMesh& m) const {
+        ocean::buildRegionMeshInto(f, mMesh.lo, mMesh.hi(), mMesh.nu, mMesh.nv, m);
         glm::dvec2 lo, hi;
         raiseBox(pose, lo, hi);
         const int i0 = std::max(0, int(std::floor((lo.x - mMesh.lo.x) / mMesh.spacing)));
         const int i1 = std::min(mMesh.nu - 1, int(std::ceil((hi.x - mMesh.lo.x) / mMesh.spacing)));
         const int j0 = std::max(0, int(std::floor((lo.y - mMesh.lo.y) / mMesh.spacing)));
         const int j1 = std::min(mMesh.nv - 1, int(std::ceil((hi.y - mMesh.lo.y) / mMesh.spacing)));
-        if (i0 > i1 || j0 > j1) return m;
+        if (i0 > i1 || j0 > j1) return;
         const double h = 0.25 * mMesh.spacing, dt = 1e-3;
         const PathPose before = mModel->ship().pose(t - dt), after = mModel->ship().pose(t + dt);
         const bool vel = !m.velocities.empty();
@@ -398,7 +405,6 @@ private:
                 }
             }
         });
-        return m;
     }
 
     /// The wake map into `layer` (its image's storage reused).
@@ -430,7 +436,12 @@ private:
         const int foamCh = map.channelIndex("foam");
         glm::dvec2 lo, hi;
         raiseBox(pose, lo, hi);
+        const std::size_t nc = map.channels.size();
         tbb::parallel_for(0, mVdbCount, [&](int k) {
+            // A row's map texels are found (and prefetched) first, then read: neighbouring
+            // voxels are several texels apart, so every read misses the cache, and the misses
+            // overlap instead of waiting one by one.
+            std::vector<std::ptrdiff_t> texel(static_cast<std::size_t>(mVdbCount), -1);
             for (int i = 0; i < mVdbCount; ++i) {
                 const glm::dvec2 w = origin + mVoxel * glm::dvec2(i, k);
                 const std::size_t q = std::size_t(k) * mVdbCount + i;
@@ -440,7 +451,14 @@ private:
                 const glm::dvec2 px = mModel->shipToMap(pose.toLocal(w), map.width);
                 const int x = int(std::floor(px.x)), y = int(std::floor(px.y));
                 if (x < 0 || y < 0 || x >= map.width || y >= map.height) continue;
-                out[1].values[q] = std::max(out[1].values[q], map.at(x, y, foamCh));
+                texel[std::size_t(i)] =
+                    static_cast<std::ptrdiff_t>((std::size_t(y) * map.width + x) * nc + foamCh);
+                __builtin_prefetch(&map.pixels[std::size_t(texel[std::size_t(i)])]);
+            }
+            for (int i = 0; i < mVdbCount; ++i) {
+                if (texel[std::size_t(i)] < 0) continue;
+                float& m = out[1].values[std::size_t(k) * mVdbCount + i];
+                m = std::max(m, map.pixels[std::size_t(texel[std::size_t(i)])]);
             }
         });
         return out;

@@ -581,3 +581,89 @@ TEST_F(TestOcean, RegionOnTheLatticeEqualsTheRegionSampledPointByPoint) {
         moved = std::max(moved, double(std::abs(shifted[0].values[q] - general[0].values[q])));
     EXPECT_GT(moved, 1e-2);
 }
+
+TEST_F(TestOcean, MapsLargerThanTheGridAreTheSamplersValuesAndReuseOverwritesWhole) {
+    // Maps finer than the grid lerp each texel row between two grid rows lerped once (the
+    // wake's 2048² maps from a 512² grid): still exactly samplePeriodic at every texel, at a
+    // power-of-two ratio and at one that is not; written into an image holding other values.
+    OceanSettings s = smallSettings(32);
+    s.choppiness = 1.6;
+    const OceanFrame f = Ocean(s).evaluate(5.0);
+    const int n = 32;
+    for (int r : {128, 80}) {
+        TextureLayer d;
+        d.image = Image(r, r, {"dx", "dy", "dz"}, 7.0f);  // same size: reused, must be overwritten
+        displacementLayerInto(f, r, d);
+        TextureLayer foam;
+        foam.image = Image(3, 5, {"x"}, 1.0f);  // another size: made anew
+        foamLayerInto(f, r, foam);
+        EXPECT_EQ(d.name, "displacement");
+        EXPECT_EQ(foam.image.channels, std::vector<std::string>{"foam"});
+        ASSERT_EQ(d.image.pixels.size(), static_cast<std::size_t>(r) * r * 3);
+        for (int py = 0; py < r; ++py)
+            for (int px = 0; px < r; ++px) {
+                const double u = (px + 0.5) / r * n, v = (1.0 - (py + 0.5) / r) * n;
+                ASSERT_EQ(d.image.at(px, py, 0), samplePeriodic(f.dispX, n, u, v)) << r << " " << px << " " << py;
+                ASSERT_EQ(d.image.at(px, py, 1), samplePeriodic(f.height, n, u, v));
+                ASSERT_EQ(d.image.at(px, py, 2), samplePeriodic(f.dispZ, n, u, v));
+                ASSERT_EQ(foam.image.at(px, py, 0), samplePeriodic(f.foam, n, u, v));
+            }
+        // A layer without the field: that channel is 0, even in a reused image.
+        OceanFrame flat = f;
+        flat.dispZ.clear();
+        displacementLayerInto(flat, r, d);
+        for (int q = 0; q < r * r; q += 17) ASSERT_EQ(d.image.pixels[q * 3 + 2], 0.0f);
+    }
+}
+
+TEST_F(TestOcean, RowSamplesAreTheSamplersValues) {
+    // Along rotated lines of small steps (floors followed along the line) and of large ones,
+    // through the foam's zeros and non-zeros, negative coordinates included.
+    OceanSettings s = smallSettings(32);
+    s.choppiness = 2.5;  // plenty of foam
+    const OceanFrame f = Ocean(s).evaluate(3.0);
+    const int n = 32;
+    ASSERT_GT(*std::max_element(f.foam.begin(), f.foam.end()), 0.0f);
+    ASSERT_EQ(*std::min_element(f.foam.begin(), f.foam.end()), 0.0f);
+    std::vector<float> out(700);
+    for (double du : {0.137, -0.91, 1.0, 3.7})
+        for (double dv : {0.05, -0.33, 2.2}) {
+            samplePeriodicRow(f.foam, n, -40.3, 17.9, du, dv, 700, out.data());
+            for (int k = 0; k < 700; ++k)
+                ASSERT_EQ(out[k], samplePeriodic(f.foam, n, -40.3 + k * du, 17.9 + k * dv))
+                    << du << " " << dv << " " << k;
+            samplePeriodicRow(f.height, n, 3.0, -5.0, du, dv, 200, out.data(), 3);
+            for (int k = 0; k < 200; ++k)
+                ASSERT_EQ(out[k * 3], samplePeriodic(f.height, n, 3.0 + k * du, -5.0 + k * dv));
+        }
+}
+
+TEST_F(TestOcean, RegionMeshOnTheSamplesIsTheLerpedMeshAndReuseOverwritesWhole) {
+    // A region with more vertices than the patch has samples, its vertices on the samples
+    // (normals from the samples' normals) and one off them, into a mesh holding another frame.
+    OceanSettings s = smallSettings(16);
+    s.patchSize = 64.0;  // sample coordinates exact in binary: the vertices fall on the samples
+    const OceanFrame f = Ocean(s).evaluate(2.0);
+    const double spacing = f.spacing(), toSamples = 16 / f.patchSize;
+    const glm::dvec2 lo(-3 * spacing - 0.5 * f.patchSize, 5 * spacing - 0.5 * f.patchSize);
+    for (const glm::dvec2 shift : {glm::dvec2(0.0), glm::dvec2(0.3 * spacing, 0.0)}) {
+        const glm::dvec2 a = lo + shift, b = a + 39.0 * spacing;
+        SurfaceMesh reused = buildRegionMesh(Ocean(s).evaluate(7.0), a, b, 40, 40);
+        buildRegionMeshInto(f, a, b, 40, 40, reused);
+        ASSERT_EQ(reused.points.size(), 1600u);
+        for (int j = 0; j < 40; ++j)
+            for (int i = 0; i < 40; ++i) {
+                const std::size_t q = static_cast<std::size_t>(j) * 40 + i;
+                const double x = a.x + (b.x - a.x) * i / 39, z = a.y + (b.y - a.y) * j / 39;
+                const double u = (x + 0.5 * f.patchSize) * toSamples;
+                const double v = (z + 0.5 * f.patchSize) * toSamples;
+                ASSERT_EQ(reused.points[q].y, samplePeriodic(f.height, 16, u, v)) << q;
+                ASSERT_EQ(reused.velocities[q].y, samplePeriodic(f.velY, 16, u, v)) << q;
+                const float hx = samplePeriodic(f.slopeX, 16, u, v), hz = samplePeriodic(f.slopeZ, 16, u, v);
+                const float dxx = samplePeriodic(f.dDxdx, 16, u, v), dzz = samplePeriodic(f.dDzdz, 16, u, v);
+                const float dxz = samplePeriodic(f.dDxdz, 16, u, v);
+                const glm::vec3 nrm = glm::cross(glm::vec3(dxz, hz, 1.0f + dzz), glm::vec3(1.0f + dxx, hx, dxz));
+                ASSERT_EQ(reused.normals[q], nrm / glm::length(nrm)) << q;
+            }
+    }
+}

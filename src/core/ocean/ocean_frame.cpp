@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <stdexcept>
 
 #if defined(__linux__)
@@ -42,6 +43,18 @@ void resizeFresh(std::vector<T, A>& v, std::size_t count) {
     if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
 #endif
     v.resize(count);
+}
+
+// A mesh array of `count` elements, every one of which the caller overwrites: an array that
+// already has that size (a reused mesh) is kept as it is, else made fresh; `wanted` false
+// empties it.
+template <typename T>
+void meshArray(std::vector<T>& v, std::size_t count, bool wanted = true) {
+    if (!wanted) {
+        v.clear();
+        return;
+    }
+    if (v.size() != count) resizeFresh(v, count);
 }
 
 // The four taps and weights of samplePeriodic at (u, v) on a power-of-two N grid, so several
@@ -104,23 +117,61 @@ glm::vec3 surfaceNormal(float hx, float hz, float dxx, float dzz, float dxz) {
 // sample coordinates (s N, t N). With R = N those are exactly (px + ½, N − py − ½): every texel
 // is the lerp of four samples with weights ½, computed here without the general sampler. On a
 // power-of-two grid the taps of a column are the same on every row and those of a row the same
-// in every column, so they are found once (`columns`) and once per row: the same arithmetic as
-// tapsAt per texel, without its floors and masks in the inner loop.
+// in every column, so they are found once (`columns`) and once per row. The lerp along a row
+// of the grid (tapsAt's first two lerps) is then the same for every texel row that reads that
+// grid row: it is made once per grid row (`RowCache`) and each texel row is one lerp between
+// two such rows, the same arithmetic bit for bit. An image whose storage is reused may hold
+// old values: a channel without a field is zeroed.
+struct RowCache {
+    std::vector<double> values[2];  // per slot: channel k's lerped row at [k * R + px]
+    std::ptrdiff_t key[2] = {-1, -1};  // grid row offset r·N in the slot
+};
+
+const double* lerpedRow(RowCache& cache, std::size_t rowOffset, std::ptrdiff_t keep,
+                        const float* const* fields, int used, const std::vector<Taps>& columns) {
+    for (int s = 0; s < 2; ++s)
+        if (cache.key[s] == static_cast<std::ptrdiff_t>(rowOffset)) return cache.values[s].data();
+    const int slot = cache.key[0] == keep ? 1 : 0;  // never evict the row still needed
+    const std::size_t r = columns.size();
+    std::vector<double>& v = cache.values[slot];
+    v.resize(r * static_cast<std::size_t>(used));
+    for (int k = 0; k < used; ++k) {
+        const float* f = fields[k] + rowOffset;
+        double* out = v.data() + static_cast<std::size_t>(k) * r;
+        for (std::size_t px = 0; px < r; ++px) {
+            const Taps& col = columns[px];
+            out[px] = f[col.c0] + (double(f[col.c1]) - f[col.c0]) * col.au;
+        }
+    }
+    cache.key[slot] = static_cast<std::ptrdiff_t>(rowOffset);
+    return v.data();
+}
+
 void fillTextureRows(Image& img, int py0, int py1, int n, const std::vector<const Field*>& fields,
                      const std::vector<Taps>& columns) {
     const int resolution = img.width;
     const int nc = static_cast<int>(fields.size());
     const std::size_t stride = static_cast<std::size_t>(nc);
+    const float* data[8];
+    int used[8], nu = 0;
+    for (int c = 0; c < nc && nu < 8; ++c)
+        if (!fields[c]->empty()) {
+            data[nu] = fields[c]->data();
+            used[nu++] = c;
+        }
+    RowCache cache;
     for (int py = py0; py != py1; ++py) {
         float* row = &img.pixels[static_cast<std::size_t>(py) * resolution * stride];
+        for (int c = 0; c < nc; ++c)
+            if (fields[c]->empty())
+                for (int px = 0; px < resolution; ++px) row[px * stride + c] = 0.0f;
         if (resolution == n && !columns.empty()) {
             const std::size_t r0 = static_cast<std::size_t>(n - 1 - py) * n;
             const std::size_t r1 = static_cast<std::size_t>((n - py) & (n - 1)) * n;
-            for (int c = 0; c < nc; ++c) {
-                if (fields[c]->empty()) continue;  // the image is zero-filled
-                const float* a = fields[c]->data() + r0;
-                const float* b = fields[c]->data() + r1;
-                float* out = row + c;
+            for (int k = 0; k < nu; ++k) {
+                const float* a = data[k] + r0;
+                const float* b = data[k] + r1;
+                float* out = row + used[k];
                 for (int px = 0; px + 1 < n; ++px)
                     out[px * stride] = lerpHalf(a[px], a[px + 1], b[px], b[px + 1]);
                 out[(n - 1) * stride] = lerpHalf(a[n - 1], a[0], b[n - 1], b[0]);
@@ -129,25 +180,19 @@ void fillTextureRows(Image& img, int py0, int py1, int n, const std::vector<cons
         }
         const double t = 1.0 - (py + 0.5) / resolution;
         if (!columns.empty()) {
-            // Texel by texel, its channels side by side: the row is written once, in order.
             const Taps rowTaps = tapsAt(n, 0.0, t * n);
-            const float* f0[8];
-            const float* f1[8];
-            int used[8], nu = 0;
-            for (int c = 0; c < nc && nu < 8; ++c)
-                if (!fields[c]->empty()) {
-                    f0[nu] = fields[c]->data() + rowTaps.r0;
-                    f1[nu] = fields[c]->data() + rowTaps.r1;
-                    used[nu++] = c;
-                }
-            for (int px = 0; px < resolution; ++px) {
-                const Taps& col = columns[px];
-                float* out = row + px * stride;
-                for (int k = 0; k < nu; ++k) {
-                    const double a = f0[k][col.c0] + (double(f0[k][col.c1]) - f0[k][col.c0]) * col.au;
-                    const double b = f1[k][col.c0] + (double(f1[k][col.c1]) - f1[k][col.c0]) * col.au;
-                    out[used[k]] = static_cast<float>(a + (b - a) * rowTaps.av);
-                }
+            // Each lookup keeps the other row: both stay valid.
+            const double* a = lerpedRow(cache, rowTaps.r0, static_cast<std::ptrdiff_t>(rowTaps.r1),
+                                        data, nu, columns);
+            const double* b = lerpedRow(cache, rowTaps.r1, static_cast<std::ptrdiff_t>(rowTaps.r0),
+                                        data, nu, columns);
+            const std::size_t r = static_cast<std::size_t>(resolution);
+            for (int k = 0; k < nu; ++k) {
+                const double* ak = a + k * r;
+                const double* bk = b + k * r;
+                float* out = row + used[k];
+                for (std::size_t px = 0; px < r; ++px)
+                    out[px * stride] = static_cast<float>(ak[px] + (bk[px] - ak[px]) * rowTaps.av);
             }
             continue;
         }
@@ -160,20 +205,23 @@ void fillTextureRows(Image& img, int py0, int py1, int n, const std::vector<cons
     }
 }
 
-TextureLayer textureLayer(const OceanFrame& frame, int resolution, const char* name,
-                          const char* input, std::vector<std::string> channels,
-                          std::vector<const Field*> fields) {
+// A layer into `layer`, its image's storage reused when the size is the same (a 2048² layer is
+// 16 MB a channel: fresh pages cost more than filling them).
+void textureLayerInto(const OceanFrame& frame, int resolution, const char* name,
+                      const char* input, std::vector<std::string> channels,
+                      std::vector<const Field*> fields, TextureLayer& layer) {
     if (resolution <= 0) throw std::invalid_argument("ocean: texture resolution must be > 0");
-    TextureLayer layer;
+    Image img = std::move(layer.image);
+    layer = TextureLayer();
     layer.name = name;
     layer.hasColor = false;
     layer.materialInput = input;
-    Image& img = layer.image;
+    const std::size_t size =
+        static_cast<std::size_t>(resolution) * resolution * channels.size();
     img.width = resolution;
     img.height = resolution;
     img.channels = std::move(channels);
-    resizeFresh(img.pixels,
-                static_cast<std::size_t>(resolution) * resolution * img.channels.size());
+    if (img.pixels.size() != size) resizeFresh(img.pixels, size);
     std::vector<Taps> columns;  // a power-of-two grid's column taps (see fillTextureRows)
     if (isPowerOfTwo(frame.n) && fields.size() <= 8)
         for (int px = 0; px < resolution; ++px)
@@ -182,12 +230,18 @@ TextureLayer textureLayer(const OceanFrame& frame, int resolution, const char* n
                       [&](const tbb::blocked_range<int>& r) {
         fillTextureRows(img, r.begin(), r.end(), frame.n, fields, columns);
     });
-    return layer;
+    layer.image = std::move(img);
 }
 
 }  // namespace
 
 SurfaceMesh buildSurfaceMesh(const OceanFrame& frame, int meshGrid) {
+    SurfaceMesh mesh;
+    buildSurfaceMeshInto(frame, meshGrid, mesh);
+    return mesh;
+}
+
+void buildSurfaceMeshInto(const OceanFrame& frame, int meshGrid, SurfaceMesh& mesh) {
     const int n = frame.n;
     const int m = meshGrid > 0 ? meshGrid : n;
     const double lp = frame.patchSize;
@@ -199,16 +253,15 @@ SurfaceMesh buildSurfaceMesh(const OceanFrame& frame, int meshGrid) {
     const bool powerOfTwo = isPowerOfTwo(n);
     const double scale = static_cast<double>(n) / m;
 
-    SurfaceMesh mesh;
     mesh.nu = m + 1;
     mesh.nv = m + 1;
     const std::size_t count = static_cast<std::size_t>(m + 1) * (m + 1);
     // The zero-filling allocations run side by side (first touch is most of their cost).
-    tbb::parallel_invoke([&] { resizeFresh(mesh.points, count); },
-                         [&] { resizeFresh(mesh.normals, count); },
-                         [&] { resizeFresh(mesh.st, count); },
-                         [&] { if (hasVel) resizeFresh(mesh.velocities, count); },
-                         [&] { if (hasAcc) resizeFresh(mesh.accelerations, count); });
+    tbb::parallel_invoke([&] { meshArray(mesh.points, count); },
+                         [&] { meshArray(mesh.normals, count); },
+                         [&] { meshArray(mesh.st, count); },
+                         [&] { meshArray(mesh.velocities, count, hasVel); },
+                         [&] { meshArray(mesh.accelerations, count, hasAcc); });
 
     tbb::parallel_for(tbb::blocked_range<int>(0, m + 1, 8), [&](const tbb::blocked_range<int>& r) {
         for (int j = r.begin(); j != r.end(); ++j) {
@@ -252,16 +305,27 @@ SurfaceMesh buildSurfaceMesh(const OceanFrame& frame, int meshGrid) {
             }
         }
     });
-    return mesh;
 }
 
 TextureLayer displacementLayer(const OceanFrame& frame, int resolution) {
-    return textureLayer(frame, resolution, "displacement", "displacement", {"dx", "dy", "dz"},
-                        {&frame.dispX, &frame.height, &frame.dispZ});
+    TextureLayer layer;
+    displacementLayerInto(frame, resolution, layer);
+    return layer;
 }
 
 TextureLayer foamLayer(const OceanFrame& frame, int resolution) {
-    return textureLayer(frame, resolution, "foam", "diffuse", {"foam"}, {&frame.foam});
+    TextureLayer layer;
+    foamLayerInto(frame, resolution, layer);
+    return layer;
+}
+
+void displacementLayerInto(const OceanFrame& frame, int resolution, TextureLayer& layer) {
+    textureLayerInto(frame, resolution, "displacement", "displacement", {"dx", "dy", "dz"},
+                     {&frame.dispX, &frame.height, &frame.dispZ}, layer);
+}
+
+void foamLayerInto(const OceanFrame& frame, int resolution, TextureLayer& layer) {
+    textureLayerInto(frame, resolution, "foam", "diffuse", {"foam"}, {&frame.foam}, layer);
 }
 
 std::vector<HeightField> worldHeightFields(const OceanFrame& frame, int fixedPointSteps) {
@@ -364,6 +428,13 @@ namespace ocean {
 
 SurfaceMesh buildRegionMesh(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 hi, int nu,
                             int nv) {
+    SurfaceMesh mesh;
+    buildRegionMeshInto(frame, lo, hi, nu, nv, mesh);
+    return mesh;
+}
+
+void buildRegionMeshInto(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 hi, int nu, int nv,
+                         SurfaceMesh& mesh) {
     if (nu < 2 || nv < 2 || !(hi.x > lo.x) || !(hi.y > lo.y))
         throw std::invalid_argument("ocean: a region mesh needs nu, nv >= 2 and hi > lo");
     const int n = frame.n;
@@ -375,15 +446,28 @@ SurfaceMesh buildRegionMesh(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 h
     const bool hasAcc = !frame.accY.empty();
     const bool powerOfTwo = isPowerOfTwo(n);
 
-    SurfaceMesh mesh;
     mesh.nu = nu;
     mesh.nv = nv;
     const std::size_t count = static_cast<std::size_t>(nu) * nv;
-    tbb::parallel_invoke([&] { resizeFresh(mesh.points, count); },
-                         [&] { resizeFresh(mesh.normals, count); },
-                         [&] { resizeFresh(mesh.st, count); },
-                         [&] { if (hasVel) resizeFresh(mesh.velocities, count); },
-                         [&] { if (hasAcc) resizeFresh(mesh.accelerations, count); });
+    tbb::parallel_invoke([&] { meshArray(mesh.points, count); },
+                         [&] { meshArray(mesh.normals, count); },
+                         [&] { meshArray(mesh.st, count); },
+                         [&] { meshArray(mesh.velocities, count, hasVel); },
+                         [&] { meshArray(mesh.accelerations, count, hasAcc); });
+    // A vertex exactly on a sample (both weights 0: the lerp is the sample itself) reads the
+    // fields directly, and its normal from the samples' normals, made once when the region has
+    // more vertices than the patch has samples (the wake's mesh over a ship's path): the same
+    // values as the lerps, bit for bit.
+    std::vector<glm::vec3> sampleNormals;
+    if (hasNormals && powerOfTwo && count >= static_cast<std::size_t>(n) * n) {
+        sampleNormals.resize(static_cast<std::size_t>(n) * n);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, sampleNormals.size(), 4096),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t s = r.begin(); s != r.end(); ++s)
+                sampleNormals[s] = surfaceNormal(frame.slopeX[s], frame.slopeZ[s],
+                                                 frame.dDxdx[s], frame.dDzdz[s], frame.dDxdz[s]);
+        });
+    }
     tbb::parallel_for(tbb::blocked_range<int>(0, nv, 8), [&](const tbb::blocked_range<int>& r) {
         for (int j = r.begin(); j != r.end(); ++j) {
             const double z = lo.y + (hi.y - lo.y) * j / (nv - 1);
@@ -392,7 +476,10 @@ SurfaceMesh buildRegionMesh(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 h
                 // Sample coordinates of the rest point: sample (0, 0) sits at (−L/2, −L/2).
                 const double u = (x + 0.5 * lp) * toSamples, v = (z + 0.5 * lp) * toSamples;
                 const Taps taps = powerOfTwo ? tapsAt(n, u, v) : Taps{};
+                const bool onSample = powerOfTwo && taps.au == 0.0 && taps.av == 0.0;
+                const std::size_t s = taps.r0 + taps.c0;
                 auto at = [&](const Field& f) {
+                    if (onSample) return f[s];
                     return powerOfTwo ? lerpTaps(f.data(), taps) : samplePeriodic(f, n, u, v);
                 };
                 const std::size_t q = static_cast<std::size_t>(j) * nu + i;
@@ -401,10 +488,13 @@ SurfaceMesh buildRegionMesh(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 h
                                                      static_cast<float>(z + at(frame.dispZ)))
                                          : glm::vec3(static_cast<float>(x), 0.0f,
                                                      static_cast<float>(z));
-                mesh.normals[q] = hasNormals ? surfaceNormal(at(frame.slopeX), at(frame.slopeZ),
-                                                             at(frame.dDxdx), at(frame.dDzdz),
-                                                             at(frame.dDxdz))
-                                             : glm::vec3(0.0f, 1.0f, 0.0f);
+                if (onSample && !sampleNormals.empty())
+                    mesh.normals[q] = sampleNormals[s];
+                else
+                    mesh.normals[q] = hasNormals ? surfaceNormal(at(frame.slopeX), at(frame.slopeZ),
+                                                                 at(frame.dDxdx), at(frame.dDzdz),
+                                                                 at(frame.dDxdz))
+                                                 : glm::vec3(0.0f, 1.0f, 0.0f);
                 mesh.st[q] = glm::vec2(static_cast<float>(x / lp + 0.5),
                                        static_cast<float>(z / lp + 0.5));
                 if (hasVel)
@@ -415,7 +505,6 @@ SurfaceMesh buildRegionMesh(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 h
             }
         }
     });
-    return mesh;
 }
 
 std::vector<HeightField> regionHeightFields(const OceanFrame& frame, glm::dvec2 origin,
@@ -505,8 +594,52 @@ void samplePeriodicRow(const Field& field, int n, double u0, double v0, double d
             out[k * stride] = samplePeriodic(field, n, u0 + k * du, v0 + k * dv);
         return;
     }
+    // Four +0 taps lerp to +0 (0 + (0 − 0) · a): the ocean's foam is 0 on most of the water,
+    // so those taps skip the arithmetic. With steps of at most one sample the floors of u and
+    // v are followed along the line (one compare each instead of two conversions): floor is
+    // floor however it is found, so the taps are tapsAt's and the values lerpTaps', bit for bit.
     const float* f = field.data();
-    for (int k = 0; k < count; ++k) out[k * stride] = lerpTaps(f, tapsAt(n, u0 + k * du, v0 + k * dv));
+    const double reach = 0x1p52 - count;  // floorToInt's exact range, the whole line inside
+    const bool follow = std::abs(du) <= 1.0 && std::abs(dv) <= 1.0 && std::abs(u0) < reach &&
+                        std::abs(v0) < reach;  // false for NaN and infinities too
+    const long long mask = n - 1;
+    long long iu = floorToInt(u0), iv = floorToInt(v0);
+    double fu = static_cast<double>(iu), fv = static_cast<double>(iv);
+    double kd = 0.0;  // k as a double, exactly
+    for (int k = 0; k < count; ++k, kd += 1.0) {
+        const double u = u0 + kd * du, v = v0 + kd * dv;
+        if (follow) {
+            while (u >= fu + 1.0) fu += 1.0, ++iu;
+            while (u < fu) fu -= 1.0, --iu;
+            while (v >= fv + 1.0) fv += 1.0, ++iv;
+            while (v < fv) fv -= 1.0, --iv;
+        } else {
+            iu = floorToInt(u);
+            iv = floorToInt(v);
+            fu = static_cast<double>(iu);
+            fv = static_cast<double>(iv);
+        }
+        const long long i0 = iu & mask, j0 = iv & mask;
+        const std::size_t c0 = static_cast<std::size_t>(i0);
+        const std::size_t c1 = static_cast<std::size_t>((i0 + 1) & mask);
+        const std::size_t r0 = static_cast<std::size_t>(j0 * n);
+        const std::size_t r1 = static_cast<std::size_t>(((j0 + 1) & mask) * n);
+        const float f00 = f[r0 + c0], f10 = f[r0 + c1];
+        const float f01 = f[r1 + c0], f11 = f[r1 + c1];
+        std::uint32_t b00, b10, b01, b11;
+        std::memcpy(&b00, &f00, 4);
+        std::memcpy(&b10, &f10, 4);
+        std::memcpy(&b01, &f01, 4);
+        std::memcpy(&b11, &f11, 4);
+        if ((b00 | b10 | b01 | b11) == 0) {
+            out[k * stride] = 0.0f;
+            continue;
+        }
+        const double au = u - fu, av = v - fv;
+        const double a = f00 + (double(f10) - f00) * au;
+        const double b = f01 + (double(f11) - f01) * au;
+        out[k * stride] = static_cast<float>(a + (b - a) * av);
+    }
 }
 
 }  // namespace ocean

@@ -30,6 +30,9 @@ namespace ocean {
 /// velocities and accelerations when the frame has them. Normals are the analytic normals of
 /// the displaced surface (from slopes and displacement derivatives), or +Y without them.
 SurfaceMesh buildSurfaceMesh(const OceanFrame& frame, int meshGrid = 0);
+/// The same into `mesh` (overwritten whole), reusing its arrays' storage when they have the
+/// right size (a frame's mesh is MBs of fresh pages otherwise).
+void buildSurfaceMeshInto(const OceanFrame& frame, int meshGrid, SurfaceMesh& mesh);
 
 /// "displacement" layer: channels dx, dy, dz (λDx, h, λDz, m; data) at resolution² texels.
 /// Texel (px, py) holds the bilinear periodic sample at its centre, st = ((px + 0.5) / R,
@@ -38,6 +41,11 @@ TextureLayer displacementLayer(const OceanFrame& frame, int resolution);
 
 /// "foam" layer: channel foam in [0, 1] (data, materialInput "diffuse"), texels as above.
 TextureLayer foamLayer(const OceanFrame& frame, int resolution);
+
+/// The same layers written into `layer` (overwritten whole), reusing its image's storage when
+/// it has the same size: fresh pages for a 2048² map cost more than filling it.
+void displacementLayerInto(const OceanFrame& frame, int resolution, TextureLayer& layer);
+void foamLayerInto(const OceanFrame& frame, int resolution, TextureLayer& layer);
 
 /// World-space height fields of the displaced surface: "height" (h, m) and, when the frame has
 /// foam, "mask" (foam, 0..1), sharing one inversion of the displacement. N × N samples,
@@ -52,6 +60,9 @@ std::vector<HeightField> worldHeightFields(const OceanFrame& frame, int fixedPoi
 /// [0, 1]: the patch's layers repeat). Points, normals, st always; velocities and accelerations
 /// when the frame has them.
 SurfaceMesh buildRegionMesh(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 hi, int nu, int nv);
+/// The same into `mesh` (overwritten whole), reusing its arrays as buildSurfaceMeshInto does.
+void buildRegionMeshInto(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 hi, int nu, int nv,
+                         SurfaceMesh& mesh);
 
 /// worldHeightFields over any world grid: nx × nz samples, sample (i, k) at world
 /// origin + (i, k) · voxelSize, the patch repeating periodically.
