@@ -79,6 +79,9 @@
  * - props: `/World/Ship` (ship.asset) on the path, heading along it, and every `props` entry.
  * - camera by camera.mode; the sun; render: the core renderer with the ocean's and the wake's
  *   foam, the hull drawn flat.
+ * - `looks`: the water's USD material (docs/LOOK.md): the ocean's emitted colour of calm water,
+ *   the wake map's foam laid over it (the renderer's mix, by a per-channel gain); `sky`: the
+ *   ocean's dome.
  *
  * Example job (examples/wake.json): a 30 m boat on a gentle S curve at 6 m/s.
  */
@@ -222,6 +225,8 @@ public:
         mLook.tileRepeat = 0;  // the mesh already spans the path: no copies of it
         mLook.foamLayers = {"foam", "wake"};
         mLook.colorLayer = kHullLayer;
+        mWaterLook = wakeWaterLook();
+        mSky = skyDomeLook(mLook);
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
@@ -264,6 +269,8 @@ public:
                 data.layers.push_back(std::move(foam));
             }
         });
+        data.looks.push_back(mWaterLook);
+        data.sky = mSky;
         data.camera = camera(pose, t);
         data.lights.push_back(mSun);
         Prop ship;
@@ -464,6 +471,19 @@ private:
         return out;
     }
 
+    /// The USD look (docs/LOOK.md): the ocean's emitted cel colour of calm water, the wake map's
+    /// foam over it. The map's R, G, B are look.foam × foam (premultiplied), so a per-channel
+    /// gain of (lit foam − water) / look.foam makes UsdUVTexture's scale/bias give
+    /// water + foam · (lit foam − water): the renderer's mix, from the map's union foam.
+    MaterialLook wakeWaterLook() const {
+        MaterialLook m = calmWaterLook(mLook, &mSun, "wake", "A");
+        for (int c = 0; c < 3; ++c)
+            m.overlayColor[c] = mLook.foamColor[c] > 0.0f
+                                    ? (m.overlayColor[c] - m.color[c]) / mLook.foamColor[c]
+                                    : 0.0f;  // that channel of the map is 0 everywhere
+        return m;
+    }
+
     /// RGBA at half the map's size: the hull colour where ShipB encloses.
     TextureLayer hullLayer(const TextureLayer& wake) const {
         TextureLayer l;
@@ -511,6 +531,8 @@ private:
     Camera mLens;
     DistantLight mSun;
     ShotLook mLook;
+    MaterialLook mWaterLook;
+    SkyLook mSky;
     mutable tbb::enumerable_thread_specific<ocean::OceanFrame> mScratch;
 };
 

@@ -1,8 +1,9 @@
 """Renders a small version of examples/wake.json and reads its outputs back with the readers a
 studio uses: the stage with usd-core (the ship's reference resolves and it moves at the job's
 speed, the water raised behind the ship and the ocean's own surface far from it, zero
-UsdValidation errors in both USD modes), the wake maps with OpenEXR, the height fields with
-vdb_print and OpenVDB's reader; a frame alone equals the frame in a full run."""
+UsdValidation errors in both USD modes, the look: the ocean's water with the wake map's foam
+over it), the wake maps with OpenEXR, the height fields with vdb_print and OpenVDB's reader; a
+frame alone equals the frame in a full run."""
 import json
 import math
 import shutil
@@ -14,7 +15,7 @@ import pytest
 from conftest import EXAMPLES, all_files, render
 
 OpenEXR = pytest.importorskip("OpenEXR")
-from pxr import Gf, Usd, UsdGeom, UsdShade, UsdValidation  # noqa: E402
+from pxr import Gf, Usd, UsdGeom, UsdLux, UsdShade, UsdValidation  # noqa: E402
 
 FRAMES = list(range(1001, 1007))
 SMALL = ["--set", "frames.end=1006", "--set", "output.resolution=256",
@@ -134,7 +135,63 @@ def test_wake_map_placement_follows_the_ship(wake):
     translation = placement.GetPrim().GetAttribute("inputs:translation")
     assert translation.GetTimeSamples() == FRAMES, "placed anew every frame"
     surface = mat.ComputeSurfaceSource()[0]
-    assert surface.GetInput("diffuseColor").GetConnectedSources()[0][0].source.GetPrim().GetName() == "WakeTex"
+    assert surface.GetInput("emissiveColor").GetConnectedSources()[0][0].source.GetPrim().GetName() == "WakeTex"
+
+
+def look_colours(stage, tex_name):
+    """(base, scale) of a look's overlay texture in the WaterMat, checked for an emitted look."""
+    mat = "/World/FX/Water/Looks/WaterMat"
+    surface = UsdShade.Shader(stage.GetPrimAtPath(f"{mat}/Surface"))
+    tex = UsdShade.Shader(stage.GetPrimAtPath(f"{mat}/{tex_name}"))
+    src = surface.GetInput("emissiveColor").GetConnectedSources()[0][0]
+    assert (src.source.GetPrim().GetName(), src.sourceName) == (tex_name, "rgb")
+    assert tuple(surface.GetInput("diffuseColor").Get()) == (0, 0, 0)
+    bias, scale = tex.GetInput("bias").Get(), tex.GetInput("scale").Get()
+    assert tuple(bias)[:3] == pytest.approx(tuple(surface.GetInput("emissiveColor").Get()))
+    assert bias[3] == 0 and scale[3] == 1
+    assert bias[2] > bias[0] and max(bias[:3]) < 0.5, "a blue-green sea"
+    return np.array(bias[:3]), np.array(scale[:3])
+
+
+def test_wake_look_is_the_oceans_water_with_the_wakes_foam_over_it(wake, tmp_path):
+    """docs/LOOK.md: the wake's material is the ocean effect's emitted water colour, its map's
+    premultiplied foam laid over by UsdUVTexture scale/bias so that where the foam is 1 the
+    colour is the ocean's lit foam, where it is 0 the water's; the dome sky is the ocean's."""
+    stage = Usd.Stage.Open(str(wake / "wake.usda"))
+    base, gain = look_colours(stage, "WakeTex")
+    mat = "/World/FX/Water/Looks/WaterMat"
+    tex = stage.GetPrimAtPath(f"{mat}/WakeTex")
+    assert tex.GetAttribute("inputs:file").GetColorSpace() == "ACEScg"
+    assert not tex.GetAttribute("inputs:scale").HasColorSpace(), "a per-channel gain"
+    surface = stage.GetPrimAtPath(f"{mat}/Surface")
+    assert surface.GetAttribute("inputs:ior").Get() == pytest.approx(1.333)
+    assert surface.GetAttribute("inputs:opacity").Get() == 1
+    # The ocean effect with the wake's waves and the same (default) look and sun.
+    job = json.loads((EXAMPLES / "wake.json").read_text())
+    ocean = {"name": "ocean", "effect": "ocean", "frames": {"start": 1001, "end": 1001, "fps": 24},
+             "output": {"resolution": 64, "write": ["usd", "textures"]}, "seed": job["seed"],
+             "params": {**job["params"]["ocean"], "grid": 64}}
+    path = tmp_path / "ocean.json"
+    path.write_text(json.dumps(ocean))
+    ostage = Usd.Stage.Open(str(render(path, tmp_path / "ocean") / "ocean.usda"))
+    water, foam_minus_water = look_colours(ostage, "FoamTex")
+    assert base == pytest.approx(water, abs=1e-6), "the ocean's water colour"
+    # Texels where the wake's foam is 1 and 0: scale · rgb + bias is the ocean's lit foam there,
+    # the water where there is none (the map's rgb is the foam colour times the foam).
+    _, ch = channels(wake / "textures" / "wake.1004.exr")
+    rgb = np.stack([ch[k].astype(np.float64) for k in "RGB"], axis=-1)
+    a = ch["A"].astype(np.float64)
+    assert (a == 1).sum() > 100 and (a == 0).sum() > 100
+    full = rgb[a == 1] * gain + base
+    assert np.abs(full - (water + foam_minus_water)).max() < 2e-3, "the lit foam where foam = 1"
+    assert np.abs(rgb[a == 0] * gain + base - base).max() == 0, "the water where there is none"
+    half = (a > 0.3) & (a < 0.7)
+    mixed = rgb[half] * gain + base
+    expect = water + a[half, None] * foam_minus_water
+    assert half.sum() > 10 and np.abs(mixed - expect).max() < 5e-3, "the renderer's mix between"
+    sky = lambda st: UsdLux.DomeLight(st.GetPrimAtPath("/World/Lights/Sky"))
+    assert sky(stage).GetIntensityAttr().Get() == 1
+    assert tuple(sky(stage).GetColorAttr().Get()) == pytest.approx(tuple(sky(ostage).GetColorAttr().Get()))
 
 
 def vdb_print(path):
