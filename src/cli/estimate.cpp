@@ -97,7 +97,8 @@ Measured measureFrame(const PreparedJob& p, const Effect& effect, int frame, con
     std::unique_ptr<io::UsdStageWriter> usd;
     if (job.output.writeUsd)
         usd = std::make_unique<io::UsdStageWriter>(
-            io::UsdStageInfo{paths, jobFrames, job.frames.fps, io::UsdMode::Clips, p.color->workingSpace(), assetBase},
+            io::UsdStageInfo{paths, jobFrames, job.frames.fps, io::UsdMode::Clips, p.color->workingSpace(), assetBase,
+                             job.output.usdShaderDisplacement},
             stageStructure(data, job.output));
     StageClock clock;
     const FrameOutputContext context{job, paths, *p.color, &effect, usd.get(), true, jobFrames.front()};

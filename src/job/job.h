@@ -37,6 +37,7 @@ struct OutputSettings {
     bool writeUsd = true, writeTextures = true, writeVdb = true, writeRender = true, writePreview = true;
     int padding = 4;
     std::string usdMode = "single";
+    int usdShaderDisplacement = 0;  ///< output.usd_shader_displacement (io::UsdStageInfo)
 };
 
 struct Job {

@@ -214,6 +214,7 @@ struct TextureInfo {
     bool hasColor = false;
     bool placed = false;     // repeat == false: a UsdTransform2d places it (sampled), black outside
     std::string target;      // "" = the water material, else a scene mesh's name
+    bool sky = false;        // the dome's environment (SkyLook::textureLayer): on no material
 };
 
 struct PropInfo {
@@ -388,6 +389,16 @@ GridTopology gridTopology(const SurfaceMesh& m) {
     return t;
 }
 
+// Every k-th of n grid lines, k the smallest step that keeps at most `most` of them, the last
+// line kept (so the mesh spans the same area).
+std::vector<int> coarseLines(int n, int most) {
+    const int k = (n - 1 + most - 2) / (most - 1);
+    std::vector<int> keep;
+    for (int i = 0; i < n - 1; i += k) keep.push_back(i);
+    keep.push_back(n - 1);
+    return keep;
+}
+
 // Topology, st, subdivision, sidedness and (with a material) the binding of a grid Mesh.
 SdfPrimSpecHandle authorGridStatics(const SdfLayerHandle& layer, const SdfPath& path,
                                     const GridTopology& t, const SdfPath& material) {
@@ -436,6 +447,10 @@ struct UsdStageWriter::Impl {
     int nu = 0, nv = 0;
     GridTopology topology;
     bool hasAccelerations = false;
+    // Shader displacement (UsdStageInfo::shaderDisplacement): the mesh is written flat on
+    // these grid lines of the effect's nu × nv grid.
+    bool flat = false;
+    std::vector<int> keepU, keepV;
     std::vector<TextureInfo> textures;
     std::vector<std::string> fields;  // grid names, structure order
     std::vector<std::string> lightNames;
@@ -462,6 +477,10 @@ struct UsdStageWriter::Impl {
     void checkJobFrame(const FrameData& frame) const;
     void checkFrame(const FrameData& frame) const;
     SmallSamples smallSamples(const FrameData& frame) const;
+    SurfaceMesh flatten(const SurfaceMesh& m) const;
+    const SurfaceMesh& writtenSurface(const FrameData& frame, SurfaceMesh& scratch) const {
+        return flat ? (scratch = flatten(frame.surface)) : frame.surface;
+    }
     MeshSamples meshSamples(const FrameData& frame) const;
 
     void setStageMetadata(const SdfLayerHandle& layer) const;
@@ -528,7 +547,6 @@ void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skelet
             throw std::runtime_error("USD stage: surface arrays do not match its " +
                                      std::to_string(nu) + "x" + std::to_string(nv) + " grid");
         hasAccelerations = !m.accelerations.empty();
-        topology = gridTopology(m);
     }
     std::set<std::string> meshNames;
     for (const SceneMesh& sm : structure.meshes) {
@@ -570,8 +588,8 @@ void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skelet
     sky = structure.sky;
     sj["looks"] = json::array();
     for (const MaterialLook& m : looks) sj["looks"].push_back(toJson(m));
-    sj["sky"] = {{"color", toJson(sky.color)}, {"intensity", sky.intensity}};
-    structureJson = sj.dump();
+    sj["sky"] = {{"color", toJson(sky.color)}, {"intensity", sky.intensity},
+                 {"texture", sky.textureLayer}};
 
     std::set<std::string> seen;
     std::set<std::string> connected;
@@ -598,9 +616,31 @@ void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skelet
         // One source per Surface input: the first layer wins, later ones stay unconnected.
         if (!t.connectTo.empty() && !connected.insert(t.target + "/" + t.connectTo).second)
             t.connectTo.clear();
+        t.sky = t.target.empty() && !sky.textureLayer.empty() && t.name == sky.textureLayer;
+        if (t.sky && (!t.hasColor || !t.connectTo.empty() || t.placed))
+            throw std::runtime_error("USD stage: the sky's texture layer '" + t.name +
+                                     "' must be a repeating colour layer on no material");
         textures.push_back(t);
     }
+    // Without its layer (textures not written) the dome is its colour alone.
+    if (std::none_of(textures.begin(), textures.end(), [](const TextureInfo& t) { return t.sky; }))
+        sky.textureLayer.clear();
     checkLooks();
+    // A flat mesh only where a displacement map can take over its shape.
+    if (!skeleton)
+        flat = hasMesh && info.shaderDisplacement >= 2 &&
+               std::any_of(textures.begin(), textures.end(), [](const TextureInfo& t) {
+                   return t.target.empty() && t.connectTo == "displacement";
+               });
+    sj["flat"] = flat;
+    structureJson = sj.dump();
+    if (hasMesh && !skeleton) {
+        if (flat) {
+            keepU = coarseLines(nu, info.shaderDisplacement);
+            keepV = coarseLines(nv, info.shaderDisplacement);
+        }
+        topology = gridTopology(flat ? flatten(m) : m);
+    }
     std::set<std::string> fieldSeen;
     for (const HeightField& f : structure.fields) {
         if (f.name.empty()) throw std::runtime_error("USD stage: a height field has no name");
@@ -630,6 +670,7 @@ void UsdStageWriter::Impl::fromRecord(const std::string& record) {
         skeleton.frame = info.frames.front();
         hasMesh = sj.at("mesh").get<bool>();
         hasAccelerations = sj.at("accelerations").get<bool>();
+        flat = sj.at("flat").get<bool>();
         for (const auto& name : sj.at("meshes")) skeleton.meshes.push_back({name.get<std::string>(), {}});
         for (const auto& p : sj.at("props")) {
             Prop prop;
@@ -657,7 +698,8 @@ void UsdStageWriter::Impl::fromRecord(const std::string& record) {
             skeleton.lights.push_back(std::move(light));
         }
         for (const auto& m : sj.at("looks")) skeleton.looks.push_back(lookFrom(m));
-        skeleton.sky = {vec3From(sj.at("sky").at("color")), num(sj.at("sky").at("intensity"))};
+        skeleton.sky = {vec3From(sj.at("sky").at("color")), num(sj.at("sky").at("intensity")),
+                        sj.at("sky").at("texture").get<std::string>()};
         initStructure(skeleton, true);
         const SmallSamples first = smallFrom(r);
         fallbackCamera = first.camera;
@@ -713,7 +755,9 @@ SmallSamples UsdStageWriter::Impl::smallSamples(const FrameData& frame) const {
     for (const DistantLight& l : frame.lights)
         s.lights[identifier(l.name)] = {toSample(l.xform), GfVec3f(l.color.x, l.color.y, l.color.z),
                                         l.intensity, l.angle};
-    for (const glm::vec3& p : frame.surface.points) s.meshBounds.extend(GfVec3f(p.x, p.y, p.z));
+    SurfaceMesh scratch;
+    for (const glm::vec3& p : writtenSurface(frame, scratch).points)
+        s.meshBounds.extend(GfVec3f(p.x, p.y, p.z));
     for (const HeightField& f : frame.fields) {
         if (f.nx <= 0 || f.nz <= 0) continue;
         // Samples are voxel centres of a one-voxel slab at y = 0.
@@ -729,14 +773,37 @@ SmallSamples UsdStageWriter::Impl::smallSamples(const FrameData& frame) const {
 
 MeshSamples UsdStageWriter::Impl::meshSamples(const FrameData& frame) const {
     MeshSamples s;
-    s.points = toArray(frame.surface.points);
-    s.normals = toArray(frame.surface.normals);
-    s.velocities = toArray(frame.surface.velocities);
-    if (hasAccelerations) s.accelerations = toArray(frame.surface.accelerations);
+    SurfaceMesh scratch;
+    const SurfaceMesh& m = writtenSurface(frame, scratch);
+    s.points = toArray(m.points);
+    s.normals = toArray(m.normals);
+    s.velocities = toArray(m.velocities);
+    if (hasAccelerations) s.accelerations = toArray(m.accelerations);
     Bounds b;
     for (const GfVec3f& p : s.points) b.extend(p);
     s.extent = b.extent();
     return s;
+}
+
+// The flat coarse mesh of shader displacement: the kept grid lines' vertices on the water
+// plane (their horizontal displacement kept: the map's height lifts them where the effect did),
+// facing up, with no vertical motion.
+SurfaceMesh UsdStageWriter::Impl::flatten(const SurfaceMesh& m) const {
+    SurfaceMesh out;
+    out.nu = static_cast<int>(keepU.size());
+    out.nv = static_cast<int>(keepV.size());
+    const bool acc = !m.accelerations.empty();
+    for (int j : keepV)
+        for (int i : keepU) {
+            const std::size_t k = static_cast<std::size_t>(j) * m.nu + i;
+            const glm::vec3 p = m.points[k], v = m.velocities[k];
+            out.points.emplace_back(p.x, 0.0f, p.z);
+            out.normals.emplace_back(0.0f, 1.0f, 0.0f);
+            out.velocities.emplace_back(v.x, 0.0f, v.z);
+            if (acc) out.accelerations.emplace_back(m.accelerations[k].x, 0.0f, m.accelerations[k].z);
+            if (!m.st.empty()) out.st.push_back(m.st[k]);
+        }
+    return out;
 }
 
 void UsdStageWriter::Impl::setStageMetadata(const SdfLayerHandle& layer) const {
@@ -791,7 +858,7 @@ void UsdStageWriter::Impl::authorMeshStatics(const SdfLayerHandle& layer, const 
     defineWater(layer);
     definePrim(layer, kGeom, "Scope");
     const bool hasLook = std::any_of(textures.begin(), textures.end(),
-                                     [](const TextureInfo& t) { return t.target.empty(); });
+                                     [](const TextureInfo& t) { return t.target.empty() && !t.sky; });
     authorGridStatics(layer, kSurface, topology, hasLook ? kMaterial : SdfPath());
     authorMeshSampleSpecs(layer, true);
     if (extent)
@@ -929,14 +996,14 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
     const SdfPath readerPath = material.AppendChild(TfToken("StReader"));
     std::vector<const TextureInfo*> mine;
     for (const TextureInfo& t : textures)
-        if (t.target == target) mine.push_back(&t);
+        if (t.target == target && !t.sky) mine.push_back(&t);
 
     connect(attr(mat, "outputs:surface", SdfValueTypeNames->Token),
             surfacePath.AppendProperty(TfToken("outputs:surface")));
     // The water mesh's points already carry the displacement: a shader displacement on top
     // would displace twice in every renderer that honours it (Blender 4.4 does). The map is
-    // still authored (DisplacementTex), unconnected, for a coarse-mesh set-up of one's own.
-    const bool meshDisplaced = target.empty() && hasMesh;
+    // still authored (DisplacementTex), unconnected, unless the mesh is written flat.
+    const bool meshDisplaced = target.empty() && hasMesh && !flat;
     const bool displaced = !meshDisplaced &&
                            std::any_of(mine.begin(), mine.end(), [](const TextureInfo* t) {
                                return t->connectTo == "displacement";
@@ -1226,8 +1293,19 @@ void UsdStageWriter::Impl::writeCamera() const {
 void UsdStageWriter::Impl::authorSky(const SdfLayerHandle& layer) const {
     if (!(sky.intensity > 0.0f)) return;
     SdfPrimSpecHandle dome = definePrim(layer, kLights.AppendChild(TfToken("Sky")), "DomeLight");
-    tagWorkingSpace(attr(dome, "inputs:color", SdfValueTypeNames->Color3f, gf(sky.color)));
+    const bool textured = !sky.textureLayer.empty();
+    tagWorkingSpace(attr(dome, "inputs:color", SdfValueTypeNames->Color3f,
+                         textured ? GfVec3f(1.0f) : gf(sky.color)));
     attr(dome, "inputs:intensity", SdfValueTypeNames->Float, sky.intensity);
+    if (!textured) return;
+    // The environment, one file per frame as the materials' textures (default = first frame).
+    auto file = attr(dome, "inputs:texture:file", SdfValueTypeNames->Asset,
+                     SdfAssetPath(fromLayers(info.paths.texture(sky.textureLayer, info.frames.front()))));
+    for (int f : info.frames)
+        layer->SetTimeSample(file->GetPath(), f,
+                             SdfAssetPath(fromLayers(info.paths.texture(sky.textureLayer, f))));
+    tagWorkingSpace(file);
+    attr(dome, "inputs:texture:format", SdfValueTypeNames->Token, TfToken("latlong"));
 }
 
 void UsdStageWriter::Impl::writeLights() const {

@@ -26,6 +26,13 @@ struct UsdStageInfo {
     UsdMode mode = UsdMode::Single;
     std::string workingSpace;  ///< `colorSpace` metadata on colour textures ("" = none)
     std::string assetBase;     ///< folder that relative prop assets are relative to (the job's)
+    /// 0: the water mesh carries the displacement (no shader displacement). N >= 2, with a
+    /// water layer whose materialInput is "displacement": the mesh is written flat (y = 0,
+    /// normals +Y, no vertical velocity) on every k-th row and column of the effect's grid (at
+    /// most N vertices a side, the last row and column kept), and that layer drives the
+    /// UsdPreviewSurface displacement, for a coarse-mesh set-up (docs/LOOK.md). Carried in the
+    /// first frame's record, so the last step of a farm job needs no setting.
+    int shaderDisplacement = 0;
 };
 
 /// Writes the stage of one job:
