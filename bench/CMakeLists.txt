@@ -7,9 +7,10 @@ if(NOT TARGET celwater_job)
 endif()
 
 add_executable(celwater_bench bench_effects.cpp)
-target_link_libraries(celwater_bench PRIVATE celwater_job celwater::core benchmark::benchmark)
+target_link_libraries(celwater_bench PRIVATE celwater_job celwater_io celwater::core benchmark::benchmark TBB::tbb)
 # The example jobs are found here unless --jobs-dir says otherwise.
 target_compile_definitions(celwater_bench PRIVATE
   CELWATER_BENCH_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
 # Not installed: the binary must sit in <build>/bin so that the plugin search path finds
 # <build>/lib/celwater/plugins (the default runtime output directory gives that).
+celwater_use_usd_rpath(celwater_bench)

@@ -23,12 +23,15 @@
 // an error (exit 1) after the other cases have run.
 #include "core/math/srgb.h"
 #include "core/ocean/ocean.h"
+#include "io/color/color.h"
+#include "io/preview/preview_writer.h"
 #include "job/job.h"
 #include "job/plugin_loader.h"
 
 #include <celwater/effect.h>
 
 #include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
 
 #include <algorithm>
 #include <cmath>
@@ -240,6 +243,86 @@ bool selected(const Case& c, const Options& o) {
     return false;
 }
 
+/// The preview's display transform (issue 8: <= 60 ms for a 1920x1080 frame on one core) next
+/// to its baseline, the exact OCIO transform (ColorManager::toDisplay), on one core: the shot of
+/// an example's first frame at 1920x1080, rendered untimed in the working space (ACEScg, the
+/// built-in config) as `celwater render` renders it. `preview_pixels` is the whole of
+/// io::previewPixels (R, G, B copied out, the transform, the 8-bit rounding).
+struct DisplayInput {
+    celwater::io::ColorManager color;
+    celwater::Image shot;
+};
+
+std::shared_ptr<DisplayInput> displayInput(const std::string& jobFile, const Options& options) {
+    nlohmann::json doc = job::readJobFile(options.jobsDir / jobFile);
+    job::applyOverride(doc, "output.render_resolution=[1920,1080]");
+    job::Job parsed = job::parseJob(std::move(doc));
+    auto plugin = job::loadEffect(parsed.effect, job::pluginSearchPath(""));
+    job::checkParams(parsed, plugin->paramsSchema());
+    auto in = std::make_shared<DisplayInput>();
+    const celwater::io::ColorManager& cm = in->color;
+    EffectContext context = job::effectContext(
+        parsed, cm.workingSpace(), [&cm](const glm::vec3& c) { return cm.srgbToWorking(c); });
+    {
+        auto effect = plugin->create(context);
+        celwater::FrameData data;
+        effect->evaluateInto(parsed.frameList().front(), data);
+        effect->render(data, {parsed.output.renderWidth, parsed.output.renderHeight});
+        in->shot = std::move(data.render);
+    }
+    // Built on first use: bake the preview's LUT outside the timing.
+    celwater::Image one(1, 1, {"R", "G", "B"}, 0.18f);
+    in->color.toDisplayPreview(one);
+    return in;
+}
+
+void runDisplay(benchmark::State& state, const DisplayInput& in, int what) {
+    const tbb::global_control oneCore(tbb::global_control::max_allowed_parallelism, 1);
+    celwater::Image work = in.shot;
+    for (auto _ : state) {
+        if (what == 2) {
+            auto bytes = celwater::io::previewPixels(in.shot, in.color);
+            benchmark::DoNotOptimize(bytes.data());
+        } else {
+            state.PauseTiming();
+            work.pixels = in.shot.pixels;
+            state.ResumeTiming();
+            if (what == 0) in.color.toDisplay(work);
+            else in.color.toDisplayPreview(work);
+            benchmark::DoNotOptimize(work.pixels.data());
+        }
+        benchmark::ClobberMemory();
+    }
+    state.counters["ns_per_pixel"] = benchmark::Counter(
+        static_cast<double>(in.shot.width) * in.shot.height * static_cast<double>(state.iterations()),
+        benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+void registerDisplayCases(const Options& options, bool& badJob) {
+    const char* const kinds[] = {"display_exact", "display_preview", "preview_pixels"};
+    for (const char* effect : {"caustics", "ocean"}) {
+        bool any = false;
+        for (const char* k : kinds)
+            any = any || selected(Case{std::string(k) + "/" + effect + "_1920x1080", "", {}, false}, options);
+        if (!any) continue;
+        std::shared_ptr<DisplayInput> in;
+        try {
+            in = displayInput(std::string(effect) + ".json", options);
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "celwater_bench: skipping the display cases of %s: %s\n", effect, e.what());
+            badJob = badJob || dynamic_cast<const job::JobError*>(&e) != nullptr;
+            continue;
+        }
+        for (int what = 0; what < 3; ++what) {
+            const std::string name = std::string(kinds[what]) + "/" + effect + "_1920x1080";
+            if (!selected(Case{name, "", {}, false}, options)) continue;
+            benchmark::RegisterBenchmark(name.c_str(), [in, what](benchmark::State& s) {
+                runDisplay(s, *in, what);
+            })->Iterations(what == 0 ? 3 : 20)->Unit(benchmark::kMillisecond)->UseRealTime();
+        }
+    }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -284,6 +367,7 @@ int main(int argc, char** argv) {
                 runOceanFft(s, grid, frames, simd);
             })->Iterations(options.frames)->Unit(benchmark::kMillisecond)->UseRealTime();
         }
+    registerDisplayCases(options, badJob);
     benchmark::RunSpecifiedBenchmarks();
     benchmark::Shutdown();
     current().prepared.reset();

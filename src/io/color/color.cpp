@@ -1,10 +1,13 @@
 #include "io/color/color.h"
 
+#include "io/color/display_lut.h"
+
 #include <OpenColorIO/OpenColorIO.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <mutex>
@@ -174,84 +177,67 @@ OCIO::ConstConfigRcPtr buildBuiltinConfig() {
 }
 
 
-// ---- The preview processor (ColorManager::toDisplayPreview). ----
+// ---- The preview transform (ColorManager::toDisplayPreview): a DisplayLut. ----
 
-bool perChannel(OCIO::TransformType t) {
+// Per-channel curves: baked into 1D tables. A clamp (Range) joins whichever run it is in.
+bool isCurve(OCIO::TransformType t) {
     return t == OCIO::TRANSFORM_TYPE_LOG || t == OCIO::TRANSFORM_TYPE_LOG_AFFINE ||
            t == OCIO::TRANSFORM_TYPE_LOG_CAMERA || t == OCIO::TRANSFORM_TYPE_EXPONENT ||
            t == OCIO::TRANSFORM_TYPE_EXPONENT_WITH_LINEAR ||
-           t == OCIO::TRANSFORM_TYPE_GRADING_RGB_CURVE;
+           t == OCIO::TRANSFORM_TYPE_GRADING_RGB_CURVE || t == OCIO::TRANSFORM_TYPE_LUT1D;
 }
 
-// IEEE 754 binary16 bits → float (all of them: subnormals, infinities, NaNs).
-float halfBitsToFloat(std::uint32_t h) {
-    const std::uint32_t sign = (h & 0x8000u) << 16, exp = (h >> 10) & 0x1Fu, man = h & 0x3FFu;
-    std::uint32_t bits;
-    if (exp == 0x1F) {
-        bits = sign | 0x7F800000u | (man << 13);
-    } else if (exp != 0) {
-        bits = sign | ((exp + 112u) << 23) | (man << 13);
-    } else if (man == 0) {
-        bits = sign;
-    } else {  // subnormal: man * 2^-24
-        float f = static_cast<float>(man) * (1.0f / 16777216.0f);
-        std::memcpy(&bits, &f, sizeof bits);
-        bits |= sign;
-    }
-    float f;
-    std::memcpy(&f, &bits, sizeof f);
-    return f;
+DisplayLut::Apply applyWith(const OCIO::ConstCPUProcessorRcPtr& cpu) {
+    return [cpu](float* rgb, std::size_t count) {
+        OCIO::PackedImageDesc desc(rgb, static_cast<long>(count), 1, 3);
+        cpu->apply(desc);
+    };
 }
 
-// A run of per-channel transforms sampled at every half-float value.
-OCIO::TransformRcPtr halfDomainLut(const OCIO::ConstConfigRcPtr& config,
-                                   const OCIO::GroupTransformRcPtr& run) {
-    constexpr unsigned long kSize = 65536;
-    auto cpu = config->getProcessor(run)->getDefaultCPUProcessor();
-    std::vector<float> v(3 * kSize);
-    for (unsigned long i = 0; i < kSize; ++i) {
-        v[3 * i] = v[3 * i + 1] = v[3 * i + 2] = halfBitsToFloat(static_cast<std::uint32_t>(i));
-    }
-    OCIO::PackedImageDesc desc(v.data(), static_cast<long>(kSize), 1, 3);
-    cpu->apply(desc);
-    auto lut = OCIO::Lut1DTransform::Create(kSize, true);
-    for (unsigned long i = 0; i < kSize; ++i) lut->setValue(i, v[3 * i], v[3 * i + 1], v[3 * i + 2]);
-    lut->setInterpolation(OCIO::INTERP_LINEAR);
-    return lut;
+// The largest difference in 8-bit code values (as the preview rounds them: clamped to [0, 1],
+// round half up) between the LUT and the exact transform between the first cube's nodes.
+int worstCodeValueError(const DisplayLut& lut, const DisplayLut::Apply& exact) {
+    auto code = [](float v) {
+        return !(v > 0.0f) ? 0 : v >= 1.0f ? 255 : static_cast<int>(std::floor(v * 255.0f + 0.5f));
+    };
+    std::vector<float> at = DisplayLut::probePoints(), want = at;
+    exact(want.data(), want.size() / 3);
+    lut.apply(at.data(), at.size() / 3);
+    int worst = 0;
+    for (std::size_t k = 0; k < at.size(); ++k)
+        worst = std::max(worst, std::abs(code(at[k]) - code(want[k])));
+    return worst;
 }
 
-// The processor with each run of per-channel transforms replaced by one half-domain LUT; the
-// exact processor itself when there is nothing to bake (or OCIO refuses).
-OCIO::ConstCPUProcessorRcPtr previewProcessor(const OCIO::ConstConfigRcPtr& config,
+// The display transform baked into a DisplayLut, from the optimised processor's ops cut into
+// runs of curves and of the rest. Null when the transform does nothing (the Raw view), when
+// OCIO refuses, or when the tables are more than 2 code values off the exact transform between
+// their nodes (an unusual config): then the preview is exact.
+std::shared_ptr<const DisplayLut> bakePreview(const OCIO::ConstConfigRcPtr& config,
                                               const OCIO::ConstProcessorRcPtr& processor,
                                               const OCIO::ConstCPUProcessorRcPtr& exact) {
+    if (processor->isNoOp()) return nullptr;
     try {
         auto group = processor->getOptimizedProcessor(OCIO::OPTIMIZATION_DEFAULT)
                          ->createGroupTransform();
-        auto out = OCIO::GroupTransform::Create();
-        OCIO::GroupTransformRcPtr run;
-        int baked = 0;
-        auto flush = [&] {
-            if (!run) return;
-            out->appendTransform(halfDomainLut(config, run));
-            run.reset();
-            ++baked;
-        };
+        std::vector<OCIO::GroupTransformRcPtr> groups;
+        std::vector<DisplayLut::Run> runs;
         for (int i = 0; i < group->getNumTransforms(); ++i) {
-            auto t = group->getTransform(i);
-            if (perChannel(t->getTransformType())) {
-                if (!run) run = OCIO::GroupTransform::Create();
-                run->appendTransform(t->createEditableCopy());
-                continue;
+            const auto type = group->getTransform(i)->getTransformType();
+            const bool joins = type == OCIO::TRANSFORM_TYPE_RANGE && !groups.empty();
+            if (!joins && (groups.empty() || runs.back().perChannel != isCurve(type))) {
+                groups.push_back(OCIO::GroupTransform::Create());
+                runs.push_back({nullptr, isCurve(type)});
             }
-            flush();
-            out->appendTransform(t->createEditableCopy());
+            groups.back()->appendTransform(group->getTransform(i)->createEditableCopy());
         }
-        flush();
-        if (baked == 0) return exact;
-        return config->getProcessor(out)->getDefaultCPUProcessor();
+        for (std::size_t i = 0; i < runs.size(); ++i)
+            runs[i].apply = applyWith(config->getProcessor(groups[i])->getDefaultCPUProcessor());
+        auto lut = std::make_shared<const DisplayLut>(runs, applyWith(exact));
+        if (worstCodeValueError(*lut, applyWith(exact)) > 2) return nullptr;
+        return lut;
     } catch (const OCIO::Exception&) {
-        return exact;
+        return nullptr;
     }
 }
 
@@ -274,18 +260,19 @@ struct ColorManager::Impl {
     OCIO::ConstCPUProcessorRcPtr srgbToWorking;
     OCIO::ConstCPUProcessorRcPtr toDisplay;
     OCIO::ConstProcessorRcPtr displayProcessor;
-    // toDisplayPreview's processor, built on first use; replaced with toDisplay.
+    // toDisplayPreview's LUT, baked on first use (null: the exact transform); replaced with
+    // toDisplay.
     struct Preview {
         std::once_flag once;
-        OCIO::ConstCPUProcessorRcPtr cpu;
+        std::shared_ptr<const DisplayLut> lut;
     };
     std::shared_ptr<Preview> preview = std::make_shared<Preview>();
 
-    const OCIO::ConstCPUProcessorRcPtr& previewCpu() const {
+    const DisplayLut* previewLut() const {
         std::call_once(preview->once, [this] {
-            preview->cpu = previewProcessor(config, displayProcessor, toDisplay);
+            preview->lut = bakePreview(config, displayProcessor, toDisplay);
         });
-        return preview->cpu;
+        return preview->lut.get();
     }
 
     mutable std::mutex cacheMutex;
@@ -513,24 +500,28 @@ void ColorManager::setDisplayView(const std::string& displayIn, const std::strin
 }
 
 namespace {
-void applyRgb(Image& image, const OCIO::ConstCPUProcessorRcPtr& cpu);
+void applyRgb(Image& image, const DisplayLut::Apply& apply);
 }  // namespace
 
-void ColorManager::toDisplay(Image& image) const { applyRgb(image, mImpl->toDisplay); }
+void ColorManager::toDisplay(Image& image) const { applyRgb(image, applyWith(mImpl->toDisplay)); }
 
 void ColorManager::toWorking(Image& image, const std::string& from) const {
     if (!hasColorSpace(from))
         throw std::runtime_error(mImpl->where() + " has no colour space '" + from + "'; it has " +
                                  joinNames(colorSpaceNames()));
-    applyRgb(image, mImpl->processor(from, mImpl->working));
+    applyRgb(image, applyWith(mImpl->processor(from, mImpl->working)));
 }
 
 const std::string& ColorManager::srgbSpace() const { return mImpl->srgbSpace; }
 
-void ColorManager::toDisplayPreview(Image& image) const { applyRgb(image, mImpl->previewCpu()); }
+void ColorManager::toDisplayPreview(Image& image) const {
+    const DisplayLut* lut = mImpl->previewLut();
+    if (!lut) return toDisplay(image);
+    applyRgb(image, [lut](float* rgb, std::size_t count) { lut->apply(rgb, count); });
+}
 
 namespace {
-void applyRgb(Image& image, const OCIO::ConstCPUProcessorRcPtr& cpu) {
+void applyRgb(Image& image, const DisplayLut::Apply& apply) {
     const int r = image.channelIndex("R"), g = image.channelIndex("G"),
               b = image.channelIndex("B");
     if (r < 0 || g < 0 || b < 0)
@@ -549,8 +540,7 @@ void applyRgb(Image& image, const OCIO::ConstCPUProcessorRcPtr& cpu) {
                 rgb[3 * x + 1] = row[x * nch + g];
                 rgb[3 * x + 2] = row[x * nch + b];
             }
-            OCIO::PackedImageDesc desc(rgb.data(), width, 1, 3);
-            cpu->apply(desc);
+            apply(rgb.data(), static_cast<std::size_t>(width));
             for (int x = 0; x < width; ++x) {
                 row[x * nch + r] = rgb[3 * x + 0];
                 row[x * nch + g] = rgb[3 * x + 1];

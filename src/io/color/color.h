@@ -82,12 +82,11 @@ public:
     /// Working space → display/view in place on the R, G, B channels (found by name); every
     /// other channel (alpha, data) is untouched. Throws if the image has no R, G, B channels.
     void toDisplay(Image& image) const;
-    /// As toDisplay(), through a faster processor for previews (built on first use, ~0.2 s):
-    /// the display transform with each run of per-channel curves (logs, exponents, grading
-    /// curves: the ACES tone scale, the sRGB encoding) baked into one half-domain 1D LUT with
-    /// linear interpolation (65,536 entries, one per half-float input); the colour ops stay
-    /// exact. Off by at most ~1e-5 in [0, 1]: after 8-bit rounding, about 1 channel in 10^5
-    /// differs, by 1 code value (tests/unit/TestColor.cc).
+    /// As toDisplay(), through tables baked from it on first use (io/color/display_lut.h: its
+    /// curves as 1D tables, the rest as small 3D cubes; ~0.1 s), about 3x faster on one core.
+    /// Within 1 code value of toDisplay() after 8-bit rounding on the example shots, at most 2
+    /// where checked between the cubes' nodes (else the bake is dropped and this is exact);
+    /// pixels outside the tables' domain go through toDisplay() (tests/unit/TestColor.cc).
     void toDisplayPreview(Image& image) const;
 
     /// The built-in config's text, without constructing a manager.

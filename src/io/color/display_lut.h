@@ -1,0 +1,83 @@
+// celwater — the preview's display transform baked into lookup tables
+// (ColorManager::toDisplayPreview).
+//
+// The exact OCIO display transform of the built-in config (ACES 1.0 SDR) costs ~0.4-0.8 µs a
+// pixel on one core: about a second for a 1920×1080 preview. Baked, it is a few table lookups.
+// The transform's ops are cut into runs, each baked on its own:
+//   - per-channel curves (logs, exponents, grading curves: the tone scale, the display
+//     encoding) → a Curve: a 1D table indexed by a float's top 16 bits (sign, exponent and 7
+//     mantissa bits: 1/128 of an octave), linear in between;
+//   - everything else (matrices, the ACES glow, red modifier and surround, clamps) → a Cube: a
+//     3D table over nodes spaced kPerOctave to the octave from kLow to its top (and 0, linear
+//     below kLow), tetrahedral interpolation, linear in each cell: matrices come out exact.
+// Cutting at the curves leaves each table a gentle function to interpolate, and the cubes small
+// (they stay in cache). Pixels outside a table's domain (a channel below 0 or above a cube's
+// top, NaN, infinity) go through the exact processor: rare in a render, and never off.
+#ifndef CELWATER_IO_COLOR_DISPLAY_LUT_H
+#define CELWATER_IO_COLOR_DISPLAY_LUT_H
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace celwater::io {
+
+class DisplayLut {
+public:
+    /// A transform of `count` interleaved RGB triples in place.
+    using Apply = std::function<void(float* rgb, std::size_t count)>;
+
+    /// One run of ops: a callable transform and whether it acts on each channel alone.
+    struct Run {
+        Apply apply;
+        bool perChannel = false;
+    };
+
+    /// Bakes the runs in order; `exact` (the whole transform) serves the pixels outside the
+    /// tables' domain. The first cube spans [0, 2^kTopExp] (scene values); a later cube the
+    /// range its input takes on the first cube's nodes.
+    DisplayLut(const std::vector<Run>& runs, Apply exact);
+
+    static constexpr int kPerOctave = 2;
+    static constexpr int kTopExp = 8;     // the first cube's top: 2^8 = 256
+    static constexpr int kOctaves = 20;   // octaves from a cube's kLow to its top
+
+    /// Transforms `count` interleaved RGB triples in place. Thread-safe; each pixel on its own,
+    /// so the result does not depend on how the caller splits the work.
+    void apply(float* rgb, std::size_t count) const;
+
+    /// Scene values between the first cube's nodes, where its interpolation errs most: the
+    /// cell centres and thirds of every other cell (for the bake's own check).
+    static std::vector<float> probePoints();
+
+private:
+    struct Cube {
+        int size = 0;               // nodes per axis
+        std::uint32_t lowBits = 0;  // float bits of kLow, the second node
+        float low = 0.0f, top = 0.0f;
+        std::vector<float> nodes;   // size³ × 4 floats (R, G, B, 0), red fastest
+        float node(int i) const;
+        bool apply(float* px) const;  // false: outside the domain
+    };
+    struct Curve {
+        std::vector<float> table;  // 65536 × 3: channel c of float bits (i << 16) at [3 i + c]
+        bool apply(float* px) const;
+    };
+    struct Stage {
+        bool isCube = false;
+        Cube cube;
+        Curve curve;
+    };
+
+    static Cube makeCube(int topExp, const Apply& f);
+    static Curve makeCurve(const Apply& f);
+    bool applyPixel(float* px) const;
+
+    std::vector<Stage> mStages;
+    Apply mExact;
+};
+
+}  // namespace celwater::io
+
+#endif  // CELWATER_IO_COLOR_DISPLAY_LUT_H
