@@ -143,11 +143,12 @@ struct MaterialLook {
 /// The light of the sky as a dome around the scene (a UsdLux DomeLight), so a render of the
 /// stage alone is lit and has a background.
 struct SkyLook {
-    glm::vec3 color{0.0f};  ///< working space, linear (with a texture: its multiplier)
+    glm::vec3 color{0.0f};  ///< the dome as one colour, working space, linear
     float intensity = 0.0f;  ///< 0 = no dome
-    /// A colour layer (R, G, B; target "") that is the dome's environment in the OpenEXR
-    /// latitude-longitude layout (2N × N, +Y the top pole, the centre column towards +Z), drawn
-    /// on no material; "" = the colour alone. Effect API 6.
+    /// A colour layer (R, G, B; target "", repeating, no materialInput) that is the dome's
+    /// environment in the OpenEXR latitude-longitude layout (2N × N, +Y the top pole, the
+    /// centre column towards +Z); where it is written the dome shows it (colour 1) instead of
+    /// `color`. "" = the colour alone. Effect API 6.
     std::string textureLayer;
 };
 

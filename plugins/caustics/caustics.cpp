@@ -85,6 +85,9 @@
  *   texture a cell crossing the border has one id on both sides). Material input "emissive".
  * - layer `scatter`: ScatI (R, G, B premultiplied, A), resolution wide and
  *   resolution · vertical_aperture / horizontal_aperture high. No material input.
+ * - layer `sky`: R, G, B, the USD stage's dome (docs/LOOK.md): the background (gradient, glow,
+ *   sun) with ScatI over it as seen from the camera, in the latitude-longitude layout,
+ *   min(2 · resolution, 2048) × half that. No material input.
  * - surface: the water plane, a mesh_resolution² grid at y = water.height over
  *   x, z ∈ [−size/2, size/2], normals +Y (the underside is seen through USD's doubleSided),
  *   velocities zero, st = ((x + size/2)/size, (z + size/2)/size) · tiles — st exceeds 1 and
@@ -93,8 +96,8 @@
  * - render: the underwater composite (own projection, see underwater.h: the background image
  *   surface and the mip-mapped texture are not what the core shot renderer draws).
  * - looks: the plane's USD material (docs/LOOK.md): water.color emitted at water.opacity, the
- *   `caustics` layer's lines added (× water.line_opacity / water.opacity); sky: a dome of the
- *   mean of sky.top_color and sky.bottom_color.
+ *   `caustics` layer's lines added (× water.line_opacity / water.opacity); sky: a dome showing
+ *   the `sky` layer (without textures, the mean of sky.top_color and sky.bottom_color).
  *
  * Checks before any work: line.u1 < line.u2, scatter.h1 < scatter.h2 < 1 − sky.sun[1],
  * scatter.central_beams ≤ scatter.beams, camera below the water and not at its target.
@@ -236,7 +239,7 @@ public:
         mScatterHeight = std::max(1, static_cast<int>(std::lround(mResolution * ah / double(aw))));
         buildSurface();
         mWaterLook = waterLook(mLook, mLineOpacity);
-        mSkyLook = {0.5f * (mSky.top + mSky.bottom), 1.0f};
+        mSkyLook = {0.5f * (mSky.top + mSky.bottom), 1.0f, "sky"};
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
@@ -268,12 +271,15 @@ public:
         data.lights.assign(1, mSun);
         data.looks.assign(1, mWaterLook);
         data.sky = mSkyLook;
-        data.layers.resize(2);
+        data.layers.resize(3);
 
-        // The two layers side by side: each thread picks up the other's work while one is in a
-        // serial step (set-up).
+        // The layers side by side: each thread picks up the other's work while one is in a
+        // serial step (set-up). The dome is drawn from ScatI.
         tbb::parallel_invoke([&] { causticsLayer(t, data.layers[0], *state); },
-                             [&] { scatterLayer(t, data.layers[1]); });
+                             [&] {
+                                 scatterLayer(t, data.layers[1]);
+                                 skyLayer(data.layers[1].image, data.layers[2]);
+                             });
         data.effectState = std::move(state);
     }
 
@@ -398,6 +404,18 @@ private:
         scatter.materialInput.clear();
         scatter.floatChannels.clear();
         renderScatterInto(scatter.image, mScatter, mSky, mSeed, t, mResolution, mScatterHeight);
+    }
+
+    /// Layer "sky": the dome of the USD stage (SkyLook::textureLayer), the background and
+    /// ScatI seen from the camera in every direction, twice the texture's width (at most 2048:
+    /// a dome, not a map) by half that.
+    void skyLayer(const Image& scatter, TextureLayer& sky) const {
+        sky.name = "sky";
+        sky.hasColor = true;
+        sky.materialInput.clear();
+        sky.floatChannels.clear();
+        sky.repeat = true;
+        renderEnvironmentInto(sky.image, mCamera, mSky, scatter, std::min(2 * mResolution, 2048));
     }
 
     /// The background image is static: drawn once per render size, shared by every frame.

@@ -69,24 +69,29 @@ double pulseFactor(const ScatterParams& params, double time) {
     return 1.0 + params.pulseAmount * std::sin(kTwoPi * (cycles - std::floor(cycles)));
 }
 
-Image renderBackground(const SkyParams& sky, int width, int height) {
-    Image img(width, height, {"R", "G", "B", "A"}, 1.0f);
+glm::vec3 backgroundAt(const SkyParams& sky, float v, double px, double py, int width,
+                       int height) {
     const double sx = sky.sun.x * width;
     const double sy = sky.sun.y * height;
     const double sunR = sky.sunRadius * height;
     const double glowR = std::max(sky.glowRadius * height, 1e-9);
+    const glm::vec3 grad = sky.top * (1.0f - v) + sky.bottom * v;
+    const double d = std::hypot(px - sx, py - sy);
+    const double g0 = std::max(0.0, 1.0 - d / glowR);
+    const float g = static_cast<float>(g0 * g0);
+    glm::vec3 c = grad * (1.0f - g) + sky.glow * g;
+    const float s = static_cast<float>(std::clamp(sunR - d + 0.5, 0.0, 1.0));
+    return c * (1.0f - s) + sky.sunColor * s;
+}
+
+Image renderBackground(const SkyParams& sky, int width, int height) {
+    Image img(width, height, {"R", "G", "B", "A"}, 1.0f);
     tbb::parallel_for(tbb::blocked_range<int>(0, height), [&](const tbb::blocked_range<int>& r) {
         for (int y = r.begin(); y != r.end(); ++y) {
             const float v = height > 1 ? static_cast<float>(y) / (height - 1) : 0.0f;
-            const glm::vec3 grad = sky.top * (1.0f - v) + sky.bottom * v;
             float* px = &img.pixels[static_cast<std::size_t>(y) * width * 4];
             for (int x = 0; x < width; ++x, px += 4) {
-                const double d = std::hypot(x + 0.5 - sx, y + 0.5 - sy);
-                const double g0 = std::max(0.0, 1.0 - d / glowR);
-                const float g = static_cast<float>(g0 * g0);
-                glm::vec3 c = grad * (1.0f - g) + sky.glow * g;
-                const float s = static_cast<float>(std::clamp(sunR - d + 0.5, 0.0, 1.0));
-                c = c * (1.0f - s) + sky.sunColor * s;
+                const glm::vec3 c = backgroundAt(sky, v, x + 0.5, y + 0.5, width, height);
                 px[0] = c.r;
                 px[1] = c.g;
                 px[2] = c.b;

@@ -75,6 +75,11 @@ double pulseFactor(const ScatterParams& params, double time);
 
 /// The background: sky gradient, glow and sun, RGBA (A = 1).
 Image renderBackground(const SkyParams& sky, int width, int height);
+/// One point of the background of a width × height view: `v` the gradient's fraction (0 at
+/// the top row, 1 at the bottom row), (px, py) in pixels (centres at +½); what renderBackground
+/// draws at pixel (x, y) with v = y / (height − 1), px = x + ½, py = y + ½.
+glm::vec3 backgroundAt(const SkyParams& sky, float v, double px, double py, int width,
+                       int height);
 /// ScatI at time t.
 Image renderScatter(const ScatterParams& params, const SkyParams& sky, std::uint64_t seed,
                     double time, int width, int height);

@@ -7,6 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include <glm/geometric.hpp>
+#include <glm/vec4.hpp>
 
 #include "core/math/xform.h"
 
@@ -54,6 +55,69 @@ glm::dvec3 cameraRay(const Camera& camera, double px, double py, int width, int 
     const glm::dvec3 local((px / width - 0.5) * hAp, (0.5 - py / height) * vAp,
                            -static_cast<double>(camera.focalLength));
     return glm::normalize(rotationXYZ(camera.xform.rotateXYZ) * local);
+}
+
+namespace {
+
+/// Bilinear RGBA of a premultiplied image at pixel coordinates (centres at +½), transparent
+/// outside (the frame's edge fades over half a pixel).
+glm::vec4 sampleRgba(const Image& img, double x, double y) {
+    const double fx = x - 0.5, fy = y - 0.5;
+    const int x0 = static_cast<int>(std::floor(fx)), y0 = static_cast<int>(std::floor(fy));
+    const float tx = static_cast<float>(fx - x0), ty = static_cast<float>(fy - y0);
+    auto at = [&](int px, int py) {
+        if (px < 0 || py < 0 || px >= img.width || py >= img.height) return glm::vec4(0.0f);
+        const float* p = &img.pixels[(static_cast<std::size_t>(py) * img.width + px) * 4];
+        return glm::vec4(p[0], p[1], p[2], p[3]);
+    };
+    const glm::vec4 a = at(x0, y0) + (at(x0 + 1, y0) - at(x0, y0)) * tx;
+    const glm::vec4 b = at(x0, y0 + 1) + (at(x0 + 1, y0 + 1) - at(x0, y0 + 1)) * tx;
+    return a + (b - a) * ty;
+}
+
+}  // namespace
+
+void renderEnvironmentInto(Image& out, const Camera& camera, const SkyParams& sky,
+                           const Image& scatter, int width) {
+    const int w = std::max(2, width - width % 2), h = w / 2;
+    if (out.width != w || out.height != h || out.channels != std::vector<std::string>{"R", "G", "B"})
+        out = Image(w, h, {"R", "G", "B"});
+    // The view: the scatter image's pixels (its size sets the aspect, as the render's does).
+    const int vw = std::max(1, scatter.width), vh = std::max(1, scatter.height);
+    const bool haveScatter = scatter.channelCount() == 4 && !scatter.empty();
+    const double hAp = camera.horizontalAperture, vAp = hAp * vh / vw;
+    const double f = camera.focalLength;
+    const glm::dmat3 toCamera = glm::transpose(rotationXYZ(camera.xform.rotateXYZ));
+    const double pi = 3.14159265358979323846;
+    tbb::parallel_for(0, h, [&](int y) {
+        const double lat = 0.5 * pi - pi * (y + 0.5) / h;
+        float* px = &out.pixels[static_cast<std::size_t>(y) * w * 3];
+        for (int x = 0; x < w; ++x, px += 3) {
+            const double lon = pi - 2.0 * pi * (x + 0.5) / w;
+            const glm::dvec3 d(std::cos(lat) * std::sin(lon), std::sin(lat),
+                               std::cos(lat) * std::cos(lon));
+            const glm::dvec3 l = toCamera * d;
+            // Where the ray crosses the view plane (behind: its mirror image, gradient only).
+            const double depth = std::max(std::abs(l.z), 1e-9);
+            const double sx = (l.x * f / depth / hAp + 0.5) * vw;
+            const double sy = (0.5 - l.y * f / depth / vAp) * vh;
+            const float v = static_cast<float>(
+                std::clamp(vh > 1 ? (sy - 0.5) / (vh - 1) : 0.0, 0.0, 1.0));
+            glm::vec3 c;
+            if (l.z < 0.0) {
+                c = backgroundAt(sky, v, sx, sy, vw, vh);
+                if (haveScatter) {
+                    const glm::vec4 s = sampleRgba(scatter, sx, sy);
+                    c = c * (1.0f - s.a) + glm::vec3(s);
+                }
+            } else {
+                c = sky.top * (1.0f - v) + sky.bottom * v;
+            }
+            px[0] = c.r;
+            px[1] = c.g;
+            px[2] = c.b;
+        }
+    });
 }
 
 TextureMips::TextureMips(const CoverageImage& base) : mOwnBase(base) {

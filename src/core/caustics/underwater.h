@@ -54,6 +54,19 @@ struct UnderwaterLook {
 /// World direction (unit) of the ray through image point (px, py) in pixels of a w × h image.
 glm::dvec3 cameraRay(const Camera& camera, double px, double py, int width, int height);
 
+struct SkyParams;
+
+/// The underwater view's background and ScatI as a dome around the camera, for a USD DomeLight
+/// (docs/LOOK.md): `out` becomes a width × width/2 R, G, B image in the OpenEXR
+/// latitude-longitude layout (row 0 the +Y pole, the centre column towards +Z, longitude
+/// growing to the left). A direction in front of the camera shows what the view shows there:
+/// the background (renderBackground's gradient, glow and sun, continued past the frame's
+/// edges), with `scatter` (ScatI of the view, premultiplied RGBA, any size) laid over it inside
+/// the frame; behind the camera the gradient mirrored (continuous at the sides). Every texel
+/// is written; rows in parallel, the same bytes for any thread count.
+void renderEnvironmentInto(Image& out, const Camera& camera, const SkyParams& sky,
+                           const Image& scatter, int width);
+
 /// A box-filtered mip pyramid of a square or rectangular coverage image, wrapped in x and y.
 class TextureMips {
 public:
