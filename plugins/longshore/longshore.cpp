@@ -92,6 +92,9 @@
  * - `camera` (fixed or moving), one distant light "Sun".
  * - `render`: the core shot renderer on a render-only mesh y = max(water, beach) with a colour
  *   map of sand, swash and foam.
+ * - `looks` (docs/LOOK.md): the water emits the calm water's cel colour with the foam layer
+ *   mixed over it (its premultiplied rgb by a per-channel gain); the beach emits its layer as
+ *   it is; `sky`: a dome of the mean sky colour.
  *
  * Checks before any work: a shore with two distinct points, foam.hole_min ≤ foam.hole_max,
  * camera targets away from their positions, meshes and height field of at most 16M samples.
@@ -110,6 +113,7 @@
 #include "core/render/look_params.h"
 #include "core/render/shot.h"
 
+#include <glm/common.hpp>
 #include <glm/geometric.hpp>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -227,6 +231,7 @@ public:
         mBeachLook.residue = static_cast<float>(beach.get<double>("residue"));
         mBeachLook.foam = mLook.foamColor;
         readCamera(p.child("camera"));
+        mLooks = {waterLook(), beachLook()};
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
@@ -273,6 +278,8 @@ public:
         if (mNeeds.surface || mNeeds.layers) data.meshes.push_back(mBeach);
         data.camera = cameraAt(frame);
         data.lights.assign(1, mSun);
+        data.looks = mLooks;
+        data.sky = skyDomeLook(mLook);
     }
 
     void render(FrameData& data, const RenderSettings& settings) const override;
@@ -341,6 +348,33 @@ private:
         mLook.hazeDistance = 400.0f;
         mMapResolution = look.get<int>("map_resolution");
         buildLookTable();
+    }
+
+    /// The water's USD look (docs/LOOK.md): the calm water's cel colour, emitted, with the foam
+    /// layer laid over it as the shot draws it, mix(water, foam, A). The layer holds foam · A
+    /// (premultiplied, one colour), so the per-channel gain (foam − water) / foam on its rgb
+    /// gives exactly that mix (a foam channel of 0 would leave the water's there).
+    MaterialLook waterLook() const {
+        MaterialLook m = calmWaterLook(mLook, &mSun, "foam", "A");
+        const glm::vec3 foam = glm::max(mLook.foamColor, glm::vec3(1e-3f));
+        m.overlayColor = (foam - m.color) / foam;
+        return m;
+    }
+
+    /// The beach's USD look: the beach layer as it is (sand with its wetness and the backwash
+    /// foam, A = 1), emitted like the shot's unlit sand, matte and without a specular (ior 1).
+    static MaterialLook beachLook() {
+        MaterialLook m;
+        m.target = "Beach";
+        m.color = glm::vec3(0.0f);
+        m.overlayLayer = "beach";
+        m.overlayChannel = "A";
+        m.overlayColor = glm::vec3(1.0f);
+        m.roughness = 1.0f;
+        m.ior = 1.0f;
+        m.opacity = 1.0f;
+        m.emissive = true;
+        return m;
     }
 
     Camera cameraAt(double frame) const {
@@ -539,6 +573,7 @@ private:
     Camera mCamera;
     DistantLight mSun;
     ShotLook mLook;
+    std::vector<MaterialLook> mLooks;  ///< the water's and the beach's
     int mMapResolution = 1024;
     std::vector<glm::vec2> mLookShore;
     mutable tbb::enumerable_thread_specific<ocean::OceanFrame> mScratch;
