@@ -628,7 +628,7 @@ void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skelet
     checkLooks();
     // A flat mesh only where a displacement map can take over its shape.
     if (!skeleton)
-        flat = hasMesh && info.shaderDisplacement >= 2 &&
+        flat = hasMesh && info.shaderDisplacement >= 1 &&
                std::any_of(textures.begin(), textures.end(), [](const TextureInfo& t) {
                    return t.target.empty() && t.connectTo == "displacement";
                });
@@ -636,8 +636,8 @@ void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skelet
     structureJson = sj.dump();
     if (hasMesh && !skeleton) {
         if (flat) {
-            keepU = coarseLines(nu, info.shaderDisplacement);
-            keepV = coarseLines(nv, info.shaderDisplacement);
+            keepU = coarseLines(nu, std::max(2, info.shaderDisplacement));  // 1 counts as 2
+            keepV = coarseLines(nv, std::max(2, info.shaderDisplacement));
         }
         topology = gridTopology(flat ? flatten(m) : m);
     }

@@ -26,7 +26,7 @@ struct UsdStageInfo {
     UsdMode mode = UsdMode::Single;
     std::string workingSpace;  ///< `colorSpace` metadata on colour textures ("" = none)
     std::string assetBase;     ///< folder that relative prop assets are relative to (the job's)
-    /// 0: the water mesh carries the displacement (no shader displacement). N >= 2, with a
+    /// 0: the water mesh carries the displacement (no shader displacement). N >= 1 (1 counts as 2), with a
     /// water layer whose materialInput is "displacement": the mesh is written flat (y = 0,
     /// normals +Y, no vertical velocity) on every k-th row and column of the effect's grid (at
     /// most N vertices a side, the last row and column kept), and that layer drives the
