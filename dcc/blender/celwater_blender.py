@@ -15,13 +15,19 @@ Runs in Blender (the Python console, `blender -b -P`, or PyPI's `bpy` 4.4 module
 3. Placements sampled over time (the wake's map follows its ship through a UsdTransform2d whose
    inputs change every frame): the Mapping node Blender makes of it is keyed at every frame.
 4. The sky: Blender's importer turns the stage's DomeLight into the world's background only
-   when the scene has a world, so one is made first when there is none.
+   when the scene has a world, so one is made first when there is none. A dome with an
+   environment texture (the caustics' sun, glow and beams) gets its colour space, and its
+   file sequence follows the frame like the materials' textures.
 5. Colours: celwater's colours are scene-linear in its working space (ACEScg with the built-in
    config), tagged with `colorSpace` metadata; Blender's importer takes every value as its own
    scene-linear space (Linear Rec.709). Every tagged colour the importer copied (the
    materials' colours, the overlay's scale and bias on its Multiply Add node, the world's and
    the lights' colours) is converted, and colour textures get their colour space.
-6. The scene's frame range follows the stage, and the shot camera (ShotCam) is the scene's
+6. Shader displacement (a job's `output.usd_shader_displacement`: a flat coarse mesh, the
+   displacement map on its material): Blender's default bump mapping would leave the sea flat,
+   so the material gets Cycles' true displacement and its meshes a simple subdivision (4 levels)
+   to carry it.
+7. The scene's frame range follows the stage, and the shot camera (ShotCam) is the scene's
    camera when the scene had none, so that a first render looks through the shot.
 
 Returns a dict: the imported objects' names, per sequenced image its name, first and last
@@ -45,12 +51,16 @@ def _sampled_textures(path):
         from pxr import Usd, UsdShade  # usd-core; Blender's own USD is not exposed to Python
     except ImportError:
         return None
+    from pxr import UsdLux
     stage = Usd.Stage.Open(path)
     found = {}
     for prim in stage.Traverse():
-        if not prim.IsA(UsdShade.Shader):
+        if prim.IsA(UsdLux.DomeLight):  # the environment, one file per frame like the textures
+            attr = prim.GetAttribute("inputs:texture:file")
+        elif prim.IsA(UsdShade.Shader):
+            attr = prim.GetAttribute("inputs:file")
+        else:
             continue
-        attr = prim.GetAttribute("inputs:file")
         if not attr or attr.GetNumTimeSamples() < 2:
             continue
         frames = []
@@ -79,13 +89,13 @@ def _sequence_frames(filepath):
 
 
 def _image_users(image):
-    """(material, node) for every Image Texture node showing `image`."""
-    for mat in bpy.data.materials:
-        if not mat.use_nodes:
+    """(material or world, node) for every Image or Environment Texture node showing `image`."""
+    for owner in list(bpy.data.materials) + list(bpy.data.worlds):
+        if not owner.use_nodes:
             continue
-        for node in mat.node_tree.nodes:
-            if node.type == "TEX_IMAGE" and node.image == image:
-                yield mat, node
+        for node in owner.node_tree.nodes:
+            if node.type in ("TEX_IMAGE", "TEX_ENVIRONMENT") and node.image == image:
+                yield owner, node
 
 
 def _sampled_placements(path):
@@ -190,6 +200,9 @@ def _tagged_colours(path):
         if prim.IsA(UsdLux.DomeLight) or prim.IsA(UsdLux.DistantLight):
             if "color" in tagged:
                 lights[prim.GetName()] = tagged["color"]
+            env = tagged.get("texture:file")  # the dome's environment: a colour texture
+            if env and env[0] and env[0].resolvedPath:
+                textures[os.path.normpath(env[0].resolvedPath)] = {"colour texture": env[1]}
         elif prim.IsA(UsdShade.Shader) and prim.GetAttribute("info:id").Get() == "UsdUVTexture":
             file = tagged.pop("file", None)
             default = prim.GetAttribute("inputs:file").Get()
@@ -225,12 +238,8 @@ def _convert_materials(materials, textures, done):
             if node.type != "TEX_IMAGE" or not node.image:
                 continue
             tagged = textures.get(os.path.normpath(bpy.path.abspath(node.image.filepath)), {})
-            space = tagged.get("colour texture")
-            names = [c.name for c in bpy.types.ColorManagedInputColorspaceSettings.bl_rna
-                     .properties["name"].enum_items]
-            if space in names and node.image.colorspace_settings.name != space:
-                node.image.colorspace_settings.name = space
-                done.append(f"{node.image.name} as {space}")
+            if "colour texture" in tagged:
+                _set_image_space(node.image, tagged["colour texture"], done)
             # The importer's Multiply Add of UsdUVTexture's scale and bias: inputs 1 and 2.
             for link in node.outputs["Color"].links:
                 math = link.to_node
@@ -239,6 +248,44 @@ def _convert_materials(materials, textures, done):
                         if name in tagged:
                             _set_converted(math.inputs[index], tagged[name][0], tagged[name][1],
                                            done, f"{mat.name}.{node.image.name}.{name}")
+
+
+def _set_image_space(image, space, done):
+    names = [c.name for c in bpy.types.ColorManagedInputColorspaceSettings.bl_rna
+             .properties["name"].enum_items]
+    if space in names and image.colorspace_settings.name != space:
+        image.colorspace_settings.name = space
+        done.append(f"{image.name} as {space}")
+
+
+def _convert_world_texture(textures, done):
+    """The dome's environment image gets the colour space its file is tagged with."""
+    world = bpy.context.scene.world
+    if not world or not world.use_nodes:
+        return
+    for node in world.node_tree.nodes:
+        if node.type == "TEX_ENVIRONMENT" and node.image:
+            tagged = textures.get(os.path.normpath(bpy.path.abspath(node.image.filepath)), {})
+            if "colour texture" in tagged:
+                _set_image_space(node.image, tagged["colour texture"], done)
+
+
+def _displace_coarse_meshes(done):
+    """A material whose Surface has a displacement (celwater's coarse-mesh option: the mesh is
+    flat, the map lifts it) gets Cycles' true displacement, and the meshes using it a simple
+    subdivision to carry it: Blender's default is bump mapping only, which leaves the sea flat."""
+    for mat in bpy.data.materials:
+        if not mat.use_nodes or not any(n.type == "DISPLACEMENT" for n in mat.node_tree.nodes):
+            continue
+        mat.displacement_method = "DISPLACEMENT"
+        for obj in bpy.data.objects:
+            if obj.type == "MESH" and mat.name in [s.material.name for s in obj.material_slots
+                                                    if s.material]:
+                if not any(m.type == "SUBSURF" for m in obj.modifiers):
+                    sub = obj.modifiers.new("celwater displacement", "SUBSURF")
+                    sub.subdivision_type = "SIMPLE"
+                    sub.levels = sub.render_levels = 4
+                done.append(f"{obj.name} displaced by {mat.name}")
 
 
 def _convert_lights(lights, done):
@@ -302,7 +349,9 @@ def import_stage(path, *, scale=1.0):
     materials, textures, lights = _tagged_colours(path)
     converted = []
     _convert_materials(materials, textures, converted)
+    _convert_world_texture(textures, converted)
     _convert_lights(lights, converted)
+    _displace_coarse_meshes(converted)
     if scene.camera is None and "ShotCam" in bpy.data.objects:
         scene.camera = bpy.data.objects["ShotCam"]
     return {"objects": imported, "sequences": sequences, "placements": placements,

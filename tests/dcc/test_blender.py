@@ -90,7 +90,7 @@ print(json.dumps(out))
 # effect: (fixture, stage, the images Blender imports, frame range). The ocean's displacement
 # map is not connected (the mesh is displaced), so Blender imports no image for it.
 SEQUENCES = {"ocean": ("ocean_small", "ocean.usda", {"foam.1001.exr"}, [1001, 1003]),
-             "caustics": ("caustics_small", "caustics.usda", {"caustics.0001.exr"}, [1, 3])}
+             "caustics": ("caustics_small", "caustics.usda", {"caustics.0001.exr", "sky.0001.exr"}, [1, 3])}
 
 
 @pytest.mark.parametrize("effect", SEQUENCES)
@@ -138,9 +138,12 @@ def water(path):  # mean RGB of the rows from `top` to `bottom` (fractions from 
     n = w * len(rows)
     return [sum(px[(y * w + x) * c + k] for y in rows for x in range(w)) / n for k in range(3)]
 
+background = scene.world.node_tree.nodes["Background"].inputs["Color"] \
+    if scene.world and scene.world.use_nodes else None
 print(json.dumps({"blender": water(sys.argv[2]), "preview": water(sys.argv[4]),
-                  "world": list(scene.world.node_tree.nodes["Background"].inputs["Color"].default_value)
-                  if scene.world and scene.world.use_nodes else None, "converted": r["converted"]}))
+                  "world": None if background is None else
+                  "texture" if background.is_linked else list(background.default_value),
+                  "converted": r["converted"]}))
 """
 
 # effect: (fixture, stage, frame, preview, water rows from the top as fractions): the ocean's
@@ -162,7 +165,8 @@ def compare(got):
 def test_cycles_render_resembles_the_preview(effect, request, tmp_path):
     """The stage alone, imported and rendered with Cycles, gives the preview's water colour.
     Before the look was in the stage (issue 8) the ocean measured 0.11x the brightness and 0.18
-    away in chromaticity; measured now: ocean about 1.1x, 0.01; caustics about 1.0x, 0.005."""
+    away in chromaticity; measured now: ocean about 1.1x, 0.01; caustics about 1.07x, 0.003 (the
+    dome's sun and glow seen through the plane)."""
     fixture, usda, frame, preview, (top, bottom) = LOOKS[effect]
     out = request.getfixturevalue(fixture)
     png = tmp_path / "blender.png"
@@ -171,4 +175,6 @@ def test_cycles_render_resembles_the_preview(effect, request, tmp_path):
     print(f"{effect}: brightness {brightness:.3f}, chromaticity distance {chroma:.4f}")
     assert 0.8 < brightness < 1.25 and chroma < 0.03, (effect, brightness, chroma, got)
     # The sky is the world (not Blender's grey default): the render is not black around the water.
-    assert got["world"] and got["world"][2] > got["world"][0], got
+    # The caustics' dome is a texture (the underwater view: test_blender_looks.py).
+    assert got["world"] == "texture" if effect == "caustics" else \
+        got["world"] and got["world"][2] > got["world"][0], got
