@@ -1,20 +1,27 @@
-"""The look in the stage (docs/LOOK.md), read back with usd-core: the ocean's and the caustics'
-material networks and the DomeLight are what the doc says, in both USD modes, and valid."""
+"""The look in the stage (docs/LOOK.md), read back with usd-core: the ocean's, the caustics' and the
+longshore's material networks and the DomeLight are what the doc says, in both USD modes, and valid;
+the caustics' dome texture faces the sun; output.usd_shader_displacement writes a flat coarse mesh
+with the displacement map on its material."""
 import json
+import math
 
 import pytest
 
 from conftest import EXAMPLES, ROOT, render
 
 pxr = pytest.importorskip("pxr")
-from pxr import Usd, UsdLux, UsdShade, UsdValidation  # noqa: E402
+from pxr import Gf, Usd, UsdGeom, UsdLux, UsdShade, UsdValidation  # noqa: E402
 
 MAT = "/World/FX/Water/Looks/WaterMat"
 # Whole (short) jobs: a clips-mode run writes the stage when it completes the job.
 SMALL = {"ocean": ("--set", "frames.end=1002", "--set", "params.grid=64", "--set", "output.resolution=64",
                    "--set", 'output.write=["usd","textures"]'),
          "caustics": ("--set", "frames.end=2", "--set", "output.resolution=64",
-                      "--set", 'output.write=["usd","textures"]')}
+                      "--set", 'output.write=["usd","textures"]'),
+         "longshore": ("--set", "frames.start=125", "--set", "frames.end=126", "--set", "output.resolution=64",
+                       "--set", "params.water.mesh_spacing=1", "--set", "params.water.voxel_size=0.5",
+                       "--set", "params.water.sea_extent=10", "--set", "params.look.map_resolution=64",
+                       "--set", 'output.write=["usd","textures"]')}
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +37,8 @@ def open_stage(stages, effect, mode):
     return Usd.Stage.Open(str(stages[effect, mode] / f"{effect}.usda"))
 
 
-def shader(stage, name):
-    return UsdShade.Shader(stage.GetPrimAtPath(f"{MAT}/{name}"))
+def shader(stage, name, mat=MAT):
+    return UsdShade.Shader(stage.GetPrimAtPath(f"{mat}/{name}"))
 
 
 def source(shader_input):
@@ -46,10 +53,10 @@ def schema_default(effect, *keys):
     return node["default"]
 
 
-def emitted_overlay(stage, tex_name):
+def emitted_overlay(stage, tex_name, mat=MAT, ior=1.333):
     """The Surface and the overlay texture, checked for what every emissive look has."""
-    surface = shader(stage, "Surface")
-    tex = shader(stage, tex_name)
+    surface = shader(stage, "Surface", mat)
+    tex = shader(stage, tex_name, mat)
     emissive = surface.GetInput("emissiveColor")
     assert source(emissive) == (tex_name, "rgb")
     assert tuple(surface.GetInput("diffuseColor").Get()) == (0, 0, 0)  # flat: lights add nothing
@@ -59,7 +66,7 @@ def emitted_overlay(stage, tex_name):
     bias = tex.GetInput("bias").Get()
     assert tuple(bias)[:3] == pytest.approx(tuple(emissive.Get()))  # base colour, also the default
     assert bias[3] == 0 and tex.GetInput("scale").Get()[3] == 1
-    assert surface.GetInput("ior").Get() == pytest.approx(1.333)
+    assert surface.GetInput("ior").Get() == pytest.approx(ior)
     assert not surface.GetInput("displacement")
     return surface, tex
 
@@ -111,3 +118,101 @@ def test_look_layers_the_same_in_both_modes_and_valid(stages, effect):
                   .Validate(open_stage(stages, effect, mode))
                   if e.GetType() == UsdValidation.ValidationErrorType.Error]
         assert errors == [], (mode, errors)
+
+
+def srgb_to_acescg(c):
+    """sRGB texture values to ACEScg (the built-in config's conversion: Rec.709 to AP1, Bradford)."""
+    lin = [x / 12.92 if x <= 0.04045 else ((x + 0.055) / 1.055) ** 2.4 for x in c]
+    m = ((0.61310, 0.33952, 0.04737), (0.07019, 0.91636, 0.01345), (0.02062, 0.10958, 0.86980))
+    return [sum(m[i][k] * lin[k] for k in range(3)) for i in range(3)]
+
+
+@pytest.mark.parametrize("mode", ["single", "clips"])
+def test_longshore_look(stages, mode):
+    stage = open_stage(stages, "longshore", mode)
+    job = json.loads((EXAMPLES / "longshore.json").read_text())
+    # The water: the calm cel colour with the premultiplied foam mixed over it, mix(water, foam, A):
+    # a texel foam · A gives water + A · (foam - water) through the per-channel gain.
+    surface, foam = emitted_overlay(stage, "FoamTex")
+    water = foam.GetInput("bias").Get()
+    gain = foam.GetInput("scale").Get()
+    foam_colour = srgb_to_acescg(job["params"]["look"]["foam"])
+    for k in range(3):
+        assert foam_colour[k] * gain[k] + water[k] == pytest.approx(foam_colour[k], abs=2e-3), k
+    assert water[2] > water[0] and max(water[:3]) < 0.6, water
+    assert not foam.GetInput("scale").GetAttr().HasColorSpace()  # a gain, no colour
+    # Placed on the water (a map over the swash zone): black outside it, so the water stays.
+    assert foam.GetInput("wrapS").Get() == "black"
+    # The beach: its layer (sand, wetness, backwash foam) as it is, matte, no specular.
+    beach_mat = "/World/FX/Beach/Looks/BeachMat"
+    bsurface, beach = emitted_overlay(stage, "BeachTex", beach_mat, ior=1.0)
+    assert tuple(beach.GetInput("scale").Get()) == (1, 1, 1, 1)
+    assert tuple(beach.GetInput("bias").Get()) == (0, 0, 0, 0)
+    assert bsurface.GetInput("roughness").Get() == 1 and bsurface.GetInput("opacity").Get() == 1
+    mesh = stage.GetPrimAtPath("/World/FX/Beach/Geom/BeachSurface")
+    assert UsdShade.MaterialBindingAPI(mesh).ComputeBoundMaterial()[0].GetPath() == beach_mat
+    dome = UsdLux.DomeLight(stage.GetPrimAtPath("/World/Lights/Sky"))
+    sky = dome.GetColorAttr().Get()
+    assert dome.GetIntensityAttr().Get() == 1 and sky[2] > sky[0]
+    assert not dome.GetTextureFileAttr().HasAuthoredValue()
+
+
+def direction_of_texel(x, y, w, h):
+    """OpenEXR's latitude-longitude layout (the DomeLight's): the world direction of texel (x, y)."""
+    lon = math.pi - 2 * math.pi * (x + 0.5) / w
+    lat = math.pi / 2 - math.pi * (y + 0.5) / h
+    return Gf.Vec3d(math.cos(lat) * math.sin(lon), math.sin(lat), math.cos(lat) * math.cos(lon))
+
+
+@pytest.mark.parametrize("mode", ["single", "clips"])
+def test_caustics_dome_is_the_view_around_the_camera(stages, mode):
+    """The dome shows the `sky` layer, one file per frame, in the latitude-longitude layout, and its
+    brightest texel (the sun disc) lies where the stage's Sun light comes from."""
+    OpenEXR = pytest.importorskip("OpenEXR")
+    stage = open_stage(stages, "caustics", mode)
+    dome = UsdLux.DomeLight(stage.GetPrimAtPath("/World/Lights/Sky"))
+    assert dome.GetTextureFormatAttr().Get() == "latlong"
+    file = dome.GetTextureFileAttr()
+    assert file.GetColorSpace() == "ACEScg"
+    assert file.GetTimeSamples() == [1, 2]
+    assert file.Get(2).path.endswith("textures/sky.0002.exr")
+    assert tuple(dome.GetColorAttr().Get()) == (1, 1, 1)  # the texture is the colour
+    assert not stage.GetPrimAtPath(f"{MAT}/SkyTex"), "the dome's layer is on no material"
+    with OpenEXR.File(file.Get(1).resolvedPath, separate_channels=True) as f:
+        ch = {k: v.pixels.astype(float) for k, v in f.channels().items()}
+    assert set(ch) == {"R", "G", "B"}
+    h, w = ch["R"].shape
+    assert w == 2 * h == 128  # twice the texture's width
+    lum = ch["R"] + ch["G"] + ch["B"]
+    y, x = divmod(int(lum.argmax()), w)
+    sun = UsdGeom.Xformable(stage.GetPrimAtPath("/World/Lights/Sun")).ComputeLocalToWorldTransform(1)
+    towards = sun.TransformDir(Gf.Vec3d(0, 0, 1)).GetNormalized()  # it shines along its -Z
+    angle = math.degrees(math.acos(min(1.0, Gf.Dot(direction_of_texel(x, y, w, h), towards))))
+    assert angle < 360 / w * 2, (x, y, angle)
+    # Straight below the camera (behind the view, which looks up) the dome is the deep colour.
+    deep = srgb_to_acescg(schema_default("caustics", "sky", "bottom_color"))
+    assert [ch[c][h - 1, 0] for c in "RGB"] == pytest.approx(deep, abs=2e-3)
+
+
+def test_shader_displacement_writes_a_flat_coarse_mesh(tmp_path):
+    out = render(EXAMPLES / "ocean.json", tmp_path / "ocean", *SMALL["ocean"],
+                 "--set", "output.usd_shader_displacement=9")
+    stage = Usd.Stage.Open(str(out / "ocean.usda"))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/World/FX/Water/Geom/WaterSurface"))
+    points = mesh.GetPointsAttr().Get(1002)
+    # Grid 64: every 8th of 65 lines (0, 8, ..., 64): 9 a side.
+    assert len(points) == 81 and len(mesh.GetFaceVertexCountsAttr().Get()) == 64
+    assert {p[1] for p in points} == {0.0}, "flat"
+    assert {tuple(n) for n in mesh.GetNormalsAttr().Get(1002)} == {(0, 1, 0)}
+    assert len(UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st").Get()) == 81
+    surface = shader(stage, "Surface")
+    assert source(surface.GetInput("displacement")) == ("DisplacementTex", "g")
+    material = UsdShade.Material(stage.GetPrimAtPath(MAT))
+    assert material.GetDisplacementOutput().GetConnectedSources()[0][0].source.GetPath() == surface.GetPath()
+    # The default (examples as they are): the mesh is displaced and no displacement is connected.
+    default = Usd.Stage.Open(str(render(EXAMPLES / "ocean.json", tmp_path / "default", *SMALL["ocean"])
+                                 / "ocean.usda"))
+    assert not shader(default, "Surface").GetInput("displacement")
+    assert not UsdShade.Material(default.GetPrimAtPath(MAT)).GetDisplacementOutput().HasConnectedSource()
+    assert {p[1] for p in UsdGeom.Mesh(default.GetPrimAtPath("/World/FX/Water/Geom/WaterSurface"))
+            .GetPointsAttr().Get(1002)} != {0.0}
