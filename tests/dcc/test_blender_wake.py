@@ -1,11 +1,12 @@
-"""The wake's ship-following map in Blender 4.4 (PyPI bpy): Blender's importer makes a Mapping
+"""The wake in Blender 4.4 (PyPI bpy). Its ship-following map: Blender's importer makes a Mapping
 node of the map's UsdTransform2d with its default values only; celwater_blender keys it so the
-map follows the ship frame by frame, with the stage's own sampled values."""
+map follows the ship frame by frame, with the stage's own sampled values. Its look: a Cycles
+render of the stage alone has the preview's colour (docs/LOOK.md)."""
 import pytest
 from pxr import Usd
 
 from conftest import EXAMPLES, render
-from test_blender import HAVE_BPY, blender
+from test_blender import HAVE_BPY, RENDER, SAME_VIEW, blender, compare
 
 pytestmark = pytest.mark.skipif(not HAVE_BPY, reason="PyPI bpy==4.4.0 (scripts/requirements.txt) "
                                 "is not installed in this Python")
@@ -35,3 +36,26 @@ def test_the_wake_map_follows_the_ship_in_blender(tmp_path):
         location, _ = got["frames"][str(f)]
         assert location == pytest.approx([t[0], t[1]], abs=1e-6), f"frame {f}"
     assert got["frames"]["1001"][0] != got["frames"]["1003"][0], "the map moves with the ship"
+
+
+@pytest.fixture(scope="module")
+def wake_small(tmp_path_factory):
+    """The wake with the previews' view, at a small size (the ship's asset is imported too)."""
+    return render(EXAMPLES / "wake.json", tmp_path_factory.mktemp("blender_wake"), "--usd-mode", "single",
+                  "--frames", "1001-1003", "--set", "output.resolution=512", "--set", "params.ocean.grid=64",
+                  "--set", "params.mesh.margin=10", *SAME_VIEW)
+
+
+def test_cycles_render_of_the_wake_resembles_the_preview(wake_small, tmp_path):
+    """The wake's stage alone, rendered with Cycles, gives the preview's colour where the water
+    and the wake's foam are (the lowest 15 % of rows: the water near the camera and the trail on
+    it), as tests/dcc/test_blender.py checks for the ocean. The ship is the asset's own material
+    in Blender and flat in the preview: the rows are below it. Measured: brightness 1.08,
+    chromaticity distance 0.005."""
+    png = tmp_path / "blender.png"
+    got = blender(RENDER, wake_small / "wake.usda", png, 1002, wake_small / "preview" / "wake.1002.png",
+                  0.85, 1.0)
+    brightness, chroma = compare(got)
+    print(f"wake: brightness {brightness:.3f}, chromaticity distance {chroma:.4f}")
+    assert 0.8 < brightness < 1.25 and chroma < 0.03, (brightness, chroma, got)
+    assert got["world"] and got["world"][2] > got["world"][0], got
