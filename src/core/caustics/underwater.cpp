@@ -89,13 +89,19 @@ void renderEnvironmentInto(Image& out, const Camera& camera, const SkyParams& sk
     const double f = camera.focalLength;
     const glm::dmat3 toCamera = glm::transpose(rotationXYZ(camera.xform.rotateXYZ));
     const double pi = 3.14159265358979323846;
+    // Longitudes repeat on every row: their sines and cosines once.
+    std::vector<glm::dvec2> lonSinCos(static_cast<std::size_t>(w));
+    for (int x = 0; x < w; ++x) {
+        const double lon = pi - 2.0 * pi * (x + 0.5) / w;
+        lonSinCos[static_cast<std::size_t>(x)] = {std::sin(lon), std::cos(lon)};
+    }
     tbb::parallel_for(0, h, [&](int y) {
         const double lat = 0.5 * pi - pi * (y + 0.5) / h;
+        const double cosLat = std::cos(lat), sinLat = std::sin(lat);
         float* px = &out.pixels[static_cast<std::size_t>(y) * w * 3];
         for (int x = 0; x < w; ++x, px += 3) {
-            const double lon = pi - 2.0 * pi * (x + 0.5) / w;
-            const glm::dvec3 d(std::cos(lat) * std::sin(lon), std::sin(lat),
-                               std::cos(lat) * std::cos(lon));
+            const glm::dvec2 sc = lonSinCos[static_cast<std::size_t>(x)];
+            const glm::dvec3 d(cosLat * sc.x, sinLat, cosLat * sc.y);
             const glm::dvec3 l = toCamera * d;
             // Where the ray crosses the view plane (behind: its mirror image, gradient only).
             const double depth = std::max(std::abs(l.z), 1e-9);
