@@ -3,6 +3,7 @@
 // tests/integration/test_writers.py to compare against PyPI OpenColorIO's ACES CG config.
 #include "io/color/color.h"
 #include "io/preview/preview_writer.h"
+#include "TestEffects.h"
 #include "TestUtil.h"
 
 #include <OpenColorIO/OpenColorIO.h>
@@ -188,39 +189,76 @@ TEST_F(ColorTest, ConfigPrecedenceAndErrors) {
     EXPECT_NE(noSpace.find("'Linear Rec.709 (sRGB)'"), std::string::npos) << noSpace;
 }
 
-// The preview processor (per-channel curves baked into half-domain LUTs) against the exact one,
-// in 8-bit code values: the lossy path's tolerance. Colours from -0.01 to 64 in 2^(1/8) steps
-// on each channel (every hue and saturation a render makes, and far beyond), plus mid-steps.
+namespace {
+// How far the preview transform is from the exact one on `image`, in 8-bit code values: the
+// largest difference of any channel, and the pixels with a channel more than 1 off.
+struct CodeValueError {
+    int worst = 0;
+    std::size_t pixelsOverOne = 0, pixels = 0;
+};
+CodeValueError previewError(const ColorManager& cm, const Image& image) {
+    Image exact = image, fast = image;
+    cm.toDisplay(exact);
+    cm.toDisplayPreview(fast);
+    CodeValueError e;
+    const std::size_t nch = image.channels.size();
+    e.pixels = image.pixels.size() / nch;
+    for (std::size_t p = 0; p < e.pixels; ++p) {
+        int worst = 0;
+        for (std::size_t c = 0; c < 3; ++c)
+            worst = std::max(worst, std::abs(int(celwater::io::toDisplayByte(exact.pixels[p * nch + c])) -
+                                             int(celwater::io::toDisplayByte(fast.pixels[p * nch + c]))));
+        e.worst = std::max(e.worst, worst);
+        e.pixelsOverOne += worst > 1;
+    }
+    return e;
+}
+}  // namespace
+
+// The preview transform (baked tables) against the exact one, in 8-bit code values: the lossy
+// path's tolerance (issue 8: at most 1 off on 99.9 % of the pixels, at most 4 anywhere). Colours
+// from -0.01 to 64 in 2^(1/8) steps on each channel (every hue and saturation a render makes,
+// and far beyond), plus mid-steps.
 TEST_F(ColorTest, PreviewTransformIsWithinOneCodeValue) {
     ColorManager cm;
     std::vector<float> levels = {-0.01f, -0.001f, 0.0f};
     for (float e = -12.0f; e <= 6.0f; e += 0.125f) levels.push_back(std::exp2(e));
     for (float e = -12.0f; e <= 6.0f; e += 0.125f) levels.push_back(std::exp2(e + 0.0625f) * 1.003f);
     const int n = static_cast<int>(levels.size());
-    Image exact(n * n, n, {"R", "G", "B"});
+    Image grid(n * n, n, {"R", "G", "B"});
     for (int b = 0; b < n; ++b)
         for (int g = 0; g < n; ++g)
             for (int r = 0; r < n; ++r) {
-                exact.at(g * n + r, b, 0) = levels[r];
-                exact.at(g * n + r, b, 1) = levels[g];
-                exact.at(g * n + r, b, 2) = levels[b];
+                grid.at(g * n + r, b, 0) = levels[r];
+                grid.at(g * n + r, b, 1) = levels[g];
+                grid.at(g * n + r, b, 2) = levels[b];
             }
-    Image fast = exact;
-    cm.toDisplay(exact);
-    cm.toDisplayPreview(fast);
-    std::size_t off = 0;
-    int worst = 0;
-    for (std::size_t i = 0; i < exact.pixels.size(); ++i) {
-        const int d = std::abs(int(celwater::io::toDisplayByte(exact.pixels[i])) -
-                               int(celwater::io::toDisplayByte(fast.pixels[i])));
-        off += d > 0;
-        worst = std::max(worst, d);
-    }
-    EXPECT_LE(worst, 1);                           // never more than 1 code value
-    EXPECT_LT(off, exact.pixels.size() / 1000);    // and that on fewer than 0.1 % of channels
+    const CodeValueError e = previewError(cm, grid);
+    EXPECT_LE(e.worst, 4);
+    EXPECT_LE(e.pixelsOverOne, e.pixels / 1000) << e.pixelsOverOne << " of " << e.pixels;
     // The Raw view has nothing to bake: the preview is the exact (no-op) transform.
     cm.setDisplayView("sRGB - Display", "Raw");
     Image raw(1, 1, {"R", "G", "B"}, 0.3f);
     cm.toDisplayPreview(raw);
     EXPECT_EQ(raw.at(0, 0, 0), 0.3f);
+}
+
+// The same bound on what previews really show: the first frame of each example's shot, rendered
+// in the built-in config's working space (ACEScg) as `celwater render` renders it, at a quarter
+// of 1920x1080 (the same colours, fewer pixels).
+TEST_F(ColorTest, PreviewTransformOnExampleShots) {
+    ColorManager cm;
+    for (const char* file : {"ocean.json", "caustics.json", "wake.json", "longshore.json"}) {
+        celwater::test::Loaded l = celwater::test::load(file, {"output.render_resolution=[480,270]",
+                                                              "output.resolution=256"});
+        l.context.workingSpace = cm.workingSpace();
+        l.context.srgbToWorking = [&cm](const glm::vec3& c) { return cm.srgbToWorking(c); };
+        l.effect = l.plugin->create(l.context);
+        celwater::FrameData data = l.effect->evaluate(l.context.frames.start, nullptr);
+        l.effect->render(data, l.settings);
+        const CodeValueError e = previewError(cm, data.render);
+        EXPECT_GT(e.pixels, 100000u) << file;
+        EXPECT_LE(e.worst, 4) << file;
+        EXPECT_LE(e.pixelsOverOne, e.pixels / 1000) << file << ": " << e.pixelsOverOne << " of " << e.pixels;
+    }
 }

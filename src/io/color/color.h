@@ -83,10 +83,11 @@ public:
     /// other channel (alpha, data) is untouched. Throws if the image has no R, G, B channels.
     void toDisplay(Image& image) const;
     /// As toDisplay(), through tables baked from it on first use (io/color/display_lut.h: its
-    /// curves as 1D tables, the rest as small 3D cubes; ~0.1 s), about 3x faster on one core.
-    /// Within 1 code value of toDisplay() after 8-bit rounding on the example shots, at most 2
-    /// where checked between the cubes' nodes (else the bake is dropped and this is exact);
-    /// pixels outside the tables' domain go through toDisplay() (tests/unit/TestColor.cc).
+    /// curves as 1D tables, the rest as 3D cubes of 82³ nodes), about 3.5x faster on one core.
+    /// After 8-bit rounding, within 1 code value of toDisplay() on more than 99.9 % of the
+    /// example shots' pixels, at most 2 where the bake checks itself between the cubes' nodes
+    /// (else it is dropped and this is exact); pixels outside the tables' domain go through
+    /// toDisplay() (tests/unit/TestColor.cc).
     void toDisplayPreview(Image& image) const;
 
     /// The built-in config's text, without constructing a manager.

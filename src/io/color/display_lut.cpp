@@ -22,7 +22,7 @@ float floatOf(std::uint32_t b) {
     return x;
 }
 
-constexpr int kShift = 22;  // 23 - log2(kPerOctave): mantissa bits inside a cell
+constexpr int kShift = 21;  // 23 - log2(kPerOctave): mantissa bits inside a cell
 static_assert(DisplayLut::kPerOctave == 1 << (23 - kShift), "kShift follows kPerOctave");
 // A curve's domain: magnitudes below 2^20 (display and scene values are far below).
 constexpr std::uint32_t kCurveLimitBits = 0x49800000u;

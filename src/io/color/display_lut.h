@@ -1,8 +1,8 @@
 // celwater — the preview's display transform baked into lookup tables
 // (ColorManager::toDisplayPreview).
 //
-// The exact OCIO display transform of the built-in config (ACES 1.0 SDR) costs ~0.4-0.8 µs a
-// pixel on one core: about a second for a 1920×1080 preview. Baked, it is a few table lookups.
+// The exact OCIO display transform of the built-in config (ACES 1.0 SDR) costs ~0.5 µs a pixel
+// on one core: about a second for a 1920×1080 preview. Baked, it is a few table lookups.
 // The transform's ops are cut into runs, each baked on its own:
 //   - per-channel curves (logs, exponents, grading curves: the tone scale, the display
 //     encoding) → a Curve: a 1D table indexed by a float's top 16 bits (sign, exponent and 7
@@ -10,8 +10,9 @@
 //   - everything else (matrices, the ACES glow, red modifier and surround, clamps) → a Cube: a
 //     3D table over nodes spaced kPerOctave to the octave from kLow to its top (and 0, linear
 //     below kLow), tetrahedral interpolation, linear in each cell: matrices come out exact.
-// Cutting at the curves leaves each table a gentle function to interpolate, and the cubes small
-// (they stay in cache). Pixels outside a table's domain (a channel below 0 or above a cube's
+// Cutting at the curves leaves each table a gentle function to interpolate. Four nodes to the
+// octave (82³ nodes, 8.8 MB a cube): with two, the red modifier put a longshore shot's sand 2 and
+// more code values off on 6 % of its pixels. Pixels outside a table's domain (a channel below 0 or above a cube's
 // top, NaN, infinity) go through the exact processor: rare in a render, and never off.
 #ifndef CELWATER_IO_COLOR_DISPLAY_LUT_H
 #define CELWATER_IO_COLOR_DISPLAY_LUT_H
@@ -39,7 +40,7 @@ public:
     /// range its input takes on the first cube's nodes.
     DisplayLut(const std::vector<Run>& runs, Apply exact);
 
-    static constexpr int kPerOctave = 2;
+    static constexpr int kPerOctave = 4;
     static constexpr int kTopExp = 8;     // the first cube's top: 2^8 = 256
     static constexpr int kOctaves = 20;   // octaves from a cube's kLow to its top
 
