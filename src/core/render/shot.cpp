@@ -67,14 +67,27 @@ inline int ceilInt(double x) {
 
 /// A triangle after clipping and projection, with everything the bin tasks need as screen-space
 /// planes f(x, y) = a·x + b·y + c over supersample coordinates.
+/// A frame holds one per visible triangle (millions at grid 1024: 152 bytes each), so what the
+/// bin tasks can recompute bit for bit is not stored: the third barycentric plane (1 minus the
+/// other two) and the reciprocals of the planes' x slopes.
 struct ScreenTri {
-    double lam[3][3];  ///< barycentrics of the (clipped) screen triangle: {a, b, c} per vertex
+    double lam[2][3];  ///< barycentrics 0 and 1 of the (clipped) screen triangle: {a, b, c}
     double iw[3];      ///< 1 / view depth
     double bw[2][3];   ///< (1/w) · barycentrics of the source mesh triangle, weights 0 and 1
-    double rcpA[3];    ///< 1 / lam[k][0] (0 where that is 0)
     std::uint32_t v[3];  ///< the source mesh triangle's vertex indices
     int x0, y0, x1, y1;  ///< inclusive sample bounding box, clamped to the image
 };
+
+/// The three barycentric planes of `t`, as set-up computed them.
+inline void barycentricPlanes(const ScreenTri& t, double lam[3][3]) {
+    for (int c = 0; c < 3; ++c) {
+        lam[0][c] = t.lam[0][c];
+        lam[1][c] = t.lam[1][c];
+    }
+    lam[2][0] = -t.lam[0][0] - t.lam[1][0];
+    lam[2][1] = -t.lam[0][1] - t.lam[1][1];
+    lam[2][2] = 1.0 - t.lam[0][2] - t.lam[1][2];
+}
 
 struct BinRef {
     std::uint32_t bin;
@@ -108,13 +121,22 @@ public:
         }
         return chunks;
     }
+    /// Keeps the set unless it is over 256 MB (grid 512 sets stay pooled): a mesh of grid 1024
+    /// seen to the horizon sets up hundreds of MB of triangles, which, kept, would stay resident
+    /// while the frame's other outputs are written, one set per concurrent render for the whole
+    /// run; faulting them in afresh is small next to such a render.
     void release(std::vector<Chunk>& chunks) {
+        std::size_t bytes = 0;
+        for (const Chunk& c : chunks)
+            bytes += c.tris.capacity() * sizeof(ScreenTri) + c.refs.capacity() * sizeof(BinRef);
+        if (bytes > kKeepBytes) return;
         std::lock_guard<std::mutex> lock(mMutex);
         if (mFree.size() < kKeep) mFree.push_back(std::move(chunks));
     }
 
 private:
     static constexpr std::size_t kKeep = 4;
+    static constexpr std::size_t kKeepBytes = std::size_t(256) << 20;
     std::mutex mMutex;
     std::vector<std::vector<Chunk>> mFree;
 };
@@ -386,10 +408,8 @@ void emitTriangle(const ProjVert* v[3], const glm::dvec3* bary[3], const std::ui
     const double c0 = -(a0 * v[2]->x + b0 * v[2]->y);
     const double c1 = -(a1 * v[2]->x + b1 * v[2]->y);
     const double lam[3][3] = {{a0, b0, c0}, {a1, b1, c1}, {-a0 - a1, -b0 - b1, 1.0 - c0 - c1}};
-    for (int k = 0; k < 3; ++k) {
+    for (int k = 0; k < 2; ++k)
         for (int c = 0; c < 3; ++c) st.lam[k][c] = lam[k][c];
-        st.rcpA[k] = lam[k][0] != 0.0 ? 1.0 / lam[k][0] : 0.0;
-    }
     for (int c = 0; c < 3; ++c) {
         st.iw[c] = lam[0][c] * v[0]->iw + lam[1][c] * v[1]->iw + lam[2][c] * v[2]->iw;
         for (int j = 0; j < 2; ++j)
@@ -463,18 +483,21 @@ void rasterise(const ScreenTri& t, std::uint32_t id, int ox, int oy, int n, floa
                float farIw, float* depth, std::uint32_t* owner) {
     const int x0 = std::max(t.x0, ox), x1 = std::min(t.x1, ox + n - 1);
     const int y0 = std::max(t.y0, oy), y1 = std::min(t.y1, oy + n - 1);
+    double lam[3][3], rcpA[3];
+    barycentricPlanes(t, lam);
+    for (int k = 0; k < 3; ++k) rcpA[k] = lam[k][0] != 0.0 ? 1.0 / lam[k][0] : 0.0;
     for (int y = y0; y <= y1; ++y) {
         const double py = double(y) + 0.5;
         // Span of sample x where all three barycentrics are >= 0.
         double lo = double(x0) + 0.5, hi = double(x1) + 0.5;
         bool empty = false;
         for (int k = 0; k < 3; ++k) {
-            const double a = t.lam[k][0];
-            const double r = t.lam[k][1] * py + t.lam[k][2];
+            const double a = lam[k][0];
+            const double r = lam[k][1] * py + lam[k][2];
             if (a > 0.0) {
-                lo = std::max(lo, -r * t.rcpA[k]);
+                lo = std::max(lo, -r * rcpA[k]);
             } else if (a < 0.0) {
-                hi = std::min(hi, -r * t.rcpA[k]);
+                hi = std::min(hi, -r * rcpA[k]);
             } else if (r < 0.0) {
                 empty = true;
             }
