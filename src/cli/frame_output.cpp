@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <csignal>
@@ -30,6 +31,27 @@ void StageClock::lap(const char* stage) {
     mText += fmt::format("{}{} {:.0f} ms", mText.empty() ? "" : ", ", stage,
                          std::chrono::duration<double, std::milli>(now - mLast).count());
     mLast = now;
+}
+
+namespace {
+std::size_t meshBytes(const SurfaceMesh& m) {
+    return (m.points.size() + m.normals.size() + m.velocities.size() + m.accelerations.size()) *
+               sizeof(glm::vec3) + m.st.size() * sizeof(glm::vec2);
+}
+}  // namespace
+
+std::size_t frameBytes(const FrameData& data) {
+    std::size_t bytes = meshBytes(data.surface) + data.render.pixels.size() * sizeof(float);
+    for (const TextureLayer& l : data.layers) bytes += l.image.pixels.size() * sizeof(float);
+    for (const HeightField& f : data.fields) bytes += f.values.size() * sizeof(float);
+    for (const SceneMesh& m : data.meshes) bytes += meshBytes(m.mesh);
+    return bytes;
+}
+
+std::size_t framesInFlight(std::size_t bytes, std::size_t threads) {
+    const std::size_t n = std::max<std::size_t>(threads, 1);
+    if (bytes == 0) return n;
+    return std::max<std::size_t>(1, std::min(n, kFrameBudgetBytes / bytes));
 }
 
 FrameData& forStage(FrameData& data, const job::OutputSettings& out) {

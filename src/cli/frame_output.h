@@ -48,6 +48,20 @@ FrameData& forStage(FrameData& data, const job::OutputSettings& out);
 /// The stage writer's structure frame: a copy of an evaluated frame without texels, as forStage.
 FrameData stageStructure(const FrameData& frame, const job::OutputSettings& out);
 
+/// The bytes of a frame's buffers: texture layers, height fields, meshes and the shot.
+std::size_t frameBytes(const FrameData& data);
+
+/// Frames in flight at once are kept to about this many bytes of frame buffers (the renderer and
+/// writers need as much again). With 4096² maps a caustics frame holds 0.65 GB, an ocean frame
+/// at grid 1024 0.32 GB: one at a time, peak RSS on 2 threads 1.74 -> 0.96 GB and 1.55 -> 0.86
+/// GB, no slower (the other thread helps the frame's parallel loops). Smaller jobs keep one
+/// frame per thread.
+constexpr std::size_t kFrameBudgetBytes = std::size_t(512) << 20;
+
+/// How many frames of `bytes` each to render at once on `threads` threads: as many as threads,
+/// as long as they fit kFrameBudgetBytes, at least one. `bytes` 0 (unknown): threads.
+std::size_t framesInFlight(std::size_t bytes, std::size_t threads);
+
 struct FrameOutputContext {
     const job::Job& job;
     const io::OutputPaths& paths;

@@ -23,7 +23,10 @@
 
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <chrono>
@@ -206,7 +209,25 @@ int runRender(const RenderOptions& o) {
     std::mutex checkpointMutex;
 
     progress.start(frames.size(), job.name);
-    tbb::parallel_for(std::size_t(0), frames.size(), [&](std::size_t i) {
+    // Frames in flight: one per thread, unless their buffers would pass kFrameBudgetBytes (the
+    // first frame's size tells): then fewer, the idle threads helping their parallel loops.
+    const std::size_t threads = std::min<std::size_t>(
+        static_cast<std::size_t>(tbb::this_task_arena::max_concurrency()),
+        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+    const std::size_t inFlight = framesInFlight(first ? frameBytes(*first) : 0, threads);
+    if (inFlight < threads)
+        progress.note(fmt::format("{} frame(s) at a time: a frame holds {:.0f} MB", inFlight,
+                                  frameBytes(*first) / 1e6));
+    std::size_t nextFrame = 0;
+    // Each frame isolated: a thread waiting inside a frame's parallel loops (the effect's, the
+    // renderer's, the writers') helps only that frame and never starts another, which would hold
+    // one more frame's buffers at once (~0.35 GB at 4096² maps).
+    tbb::parallel_pipeline(inFlight,
+        tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order, [&](tbb::flow_control& fc) {
+            if (nextFrame == frames.size()) fc.stop();
+            return nextFrame < frames.size() ? nextFrame++ : nextFrame;
+        }) &
+        tbb::make_filter<std::size_t, void>(tbb::filter_mode::parallel, [&](std::size_t i) { tbb::this_task_arena::isolate([&] {
         if (failed.load() || stopRequested()) return;
         const int frame = frames[i];
         StageClock clock;
@@ -248,7 +269,7 @@ int runRender(const RenderOptions& o) {
             std::lock_guard<std::mutex> lock(errorMutex);
             if (!failed.exchange(true)) firstError = e.what();
         }
-    });
+    }); }));
     progress.finish();
 
     if (failed.load()) {
