@@ -156,7 +156,7 @@ public:
             return context.srgbToWorking ? context.srgbToWorking(c) : srgbToLinear(c);
         };
         mProps = readPropTracks(p, context.frames.start / mFps, context.seed);
-        const double loop = p.get<double>("loop_period", 0.0);
+        const double loop = p.get<double>("loop_period");
         // Whole-frame loops are reduced on the frame number, exactly, so that frame f and
         // f + loop·fps give the same bytes.
         const double loopFrames = loop * mFps;
@@ -168,32 +168,32 @@ public:
 
         const Params sky = p.childOrEmpty("sky");
         mSky.sun = p.has("sky") && sky.has("sun") ? sky.getVec2("sun") : glm::dvec2(0.5, 0.25);
-        mSky.sunRadius = sky.get<double>("sun_radius", 0.035);
-        mSky.glowRadius = sky.get<double>("glow_radius", 0.45);
+        mSky.sunRadius = sky.get<double>("sun_radius");
+        mSky.glowRadius = sky.get<double>("glow_radius");
         mSky.top = colour(sky, "top_color", {0.25, 0.62, 0.74});
         mSky.bottom = colour(sky, "bottom_color", {0.0, 0.22, 0.38});
         mSky.sunColor = colour(sky, "sun_color", {1.0, 0.99, 0.92});
         mSky.glow = colour(sky, "glow_color", {0.62, 0.89, 0.9});
-        mSunIntensity = static_cast<float>(sky.get<double>("sun_intensity", 1.0));
+        mSunIntensity = static_cast<float>(sky.get<double>("sun_intensity"));
 
         const Params sc = p.childOrEmpty("scatter");
-        mScatter.beams = sc.get<int>("beams", 7);
-        mScatter.spread = sc.get<double>("spread", 50.0);
-        mScatter.beamWidth = sc.get<double>("beam_width", 2.2);
+        mScatter.beams = sc.get<int>("beams");
+        mScatter.spread = sc.get<double>("spread");
+        mScatter.beamWidth = sc.get<double>("beam_width");
         mScatter.h1 = sc.get<double>("h1", 0.38);
         mScatter.h2 = sc.get<double>("h2", 0.45);
-        mScatter.centralBeams = sc.get<int>("central_beams", 3);
+        mScatter.centralBeams = sc.get<int>("central_beams");
         mScatter.beam = colour(sc, "beam_color", {0.75, 0.94, 0.96});
         mScatter.bright = colour(sc, "bright_color", {1.0, 0.99, 0.9});
         mScatter.dark = colour(sc, "dark_color", {0.62, 0.89, 0.9});
-        const double opacity = sc.get<double>("opacity", 1.0);
-        mScatter.beamOpacity = sc.get<double>("beam_opacity", 0.22) * opacity;
-        mScatter.beamFade = sc.get<double>("beam_fade", 0.8);
-        mScatter.nearOpacity = sc.get<double>("near_opacity", 0.55) * opacity;
-        mScatter.swayAmplitude = sc.get<double>("sway_amplitude", 3.0);
-        mScatter.swayPeriod = sc.get<double>("sway_period", 5.0);
-        mScatter.pulsePeriod = sc.get<double>("pulse_period", 3.0);
-        mScatter.pulseAmount = sc.get<double>("pulse_amount", 0.25);
+        const double opacity = sc.get<double>("opacity");
+        mScatter.beamOpacity = sc.get<double>("beam_opacity") * opacity;
+        mScatter.beamFade = sc.get<double>("beam_fade");
+        mScatter.nearOpacity = sc.get<double>("near_opacity") * opacity;
+        mScatter.swayAmplitude = sc.get<double>("sway_amplitude");
+        mScatter.swayPeriod = sc.get<double>("sway_period");
+        mScatter.pulsePeriod = sc.get<double>("pulse_period");
+        mScatter.pulseAmount = sc.get<double>("pulse_amount");
         mScatter.loopPeriod = loop;
         if (!(mScatter.h1 < mScatter.h2))
             throw ParamError(sc.path() + ".h1: must be below h2 (H1 < H2)");
@@ -203,28 +203,28 @@ public:
             throw ParamError(sc.path() + ".central_beams: must not exceed beams");
 
         const Params water = p.childOrEmpty("water");
-        mLook.height = water.get<double>("height", 0.0);
-        mLook.size = water.get<double>("size", 60.0);
-        mLook.tiles = water.get<double>("tiles", 12.0);
-        mMeshResolution = water.get<int>("mesh_resolution", 33);
+        mLook.height = water.get<double>("height");
+        mLook.size = water.get<double>("size");
+        mLook.tiles = water.get<double>("tiles");
+        mMeshResolution = water.get<int>("mesh_resolution");
         mLook.surfaceColor = colour(water, "color", {0.36, 0.72, 0.78});
-        mLook.surfaceOpacity = water.get<double>("opacity", 0.45);
-        mLineOpacity = water.get<double>("line_opacity", 1.0);
+        mLook.surfaceOpacity = water.get<double>("opacity");
+        mLineOpacity = water.get<double>("line_opacity");
         mLook.lineColor = mLineColor;
-        mLook.fogDistance = water.get<double>("fog_distance", 30.0);
+        mLook.fogDistance = water.get<double>("fog_distance");
 
         const Params cam = p.childOrEmpty("camera");
-        const glm::dvec3 from = cam.getVec3("position", {0.0, -3.0, 4.0});
-        const glm::dvec3 to = cam.getVec3("target", {0.0, -1.2, -6.0});
+        const glm::dvec3 from = cam.getVec3("position");
+        const glm::dvec3 to = cam.getVec3("target");
         if (!(glm::length(to - from) > 0.0))
             throw ParamError(cam.path() + ".target: must differ from position");
         if (!(from.y < mLook.height))
             throw ParamError(cam.path() + ".position: must be below water.height");
         mCamera.xform.translate = from;
         mCamera.xform.rotateXYZ = rotateXYZLookAt(from, to);
-        mCamera.focalLength = static_cast<float>(cam.get<double>("focal_length", 18.0));
-        mCamera.horizontalAperture = static_cast<float>(cam.get<double>("horizontal_aperture", 36.0));
-        mCamera.verticalAperture = static_cast<float>(cam.get<double>("vertical_aperture", 20.25));
+        mCamera.focalLength = static_cast<float>(cam.get<double>("focal_length"));
+        mCamera.horizontalAperture = static_cast<float>(cam.get<double>("horizontal_aperture"));
+        mCamera.verticalAperture = static_cast<float>(cam.get<double>("vertical_aperture"));
         mCamera.focusDistance = static_cast<float>(glm::length(to - from));
 
         // The Sun: the world direction of the ray through the sun seen in the background.
@@ -467,27 +467,27 @@ private:
 
     static CausticTextureParams readTexture(const Params& p) {
         CausticTextureParams tp;
-        tp.cells = p.get<int>("cells", 100);
-        tp.tileable = p.get<bool>("tileable", true);
-        tp.loopPeriod = p.get<double>("loop_period", 0.0);
+        tp.cells = p.get<int>("cells");
+        tp.tileable = p.get<bool>("tileable");
+        tp.loopPeriod = p.get<double>("loop_period");
         const Params line = p.childOrEmpty("line");
-        tp.line.width = line.get<double>("width", 5.0);
-        tp.line.widthAmplitude = line.get<double>("width_amplitude", 0.45);
-        tp.line.widthFrequency = line.get<double>("width_frequency", 1.0);
+        tp.line.width = line.get<double>("width");
+        tp.line.widthAmplitude = line.get<double>("width_amplitude");
+        tp.line.widthFrequency = line.get<double>("width_frequency");
         tp.line.u1 = line.get<double>("u1", 0.33);
         tp.line.u2 = line.get<double>("u2", 0.67);
-        tp.line.perturbation = line.get<double>("perturbation", 0.12);
-        tp.line.tension = line.get<double>("tension", 0.0);
+        tp.line.perturbation = line.get<double>("perturbation");
+        tp.line.tension = line.get<double>("tension");
         if (!(tp.line.u1 < tp.line.u2))
             throw ParamError(line.path() + ".u1: must be smaller than u2 (0 < u1 < u2 < 1)");
         const Params corner = p.childOrEmpty("corner");
-        tp.corner.enabled = corner.get<bool>("enabled", true);
-        tp.corner.radius = corner.get<double>("radius", 24.0);
+        tp.corner.enabled = corner.get<bool>("enabled");
+        tp.corner.radius = corner.get<double>("radius");
         const Params motion = p.childOrEmpty("motion");
-        tp.motion.radiusX = motion.get<double>("radius_x", 5.0);
-        tp.motion.radiusY = motion.get<double>("radius_y", 3.0);
-        tp.motion.period = motion.get<double>("period", 4.0);
-        tp.motion.periodJitter = motion.get<double>("period_jitter", 0.3);
+        tp.motion.radiusX = motion.get<double>("radius_x");
+        tp.motion.radiusY = motion.get<double>("radius_y");
+        tp.motion.period = motion.get<double>("period");
+        tp.motion.periodJitter = motion.get<double>("period_jitter");
         return tp;
     }
 

@@ -176,15 +176,15 @@ public:
         mOutputs = ocean::kDisplacement;
         if (mNeeds.surface) {
             mOutputs |= ocean::kNormals | ocean::kVelocity;
-            if (p.get<bool>("accelerations", false)) mOutputs |= ocean::kAcceleration;
+            if (p.get<bool>("accelerations")) mOutputs |= ocean::kAcceleration;
         }
         if (mNeeds.layers || mNeeds.fields) mOutputs |= ocean::kFoam;
         mResolution = context.resolution;
         if (mResolution <= 0) throw ParamError("output.resolution: expected an integer > 0");
 
         const Params cam = p.childOrEmpty("camera");
-        const glm::dvec3 position = cam.getVec3("position", {0.0, 10.0, 0.0});
-        const glm::dvec3 target = cam.getVec3("target", {0.0, 0.0, -120.0});
+        const glm::dvec3 position = cam.getVec3("position");
+        const glm::dvec3 target = cam.getVec3("target");
         if (glm::length(target - position) <= 0.0)
             throw ParamError(cam.path() + ".target: must differ from camera.position");
         mCamera.xform.translate = position;
