@@ -3,6 +3,9 @@
 #include "io/atomic_file.h"
 
 #include <png.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 
 #include <cerrno>
 #include <cmath>
@@ -26,18 +29,26 @@ std::vector<std::uint8_t> previewPixels(const Image& sceneLinear, const ColorMan
               b = sceneLinear.channelIndex("B");
     if (r < 0 || g < 0 || b < 0)
         throw std::runtime_error("preview: the image has no R, G, B channels");
-    // Only R, G, B travel to the display transform.
+    // Only R, G, B travel to the display transform. Rows in parallel (the transform runs so
+    // too): each pixel on its own, so the split cannot change a byte.
     Image rgb(sceneLinear.width, sceneLinear.height, {"R", "G", "B"});
-    const std::size_t n = static_cast<std::size_t>(sceneLinear.width) * sceneLinear.height;
+    const std::size_t w = static_cast<std::size_t>(sceneLinear.width);
     const std::size_t nch = sceneLinear.channels.size();
-    for (std::size_t p = 0; p < n; ++p) {
-        rgb.pixels[3 * p + 0] = sceneLinear.pixels[p * nch + r];
-        rgb.pixels[3 * p + 1] = sceneLinear.pixels[p * nch + g];
-        rgb.pixels[3 * p + 2] = sceneLinear.pixels[p * nch + b];
-    }
+    tbb::parallel_for(0, sceneLinear.height, [&](int y) {
+        const float* src = sceneLinear.pixels.data() + y * w * nch;
+        float* dst = rgb.pixels.data() + y * w * 3;
+        for (std::size_t x = 0; x < w; ++x) {
+            dst[3 * x + 0] = src[x * nch + r];
+            dst[3 * x + 1] = src[x * nch + g];
+            dst[3 * x + 2] = src[x * nch + b];
+        }
+    });
     color.toDisplayPreview(rgb);  // within a code value of toDisplay(): see ColorManager
     std::vector<std::uint8_t> bytes(rgb.pixels.size());
-    for (std::size_t i = 0; i < bytes.size(); ++i) bytes[i] = toDisplayByte(rgb.pixels[i]);
+    tbb::parallel_for(std::size_t(0), bytes.size(), std::size_t(1) << 16, [&](std::size_t i0) {
+        const std::size_t i1 = std::min(bytes.size(), i0 + (std::size_t(1) << 16));
+        for (std::size_t i = i0; i < i1; ++i) bytes[i] = toDisplayByte(rgb.pixels[i]);
+    });
     return bytes;
 }
 
