@@ -112,7 +112,9 @@ def test_no_shader_displacement_on_the_displaced_mesh(ocean_small):
     assert "BSDF_PRINCIPLED" in got["nodes"]["WaterMat"]
 
 
-RENDER = """
+# Imports the stage (argv 1) and renders frame argv 3 with Cycles to argv 2 (a PNG), 160×90,
+# 8 samples, the Standard view: what every Cycles-against-preview test starts with.
+CYCLES_SHOT = """
 r = celwater_blender.import_stage(sys.argv[1])
 scene = bpy.context.scene
 scene.frame_set(int(sys.argv[3]))
@@ -128,6 +130,9 @@ scene.view_settings.look = "None"
 scene.render.image_settings.file_format = "PNG"
 scene.render.filepath = sys.argv[2]
 bpy.ops.render.render(write_still=True)
+"""
+
+RENDER = CYCLES_SHOT + """
 top, bottom = float(sys.argv[5]), float(sys.argv[6])
 
 def water(path):  # mean RGB of the rows from `top` to `bottom` (fractions from the top)

@@ -9,7 +9,7 @@ import json
 import pytest
 
 from conftest import EXAMPLES, render
-from test_blender import HAVE_BPY, SAME_VIEW, blender, compare
+from test_blender import CYCLES_SHOT, HAVE_BPY, SAME_VIEW, blender, compare
 
 pytestmark = pytest.mark.skipif(not HAVE_BPY, reason="PyPI bpy==4.4.0 (scripts/requirements.txt) "
                                 "is not installed in this Python")
@@ -31,22 +31,7 @@ def caustics_small(tmp_path_factory):
                   "single", "--frames", "1-3", "--set", "output.resolution=256", *SAME_VIEW)
 
 
-RENDER = """
-r = celwater_blender.import_stage(sys.argv[1])
-scene = bpy.context.scene
-scene.frame_set(int(sys.argv[3]))
-scene.render.engine = "CYCLES"
-scene.cycles.device = "CPU"
-scene.cycles.samples = 8
-scene.cycles.seed = 0
-scene.cycles.use_denoising = False
-scene.render.resolution_x, scene.render.resolution_y = 160, 90
-scene.render.resolution_percentage = 100
-scene.view_settings.view_transform = "Standard"
-scene.view_settings.look = "None"
-scene.render.image_settings.file_format = "PNG"
-scene.render.filepath = sys.argv[2]
-bpy.ops.render.render(write_still=True)
+RENDER = CYCLES_SHOT + """
 boxes = json.loads(sys.argv[5])
 
 def load(path):  # rows from the top, RGB
