@@ -515,9 +515,14 @@ void ColorManager::toWorking(Image& image, const std::string& from) const {
 const std::string& ColorManager::srgbSpace() const { return mImpl->srgbSpace; }
 
 void ColorManager::toDisplayPreview(Image& image) const {
-    const DisplayLut* lut = mImpl->previewLut();
-    if (!lut) return toDisplay(image);
-    applyRgb(image, [lut](float* rgb, std::size_t count) { lut->apply(rgb, count); });
+    applyRgb(image, [this](float* rgb, std::size_t count) { toDisplayPreview(rgb, count); });
+}
+
+void ColorManager::toDisplayPreview(float* rgb, std::size_t count) const {
+    if (const DisplayLut* lut = mImpl->previewLut())
+        lut->apply(rgb, count);
+    else
+        applyWith(mImpl->toDisplay)(rgb, count);
 }
 
 namespace {

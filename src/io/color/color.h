@@ -89,6 +89,9 @@ public:
     /// (else it is dropped and this is exact); pixels outside the tables' domain go through
     /// toDisplay() (tests/unit/TestColor.cc).
     void toDisplayPreview(Image& image) const;
+    /// The same on `count` packed R, G, B pixels in place (for callers that work a row at a
+    /// time, such as the preview writer).
+    void toDisplayPreview(float* rgb, std::size_t count) const;
 
     /// The built-in config's text, without constructing a manager.
     static std::string builtinConfigText();

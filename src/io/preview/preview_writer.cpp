@@ -3,9 +3,8 @@
 #include "io/atomic_file.h"
 
 #include <png.h>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-
-#include <algorithm>
 
 #include <cerrno>
 #include <cmath>
@@ -29,25 +28,25 @@ std::vector<std::uint8_t> previewPixels(const Image& sceneLinear, const ColorMan
               b = sceneLinear.channelIndex("B");
     if (r < 0 || g < 0 || b < 0)
         throw std::runtime_error("preview: the image has no R, G, B channels");
-    // Only R, G, B travel to the display transform. Rows in parallel (the transform runs so
-    // too): each pixel on its own, so the split cannot change a byte.
-    Image rgb(sceneLinear.width, sceneLinear.height, {"R", "G", "B"});
+    // Only R, G, B travel to the display transform, a row at a time, straight into bytes:
+    // each pixel on its own, so the split into rows and threads cannot change a byte.
     const std::size_t w = static_cast<std::size_t>(sceneLinear.width);
     const std::size_t nch = sceneLinear.channels.size();
-    tbb::parallel_for(0, sceneLinear.height, [&](int y) {
-        const float* src = sceneLinear.pixels.data() + y * w * nch;
-        float* dst = rgb.pixels.data() + y * w * 3;
-        for (std::size_t x = 0; x < w; ++x) {
-            dst[3 * x + 0] = src[x * nch + r];
-            dst[3 * x + 1] = src[x * nch + g];
-            dst[3 * x + 2] = src[x * nch + b];
+    std::vector<std::uint8_t> bytes(w * static_cast<std::size_t>(sceneLinear.height) * 3);
+    tbb::parallel_for(tbb::blocked_range<int>(0, sceneLinear.height, 16),
+                      [&](const tbb::blocked_range<int>& rows) {
+        std::vector<float> rgb(w * 3);
+        for (int y = rows.begin(); y != rows.end(); ++y) {
+            const float* src = sceneLinear.pixels.data() + y * w * nch;
+            for (std::size_t x = 0; x < w; ++x) {
+                rgb[3 * x + 0] = src[x * nch + r];
+                rgb[3 * x + 1] = src[x * nch + g];
+                rgb[3 * x + 2] = src[x * nch + b];
+            }
+            color.toDisplayPreview(rgb.data(), w);  // within a code value of toDisplay()
+            std::uint8_t* dst = bytes.data() + y * w * 3;
+            for (std::size_t i = 0; i < rgb.size(); ++i) dst[i] = toDisplayByte(rgb[i]);
         }
-    });
-    color.toDisplayPreview(rgb);  // within a code value of toDisplay(): see ColorManager
-    std::vector<std::uint8_t> bytes(rgb.pixels.size());
-    tbb::parallel_for(std::size_t(0), bytes.size(), std::size_t(1) << 16, [&](std::size_t i0) {
-        const std::size_t i1 = std::min(bytes.size(), i0 + (std::size_t(1) << 16));
-        for (std::size_t i = i0; i < i1; ++i) bytes[i] = toDisplayByte(rgb.pixels[i]);
     });
     return bytes;
 }
