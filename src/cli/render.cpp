@@ -214,10 +214,11 @@ int runRender(const RenderOptions& o) {
     const std::size_t threads = std::min<std::size_t>(
         static_cast<std::size_t>(tbb::this_task_arena::max_concurrency()),
         tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
-    const std::size_t inFlight = framesInFlight(first ? frameBytes(*first) : 0, threads);
+    const std::size_t firstBytes = first ? frameBytes(*first) : 0;
+    const std::size_t inFlight = framesInFlight(firstBytes, threads);
     if (inFlight < threads)
         progress.note(fmt::format("{} frame(s) at a time: a frame holds {:.0f} MB", inFlight,
-                                  frameBytes(*first) / 1e6));
+                                  firstBytes / 1e6));
     std::size_t nextFrame = 0;
     // Each frame isolated: a thread waiting inside a frame's parallel loops (the effect's, the
     // renderer's, the writers') helps only that frame and never starts another, which would hold

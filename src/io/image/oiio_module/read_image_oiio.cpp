@@ -52,7 +52,8 @@ ReadImage readWithOiio(const std::string& path) {
 
 }  // namespace
 
-/// The module's one entry point (CELWATER_READ_IMAGE_SYMBOL): no exception crosses it.
+/// The module's one entry point, looked up by this name in image_reader.cpp: no exception
+/// crosses it.
 extern "C" __attribute__((visibility("default"))) bool celwater_read_image_rgb(
     const char* path, ReadImage* out, std::string* error) {
     try {
