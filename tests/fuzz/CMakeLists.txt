@@ -15,7 +15,8 @@ set(_src ${PROJECT_SOURCE_DIR}/src)
 set(_sources_job ${_src}/job/job.cpp ${_src}/job/schema_check.cpp
     ${_fuzz_job_schema} ${_fuzz_ocean_schema} ${_fuzz_caustics_schema})
 set(_sources_framespec ${_src}/core/framespec/framespec.cpp)
-set(_sources_ocio ${_src}/io/color/color.cpp ${_src}/io/color/display_lut.cpp)
+set(_sources_ocio ${_src}/io/color/color.cpp ${_src}/io/color/display_lut.cpp
+                   ${_src}/io/color/display_lut_wide.cpp)
 
 function(_celwater_fuzz_deps target name)
   target_include_directories(${target} PRIVATE ${_src} ${PROJECT_SOURCE_DIR}/include)

@@ -2,6 +2,7 @@
 // Writes color_conversions.json and celwater_builtin.ocio into $CELWATER_TEST_OUT (if set) for
 // tests/integration/test_writers.py to compare against PyPI OpenColorIO's ACES CG config.
 #include "io/color/color.h"
+#include "io/color/display_lut.h"
 #include "io/preview/preview_writer.h"
 #include "TestEffects.h"
 #include "TestUtil.h"
@@ -13,9 +14,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
+#include <limits>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 
@@ -261,4 +266,78 @@ TEST_F(ColorTest, PreviewTransformOnExampleShots) {
         EXPECT_LE(e.worst, 4) << file;
         EXPECT_LE(e.pixelsOverOne, e.pixels / 1000) << file << ": " << e.pixelsOverOne << " of " << e.pixels;
     }
+}
+
+// DisplayLut eight pixels at a time (AVX2) gives the same bits as one at a time, on every kind of
+// pixel: inside the tables, on their nodes and edges (0, kLow, the top), ties between channels
+// (the tetrahedral interpolation's cases), and outside (negative, too large, NaN, infinity),
+// which both leave to the exact transform. Tables of a made-up transform with the preview's
+// shape: a cube, a curve, a cube, a curve.
+TEST(DisplayLutTest, EightAtATimeGivesTheSameBits) {
+    using celwater::io::DisplayLut;
+    if (!DisplayLut::wideAvailable()) GTEST_SKIP() << "this CPU has no AVX2: one path only";
+    auto curve = [](float* rgb, std::size_t n) {
+        for (std::size_t k = 0; k < 3 * n; ++k)
+            rgb[k] = std::copysign(std::pow(std::fabs(rgb[k]), 0.7f), rgb[k]);
+    };
+    auto mix = [](float* rgb, std::size_t n) {
+        for (std::size_t p = 0; p < n; ++p) {
+            float* c = rgb + 3 * p;
+            const float r = c[0], g = c[1], b = c[2], m = std::sqrt(std::fabs(r * g)) * 0.1f;
+            c[0] = 0.7f * r + 0.2f * g + 0.1f * b + m;
+            c[1] = 0.1f * r + 0.8f * g + 0.1f * b;
+            c[2] = 0.05f * r + 0.15f * g + 0.8f * b - 0.5f * m;
+        }
+    };
+    auto exact = [&](float* rgb, std::size_t n) {
+        mix(rgb, n);
+        curve(rgb, n);
+        mix(rgb, n);
+        curve(rgb, n);
+    };
+    const DisplayLut lut({{mix, false}, {curve, true}, {mix, false}, {curve, true}}, exact);
+
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<float> octave(-14.0f, 8.5f);
+    std::uniform_int_distribution<int> kind(0, 9);
+    const float top = std::ldexp(1.0f, DisplayLut::kTopExp);
+    const float special[] = {0.0f, -0.0f, std::ldexp(1.0f, DisplayLut::kTopExp - DisplayLut::kOctaves),
+                             top, std::nextafter(top, 1e9f), -1e-3f, 1e30f,
+                             std::numeric_limits<float>::quiet_NaN(),
+                             std::numeric_limits<float>::infinity()};
+    const std::size_t count = 40003;  // not a multiple of 8: the tail goes one at a time
+    std::vector<float> in(3 * count);
+    for (std::size_t p = 0; p < count; ++p) {
+        const int k = kind(rng);
+        for (int ch = 0; ch < 3; ++ch) {
+            float v = std::exp2(octave(rng));
+            if (k == 0) v = special[(p + ch) % std::size(special)];
+            if (k == 1 && ch > 0) v = in[3 * p];  // grey: every fraction ties
+            if (k == 2 && ch == 2) v = in[3 * p + 1];
+            if (k == 3 && ch == 1) v = in[3 * p];
+            in[3 * p + ch] = v;
+        }
+    }
+    std::vector<float> wide = in, one = in;
+    lut.apply(wide.data(), count, true);
+    lut.apply(one.data(), count, false);
+    std::size_t differ = 0;
+    for (std::size_t k = 0; k < wide.size(); ++k)
+        differ += std::memcmp(&wide[k], &one[k], sizeof(float)) != 0;
+    EXPECT_EQ(differ, 0u);
+    // Pixels outside the first cube (a channel negative, past its top, NaN) took the exact
+    // transform.
+    std::size_t outside = 0;
+    for (std::size_t p = 0; p < count; ++p) {
+        const float* c = &in[3 * p];
+        if (!std::any_of(c, c + 3, [&](float v) { return !(v >= 0.0f && v <= top); })) continue;
+        float want[3] = {c[0], c[1], c[2]};
+        exact(want, 1);
+        for (int ch = 0; ch < 3; ++ch)
+            EXPECT_TRUE(std::memcmp(&want[ch], &wide[3 * p + ch], sizeof(float)) == 0 ||
+                        (std::isnan(want[ch]) && std::isnan(wide[3 * p + ch])))
+                << "pixel " << p;
+        ++outside;
+    }
+    EXPECT_GT(outside, 1000u);
 }

@@ -22,10 +22,8 @@ float floatOf(std::uint32_t b) {
     return x;
 }
 
-constexpr int kShift = 21;  // 23 - log2(kPerOctave): mantissa bits inside a cell
-static_assert(DisplayLut::kPerOctave == 1 << (23 - kShift), "kShift follows kPerOctave");
-// A curve's domain: magnitudes below 2^20 (display and scene values are far below).
-constexpr std::uint32_t kCurveLimitBits = 0x49800000u;
+constexpr int kShift = DisplayLut::kCellShift;
+constexpr std::uint32_t kCurveLimitBits = DisplayLut::kCurveLimitBits;
 
 }  // namespace
 
@@ -38,6 +36,7 @@ DisplayLut::Cube DisplayLut::makeCube(int topExp, const Apply& f) {
     Cube c;
     c.size = 2 + kOctaves * kPerOctave;
     c.low = std::ldexp(1.0f, topExp - kOctaves);
+    c.invLow = std::ldexp(1.0f, kOctaves - topExp);
     c.top = std::ldexp(1.0f, topExp);
     c.lowBits = bitsOf(c.low);
     const std::size_t n = c.size;
@@ -61,74 +60,85 @@ DisplayLut::Cube DisplayLut::makeCube(int topExp, const Apply& f) {
 }
 
 DisplayLut::Curve DisplayLut::makeCurve(const Apply& f) {
-    Curve c;
-    c.table.assign(65536u * 3u, 0.0f);
     // Every float whose low 16 bits are 0; entries outside the domain stay unused.
+    std::vector<float> at(65536u * 3u);
     for (std::uint32_t i = 0; i < 65536u; ++i) {
         const float x = floatOf(i << 16);
-        for (int ch = 0; ch < 3; ++ch) c.table[3 * i + ch] = std::isfinite(x) ? x : 0.0f;
+        for (int ch = 0; ch < 3; ++ch) at[3 * i + ch] = std::isfinite(x) ? x : 0.0f;
     }
-    f(c.table.data(), 65536u);
+    f(at.data(), 65536u);
+    Curve c;
+    c.table.assign(2 * at.size(), 0.0f);
+    for (std::size_t k = 0; k < at.size(); ++k) {
+        c.table[2 * k] = at[k];
+        if (k + 3 < at.size()) c.table[2 * k + 1] = at[k + 3];
+    }
     return c;
 }
 
-bool DisplayLut::Cube::apply(float* px) const {
+namespace {
+using Vec4i = std::int32_t __attribute__((vector_size(16)));
+using Vec4u = std::uint32_t __attribute__((vector_size(16)));
+
+// As SSE's maxps and minps (and display_lut_wide.cpp's): the second operand on a tie.
+float greater(float a, float b) { return a > b ? a : b; }
+float lesser(float a, float b) { return a < b ? a : b; }
+}  // namespace
+
+bool DisplayLut::Cube::apply(Vec4& px) const {
     if (!(px[0] >= 0.0f && px[0] <= top && px[1] >= 0.0f && px[1] <= top && px[2] >= 0.0f &&
           px[2] <= top))
         return false;  // also NaN
-    int i[3];
-    float f[3];
-    for (int ch = 0; ch < 3; ++ch) {
-        const float x = px[ch];
-        if (x < low) {
-            i[ch] = 0;
-            f[ch] = x / low;
-            continue;
-        }
-        const std::uint32_t d = bitsOf(x) - lowBits;
-        i[ch] = 1 + static_cast<int>(d >> kShift);
-        f[ch] = static_cast<float>(d & ((1u << kShift) - 1u)) * (1.0f / (1u << kShift));
-        if (i[ch] == size - 1) {  // x == top, the last node
-            i[ch] = size - 2;
-            f[ch] = 1.0f;
-        }
-    }
-    const std::size_t sg = static_cast<std::size_t>(size) * 4, sb = sg * size;
-    const float* c000 = &nodes[i[2] * sb + i[1] * sg + i[0] * 4];
-    // Tetrahedral: from corner 000 to 111 along the axes in the order of decreasing fraction;
-    // the weights are the differences of the sorted fractions.
-    std::size_t s1, s2;
-    float fa, fb, fc;
-    if (f[0] > f[1]) {
-        if (f[1] > f[2]) { s1 = 4; s2 = sg; fa = f[0]; fb = f[1]; fc = f[2]; }
-        else if (f[0] > f[2]) { s1 = 4; s2 = sb; fa = f[0]; fb = f[2]; fc = f[1]; }
-        else { s1 = sb; s2 = 4; fa = f[2]; fb = f[0]; fc = f[1]; }
-    } else {
-        if (f[2] > f[1]) { s1 = sb; s2 = sg; fa = f[2]; fb = f[1]; fc = f[0]; }
-        else if (f[2] > f[0]) { s1 = sg; s2 = sb; fa = f[1]; fb = f[2]; fc = f[0]; }
-        else { s1 = sg; s2 = 4; fa = f[1]; fb = f[0]; fc = f[2]; }
-    }
-    const float* ca = c000 + s1;
-    const float* cb = ca + s2;
-    const float* c111 = c000 + 4 + sg + sb;
-    const float w0 = 1.0f - fa, w1 = fa - fb, w2 = fb - fc, w3 = fc;
-    for (int ch = 0; ch < 3; ++ch)
-        px[ch] = c000[ch] * w0 + ca[ch] * w1 + cb[ch] * w2 + c111[ch] * w3;
+    // The cell and the fraction inside it, each channel alike and without branches: log-spaced
+    // from kLow (the bits above a cell's mantissa), linear from 0 to kLow (1 / kLow is a power
+    // of two: the product is exact), the top node folded into the last cell.
+    Vec4u bits;
+    std::memcpy(&bits, &px, sizeof bits);
+    const Vec4u d = bits - lowBits;
+    Vec4i cell = 1 + (Vec4i)(d >> kShift);
+    Vec4 f = __builtin_convertvector((Vec4i)(d & ((1u << kShift) - 1u)), Vec4) *
+             (1.0f / (1u << kShift));
+    const Vec4i below = px < low;
+    cell = below ? Vec4i{} : cell;
+    f = below ? px * invLow : f;
+    const Vec4i atTop = cell == size - 1;
+    cell = atTop ? cell - 1 : cell;
+    f = atTop ? Vec4{} + 1.0f : f;
+
+    // Tetrahedral: from corner 000 to 111, first along the axis of the largest fraction, last
+    // along the axis of the smallest; the weights are the differences of the sorted fractions.
+    // On a tie either axis will do: the corner it picks gets weight 0.
+    const int stride[3] = {4, size * 4, size * size * 4};
+    const float f0 = f[0], f1 = f[1], f2 = f[2];
+    const float fa = greater(greater(f0, f1), f2), fc = lesser(lesser(f0, f1), f2);
+    const float fb = greater(lesser(f0, f1), lesser(greater(f0, f1), f2));
+    const int first = f0 >= f1 && f0 >= f2 ? stride[0] : f1 >= f2 ? stride[1] : stride[2];
+    const int last = f2 <= f1 && f2 <= f0 ? stride[2] : f1 <= f0 ? stride[1] : stride[0];
+    const float* c000 = &nodes[cell[0] * stride[0] + cell[1] * stride[1] + cell[2] * stride[2]];
+    const float* c111 = c000 + stride[0] + stride[1] + stride[2];
+    Vec4 v000, va, vb, v111;
+    std::memcpy(&v000, c000, sizeof v000);
+    std::memcpy(&va, c000 + first, sizeof va);
+    std::memcpy(&vb, c111 - last, sizeof vb);
+    std::memcpy(&v111, c111, sizeof v111);
+    px = v000 * (1.0f - fa) + va * (fa - fb) + vb * (fb - fc) + v111 * fc;
     return true;
 }
 
-bool DisplayLut::Curve::apply(float* px) const {
-    std::uint32_t b[3];
-    for (int ch = 0; ch < 3; ++ch) b[ch] = bitsOf(px[ch]);
-    if ((b[0] & 0x7FFFFFFFu) >= kCurveLimitBits || (b[1] & 0x7FFFFFFFu) >= kCurveLimitBits ||
-        (b[2] & 0x7FFFFFFFu) >= kCurveLimitBits)
+bool DisplayLut::Curve::apply(Vec4& px) const {
+    Vec4u bits;
+    std::memcpy(&bits, &px, sizeof bits);
+    const Vec4u magnitude = bits & 0x7FFFFFFFu;
+    if (magnitude[0] >= kCurveLimitBits || magnitude[1] >= kCurveLimitBits ||
+        magnitude[2] >= kCurveLimitBits)
         return false;
-    for (int ch = 0; ch < 3; ++ch) {
-        const std::uint32_t k = b[ch] >> 16;
-        const float t = static_cast<float>(b[ch] & 0xFFFFu) * (1.0f / 65536.0f);
-        const float lo = table[3 * k + ch], hi = table[3 * (k + 1) + ch];
-        px[ch] = lo + t * (hi - lo);
-    }
+    const Vec4u k = bits >> 16;
+    const Vec4 t = __builtin_convertvector((Vec4i)(bits & 0xFFFFu), Vec4) * (1.0f / 65536.0f);
+    const float* at[3] = {&table[2 * (3 * k[0])], &table[2 * (3 * k[1] + 1)],
+                          &table[2 * (3 * k[2] + 2)]};
+    const Vec4 lo = {at[0][0], at[1][0], at[2][0], 0.0f};
+    const Vec4 hi = {at[0][1], at[1][1], at[2][1], 0.0f};
+    px = lo + t * (hi - lo);
     return true;
 }
 
@@ -157,21 +167,20 @@ DisplayLut::DisplayLut(const std::vector<Run>& runs, Apply exact) : mExact(std::
     }
 }
 
-bool DisplayLut::applyPixel(float* px) const {
-    for (const Stage& s : mStages)
-        if (!(s.isCube ? s.cube.apply(px) : s.curve.apply(px))) return false;
-    return true;
-}
-
-void DisplayLut::apply(float* rgb, std::size_t count) const {
+void DisplayLut::apply(float* rgb, std::size_t count, bool wide) const {
     std::vector<std::size_t> outside;  // pixels left for the exact processor
-    for (std::size_t p = 0; p < count; ++p) {
-        float px[3] = {rgb[3 * p], rgb[3 * p + 1], rgb[3 * p + 2]};
-        if (!applyPixel(px)) {
+    const std::size_t first = wide && wideAvailable() ? count / 8 * 8 : 0;
+    if (first > 0) applyWide(rgb, first, outside);
+    for (std::size_t p = first; p < count; ++p) {
+        Vec4 px = {rgb[3 * p], rgb[3 * p + 1], rgb[3 * p + 2], 0.0f};
+        bool inside = true;
+        for (const Stage& s : mStages)
+            if (!(inside = s.isCube ? s.cube.apply(px) : s.curve.apply(px))) break;
+        if (!inside) {
             outside.push_back(p);
             continue;
         }
-        std::memcpy(rgb + 3 * p, px, sizeof px);
+        for (int ch = 0; ch < 3; ++ch) rgb[3 * p + ch] = px[ch];
     }
     if (outside.empty()) return;
     std::vector<float> buffer(outside.size() * 3);
