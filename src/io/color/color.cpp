@@ -525,6 +525,36 @@ void ColorManager::toDisplayPreview(float* rgb, std::size_t count) const {
         applyWith(mImpl->toDisplay)(rgb, count);
 }
 
+// RGBA (R, G, B first, four channels) is what celwater's renders hold: its loop, with the
+// stride a constant, the compiler vectorises; any other layout takes the general loop.
+void packRgb(const float* image, std::size_t count, std::size_t stride, int r, int g, int b,
+             float* rgb) {
+    if (stride == 4 && r == 0 && g == 1 && b == 2) {
+        for (std::size_t x = 0; x < count; ++x)
+            for (int c = 0; c < 3; ++c) rgb[3 * x + c] = image[4 * x + c];
+        return;
+    }
+    for (std::size_t x = 0; x < count; ++x) {
+        rgb[3 * x + 0] = image[x * stride + r];
+        rgb[3 * x + 1] = image[x * stride + g];
+        rgb[3 * x + 2] = image[x * stride + b];
+    }
+}
+
+void unpackRgb(const float* rgb, std::size_t count, std::size_t stride, int r, int g, int b,
+               float* image) {
+    if (stride == 4 && r == 0 && g == 1 && b == 2) {
+        for (std::size_t x = 0; x < count; ++x)
+            for (int c = 0; c < 3; ++c) image[4 * x + c] = rgb[3 * x + c];
+        return;
+    }
+    for (std::size_t x = 0; x < count; ++x) {
+        image[x * stride + r] = rgb[3 * x + 0];
+        image[x * stride + g] = rgb[3 * x + 1];
+        image[x * stride + b] = rgb[3 * x + 2];
+    }
+}
+
 namespace {
 void applyRgb(Image& image, const DisplayLut::Apply& apply) {
     const int r = image.channelIndex("R"), g = image.channelIndex("G"),
@@ -540,17 +570,9 @@ void applyRgb(Image& image, const DisplayLut::Apply& apply) {
         std::vector<float> rgb(static_cast<std::size_t>(width) * 3);
         for (int y = rows.begin(); y != rows.end(); ++y) {
             float* row = image.pixels.data() + static_cast<std::size_t>(y) * width * nch;
-            for (int x = 0; x < width; ++x) {
-                rgb[3 * x + 0] = row[x * nch + r];
-                rgb[3 * x + 1] = row[x * nch + g];
-                rgb[3 * x + 2] = row[x * nch + b];
-            }
+            packRgb(row, static_cast<std::size_t>(width), nch, r, g, b, rgb.data());
             apply(rgb.data(), static_cast<std::size_t>(width));
-            for (int x = 0; x < width; ++x) {
-                row[x * nch + r] = rgb[3 * x + 0];
-                row[x * nch + g] = rgb[3 * x + 1];
-                row[x * nch + b] = rgb[3 * x + 2];
-            }
+            unpackRgb(rgb.data(), static_cast<std::size_t>(width), nch, r, g, b, row);
         }
     });
 }

@@ -101,6 +101,13 @@ private:
     std::unique_ptr<Impl> mImpl;
 };
 
+/// R, G, B of `count` pixels `stride` floats apart (at channels r, g, b) to packed R, G, B
+/// triples, and back: how an image's rows meet ColorManager's packed-pixel transforms.
+void packRgb(const float* image, std::size_t count, std::size_t stride, int r, int g, int b,
+             float* rgb);
+void unpackRgb(const float* rgb, std::size_t count, std::size_t stride, int r, int g, int b,
+               float* image);
+
 }  // namespace celwater::io
 
 #endif  // CELWATER_IO_COLOR_COLOR_H

@@ -18,9 +18,11 @@ namespace celwater::io {
 namespace fs = std::filesystem;
 
 std::uint8_t toDisplayByte(float v) {
-    if (!(v > 0.0f)) return 0;  // also NaN
-    if (v >= 1.0f) return 255;
-    return static_cast<std::uint8_t>(std::floor(v * 255.0f + 0.5f));
+    // Clamped to [0, 1] (NaN to 0) by selects, not branches, so that the row loop vectorises;
+    // rounded half up (truncation is floor for the positive v · 255 + 0.5).
+    v = v > 0.0f ? v : 0.0f;
+    v = v < 1.0f ? v : 1.0f;
+    return static_cast<std::uint8_t>(static_cast<int>(v * 255.0f + 0.5f));
 }
 
 std::vector<std::uint8_t> previewPixels(const Image& sceneLinear, const ColorManager& color) {
@@ -37,12 +39,7 @@ std::vector<std::uint8_t> previewPixels(const Image& sceneLinear, const ColorMan
                       [&](const tbb::blocked_range<int>& rows) {
         std::vector<float> rgb(w * 3);
         for (int y = rows.begin(); y != rows.end(); ++y) {
-            const float* src = sceneLinear.pixels.data() + y * w * nch;
-            for (std::size_t x = 0; x < w; ++x) {
-                rgb[3 * x + 0] = src[x * nch + r];
-                rgb[3 * x + 1] = src[x * nch + g];
-                rgb[3 * x + 2] = src[x * nch + b];
-            }
+            packRgb(sceneLinear.pixels.data() + y * w * nch, w, nch, r, g, b, rgb.data());
             color.toDisplayPreview(rgb.data(), w);  // within a code value of toDisplay()
             std::uint8_t* dst = bytes.data() + y * w * 3;
             for (std::size_t i = 0; i < rgb.size(); ++i) dst[i] = toDisplayByte(rgb[i]);
