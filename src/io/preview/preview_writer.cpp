@@ -3,6 +3,7 @@
 #include "io/atomic_file.h"
 
 #include <png.h>
+#include <zlib.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -69,9 +70,14 @@ bool writePngRgb(std::FILE* file, int width, int height, const std::uint8_t* rgb
         return false;
     }
     png_init_io(png, file);
-    // zlib level 3 instead of 6: half the time for a 1920x1080 preview (~210 against ~420 ms
-    // on one busy core), 11 % more bytes; the pixels are the same (lossless).
+    // Lossless either way; how hard to squeeze is a matter of time. zlib's run-length strategy
+    // on the "sub" filter (each byte minus its left neighbour: flat cel colours become runs of
+    // zeros) instead of level 3 with every filter tried per row: preview stage of the caustics
+    // example on one core 142-213 against 247-369 ms (the display transform included), 8 % more
+    // bytes (level 6, the default, took twice level 3's time).
     png_set_compression_level(png, 3);
+    png_set_compression_strategy(png, Z_RLE);
+    png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
     png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,
                  PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
                  PNG_FILTER_TYPE_DEFAULT);
