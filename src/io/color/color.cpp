@@ -525,13 +525,16 @@ void ColorManager::toDisplayPreview(float* rgb, std::size_t count) const {
         applyWith(mImpl->toDisplay)(rgb, count);
 }
 
-// RGBA (R, G, B first, four channels) is what celwater's renders hold: its loop, with the
-// stride a constant, the compiler vectorises; any other layout takes the general loop.
+// RGBA (R, G, B first, four channels) is what celwater's renders hold: its own loops, a
+// pixel a move; any other layout takes the general loop.
 void packRgb(const float* image, std::size_t count, std::size_t stride, int r, int g, int b,
              float* rgb) {
-    if (stride == 4 && r == 0 && g == 1 && b == 2) {
-        for (std::size_t x = 0; x < count; ++x)
-            for (int c = 0; c < 3; ++c) rgb[3 * x + c] = image[4 * x + c];
+    if (stride == 4 && r == 0 && g == 1 && b == 2 && count > 0) {
+        // A pixel's 16 bytes at a time; the alpha lands on the next pixel's red, which the
+        // next copy overwrites (the last pixel copies its 12 bytes alone).
+        for (std::size_t x = 0; x + 1 < count; ++x)
+            std::memcpy(rgb + 3 * x, image + 4 * x, 4 * sizeof(float));
+        std::memcpy(rgb + 3 * (count - 1), image + 4 * (count - 1), 3 * sizeof(float));
         return;
     }
     for (std::size_t x = 0; x < count; ++x) {
@@ -545,7 +548,7 @@ void unpackRgb(const float* rgb, std::size_t count, std::size_t stride, int r, i
                float* image) {
     if (stride == 4 && r == 0 && g == 1 && b == 2) {
         for (std::size_t x = 0; x < count; ++x)
-            for (int c = 0; c < 3; ++c) image[4 * x + c] = rgb[3 * x + c];
+            std::memcpy(image + 4 * x, rgb + 3 * x, 3 * sizeof(float));
         return;
     }
     for (std::size_t x = 0; x < count; ++x) {

@@ -18,14 +18,6 @@ namespace celwater::io {
 
 namespace fs = std::filesystem;
 
-std::uint8_t toDisplayByte(float v) {
-    // Clamped to [0, 1] (NaN to 0) by selects, not branches, so that the row loop vectorises;
-    // rounded half up (truncation is floor for the positive v · 255 + 0.5).
-    v = v > 0.0f ? v : 0.0f;
-    v = v < 1.0f ? v : 1.0f;
-    return static_cast<std::uint8_t>(static_cast<int>(v * 255.0f + 0.5f));
-}
-
 std::vector<std::uint8_t> previewPixels(const Image& sceneLinear, const ColorManager& color) {
     const int r = sceneLinear.channelIndex("R"), g = sceneLinear.channelIndex("G"),
               b = sceneLinear.channelIndex("B");
