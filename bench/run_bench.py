@@ -26,6 +26,7 @@ CAUSTICS_JOB = os.path.join(ROOT, "examples", "caustics.json")
 BLENDER_ARGS = ["-b", "--factory-startup", "-noaudio", "--python-exit-code", "1", "-P"]
 GOAL_OCEAN = 3.0      # product goal: >= 3x Blender's ocean bake at equal grid
 GOAL_CAUSTICS = 500.0  # product goal: >= 500x Cycles' Voronoi render (quality-matched)
+GOAL_CAUSTICS_EXPORT = 15.0  # issue 8: the whole export >= 15x Cycles' 1-spp render + EXR
 # The wake (issue 11) and the longshore (issue 12), each next to the ocean alone at the same FFT
 # grid and map size (2048²), shot at 1280×720, measured in one run: an evaluation goal in ms per
 # frame and a whole-frame goal as a ratio to the ocean's. The longshore's frames start at 125 (a
@@ -100,7 +101,8 @@ def run_effects(build_dir, frames, reps, results, extra=(), out_name="celwater_b
             log(line)
     if proc.returncode != 0:
         notes.append(f"celwater_bench exited with {proc.returncode}")
-    if not os.path.exists(out):
+    # No file, or an empty one when --only matched no in-process case.
+    if not os.path.exists(out) or os.path.getsize(out) == 0:
         return {}, notes
     with open(out) as f:
         data = json.load(f)
@@ -385,6 +387,12 @@ def comparisons(effects, process, peers):
                      "ours_ms": get(process, "caustics_textures_2048/cells:100",
                                     "wall_ms_per_frame"),
                      "goal": None})
+    rows.append({"what": "caustics, the whole export (1024² maps, 1920×1080 shot, USD, EXR, VDB, "
+                         "render, preview): Cycles 1 spp 1920×1080 render + EXR / celwater "
+                         "(whole process)",
+                 "peer_ms": get(peers, cycles_label(1920, 1080, 100), "inner_ms_per_frame"),
+                 "ours_ms": get(process, "caustics_all_1024/cells:100", "wall_ms_per_frame"),
+                 "goal": GOAL_CAUSTICS_EXPORT})
     for r in rows:
         r["ratio"] = ratio(r["peer_ms"], r["ours_ms"])
         r["goal_met"] = (r["ratio"] >= r["goal"]) if r["ratio"] and r["goal"] else None
@@ -570,6 +578,9 @@ def main():
             cases.append(celwater_case(celwater, CAUSTICS_JOB,
                                        ["params.cells=100", "output.resolution=2048"], frames,
                                        "caustics_textures_2048/cells:100", write=["textures"]))
+            # The example job as it stands: 1024² maps, 1920x1080 shot, every output.
+            cases.append(celwater_case(celwater, CAUSTICS_JOB, ["params.cells=100"], frames,
+                                       "caustics_all_1024/cells:100"))
         else:
             report["notes"].append("examples/caustics.json missing: no caustics process figure")
         for spec in VS_OCEAN:
