@@ -3,9 +3,10 @@
 // without fused multiply-adds (the project builds with -ffp-contract=off), so the bits are the
 // same; a unit test holds the two paths to that.
 //
-// Why not AVX2's gather instruction: on the CPUs we run on it is microcoded (a security
-// mitigation) and costs ~4× eight plain loads. Table entries are loaded one by one into the
-// vectors instead, and a cube corner's R, G, B, 0 as one 16-byte load, transposed.
+// Why not AVX2's gather instruction: on the Xeons we measured it on it costs ~4× eight plain
+// loads (13.7 against 3.2 ns; microcoded, presumably the gather-data-sampling mitigation).
+// Table entries are loaded one by one into the vectors instead, and a cube corner's R, G, B, 0
+// as one 16-byte load, transposed.
 #include "io/color/display_lut.h"
 
 #include <algorithm>
@@ -190,9 +191,9 @@ CELWATER_AVX2 void curve8(const float* table, Px8& p) {
 
 CELWATER_AVX2 void DisplayLut::applyWide(float* rgb, std::size_t count,
                                          std::vector<std::size_t>& outside) const {
-    // Eight blocks of eight go through each stage together: one block's stages are a chain of
-    // dependent loads (a cube is several MB: its corners come from the L3 cache), the
-    // chains are independent, and the CPU overlaps them.
+    // Eight blocks of eight go through each stage together: within a block every stage waits
+    // for the one before (its lookups for its index arithmetic), the blocks are independent,
+    // and the CPU overlaps them.
     constexpr std::size_t kBlocks = 8;
     for (std::size_t p0 = 0; p0 < count; p0 += 8 * kBlocks) {
         const std::size_t blocks = std::min(kBlocks, (count - p0) / 8);
