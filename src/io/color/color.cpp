@@ -7,7 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <cmath>
+#include <cstdlib>
 #include <cstdint>
 #include <map>
 #include <mutex>
@@ -197,15 +197,12 @@ DisplayLut::Apply applyWith(const OCIO::ConstCPUProcessorRcPtr& cpu) {
 // The largest difference in 8-bit code values (as the preview rounds them: clamped to [0, 1],
 // round half up) between the LUT and the exact transform between the first cube's nodes.
 int worstCodeValueError(const DisplayLut& lut, const DisplayLut::Apply& exact) {
-    auto code = [](float v) {
-        return !(v > 0.0f) ? 0 : v >= 1.0f ? 255 : static_cast<int>(std::floor(v * 255.0f + 0.5f));
-    };
     std::vector<float> at = DisplayLut::probePoints(), want = at;
     exact(want.data(), want.size() / 3);
     lut.apply(at.data(), at.size() / 3);
     int worst = 0;
     for (std::size_t k = 0; k < at.size(); ++k)
-        worst = std::max(worst, std::abs(code(at[k]) - code(want[k])));
+        worst = std::max(worst, std::abs(int(toDisplayByte(at[k])) - int(toDisplayByte(want[k]))));
     return worst;
 }
 

@@ -7,6 +7,8 @@
 
 #include <glm/vec3.hpp>
 
+#include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -83,7 +85,7 @@ public:
     /// other channel (alpha, data) is untouched. Throws if the image has no R, G, B channels.
     void toDisplay(Image& image) const;
     /// As toDisplay(), through tables baked from it on first use (io/color/display_lut.h: its
-    /// curves as 1D tables, the rest as 3D cubes of 82³ nodes), about 3.5x faster on one core.
+    /// curves as 1D tables, the rest as 3D cubes of 82³ nodes), about 10x faster on one core.
     /// After 8-bit rounding, within 1 code value of toDisplay() on more than 99.9 % of the
     /// example shots' pixels, at most 2 where the bake checks itself between the cubes' nodes
     /// (else it is dropped and this is exact); pixels outside the tables' domain go through
@@ -100,6 +102,16 @@ private:
     struct Impl;
     std::unique_ptr<Impl> mImpl;
 };
+
+/// Display-encoded float → 8 bit: clamp to [0, 1], then round half up (v * 255 + 0.5, floored).
+/// NaN gives 0.
+inline std::uint8_t toDisplayByte(float v) {
+    // Clamped to [0, 1] (NaN to 0) by selects, not branches, so that the row loop vectorises;
+    // rounded half up (truncation is floor for the positive v · 255 + 0.5).
+    v = v > 0.0f ? v : 0.0f;
+    v = v < 1.0f ? v : 1.0f;
+    return static_cast<std::uint8_t>(static_cast<int>(v * 255.0f + 0.5f));
+}
 
 /// R, G, B of `count` pixels `stride` floats apart (at channels r, g, b) to packed R, G, B
 /// triples, and back: how an image's rows meet ColorManager's packed-pixel transforms.

@@ -8,7 +8,6 @@
 #include <tbb/parallel_for.h>
 
 #include <cerrno>
-#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
