@@ -35,11 +35,9 @@ CELWATER_AVX2 inline __m256i sel(__m256 mask, __m256i whenTrue, __m256i whenFals
                                                 _mm256_castsi256_ps(whenTrue), mask));
 }
 
-// The eight lanes' indices through memory: GCC would otherwise extract them one by one with
-// shuffles, which compete with the transposes for the same execution port.
+// The eight lanes' indices, for the loads one by one.
 CELWATER_AVX2 inline void lanes(__m256i index, std::int32_t i[8]) {
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(i), index);
-    asm volatile("" : : "r"(i) : "memory");
 }
 
 // The pairs base[index[j]], base[index[j] + 1] of eight lanes, as two vectors.
