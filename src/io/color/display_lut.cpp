@@ -32,13 +32,18 @@ float DisplayLut::Cube::node(int i) const {
     return floatOf(lowBits + (static_cast<std::uint32_t>(i - 1) << kShift));
 }
 
-DisplayLut::Cube DisplayLut::makeCube(int topExp, const Apply& f) {
+DisplayLut::Cube DisplayLut::cubeNodes(int topExp) {
     Cube c;
     c.size = 2 + kOctaves * kPerOctave;
     c.low = std::ldexp(1.0f, topExp - kOctaves);
     c.invLow = std::ldexp(1.0f, kOctaves - topExp);
     c.top = std::ldexp(1.0f, topExp);
     c.lowBits = bitsOf(c.low);
+    return c;
+}
+
+DisplayLut::Cube DisplayLut::makeCube(int topExp, const Apply& f) {
+    Cube c = cubeNodes(topExp);
     const std::size_t n = c.size;
     c.nodes.assign(n * n * n * 4, 0.0f);
     // One blue slice per task: every node is computed on its own.
@@ -192,12 +197,7 @@ void DisplayLut::apply(float* rgb, std::size_t count, bool wide) const {
 }
 
 std::vector<float> DisplayLut::probePoints() {
-    const Cube c = [] {
-        Cube k;
-        k.size = 2 + kOctaves * kPerOctave;
-        k.lowBits = bitsOf(std::ldexp(1.0f, kTopExp - kOctaves));
-        return k;
-    }();
+    const Cube c = cubeNodes(kTopExp);
     std::vector<float> at;
     for (int b = 0; b + 1 < c.size; b += 2)
         for (int g = 0; g + 1 < c.size; g += 2)

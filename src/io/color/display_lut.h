@@ -92,6 +92,8 @@ private:
     // domain are appended to `outside` and left as they were.
     void applyWide(float* rgb, std::size_t count, std::vector<std::size_t>& outside) const;
 
+    // A cube's node spacing for a top of 2^topExp, without its nodes' values.
+    static Cube cubeNodes(int topExp);
     static Cube makeCube(int topExp, const Apply& f);
     static Curve makeCurve(const Apply& f);
 
