@@ -357,7 +357,7 @@ private:
     MaterialLook waterLook() const {
         MaterialLook m = calmWaterLook(mLook, &mSun, "foam", "A");
         const glm::vec3 foam = glm::max(mLook.foamColor, glm::vec3(1e-3f));
-        m.overlayColor = (foam - m.color) / foam;
+        m.overlayColor = premultipliedOverlayGain(m.color, foam, foam);
         return m;
     }
 

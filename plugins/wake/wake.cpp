@@ -477,10 +477,7 @@ private:
     /// water + foam · (lit foam − water): the renderer's mix, from the map's union foam.
     MaterialLook wakeWaterLook() const {
         MaterialLook m = calmWaterLook(mLook, &mSun, "wake", "A");
-        for (int c = 0; c < 3; ++c)
-            m.overlayColor[c] = mLook.foamColor[c] > 0.0f
-                                    ? (m.overlayColor[c] - m.color[c]) / mLook.foamColor[c]
-                                    : 0.0f;  // that channel of the map is 0 everywhere
+        m.overlayColor = premultipliedOverlayGain(m.color, m.overlayColor, mLook.foamColor);
         return m;
     }
 

@@ -681,6 +681,14 @@ MaterialLook calmWaterLook(const ShotLook& look, const DistantLight* sun,
     return m;
 }
 
+glm::vec3 premultipliedOverlayGain(const glm::vec3& base, const glm::vec3& target,
+                                   const glm::vec3& layerColor) {
+    glm::vec3 gain(0.0f);
+    for (int c = 0; c < 3; ++c)
+        if (layerColor[c] > 0.0f) gain[c] = (target[c] - base[c]) / layerColor[c];
+    return gain;
+}
+
 SkyLook skyDomeLook(const ShotLook& look) {
     // sky() mixes by e = sqrt(d.y); over the hemisphere d.y is uniform in solid angle: E[e] = 2/3.
     return {mix3(look.skyHorizon, look.skyZenith, 2.0f / 3.0f), 1.0f};

@@ -128,6 +128,12 @@ struct ShotLook {
 MaterialLook calmWaterLook(const ShotLook& look, const DistantLight* sun,
                            const std::string& foamLayer, const std::string& foamChannel);
 
+/// The per-channel gain (a MaterialLook's overlayColor) that turns an overlay layer of one colour,
+/// premultiplied (rgb = layerColor · A), into mix(base, target, A) through UsdUVTexture's
+/// scale: (target − base) / layerColor. A channel the layer never has (layerColor 0) gets 0.
+glm::vec3 premultipliedOverlayGain(const glm::vec3& base, const glm::vec3& target,
+                                   const glm::vec3& layerColor);
+
 /// The sky of `look` as one dome colour: the mean of the renderer's sky over the hemisphere.
 SkyLook skyDomeLook(const ShotLook& look);
 
