@@ -268,19 +268,14 @@ TEST_F(ColorTest, PreviewTransformOnExampleShots) {
     }
 }
 
-// DisplayLut eight pixels at a time (AVX2) gives the same bits as one at a time, on every kind of
-// pixel: inside the tables, on their nodes and edges (0, kLow, the top), ties between channels
-// (the tetrahedral interpolation's cases), and outside (negative, too large, NaN, infinity),
-// which both leave to the exact transform. Tables of a made-up transform with the preview's
-// shape: a cube, a curve, a cube, a curve.
-TEST(DisplayLutTest, EightAtATimeGivesTheSameBits) {
-    using celwater::io::DisplayLut;
-    if (!DisplayLut::wideAvailable()) GTEST_SKIP() << "this CPU has no AVX2: one path only";
-    auto curve = [](float* rgb, std::size_t n) {
+// Tables of a made-up transform with the preview's shape: a cube, a curve, a cube, a curve;
+// `exact` is the whole transform.
+struct MadeUpLut {
+    static void curve(float* rgb, std::size_t n) {
         for (std::size_t k = 0; k < 3 * n; ++k)
             rgb[k] = std::copysign(std::pow(std::fabs(rgb[k]), 0.7f), rgb[k]);
-    };
-    auto mix = [](float* rgb, std::size_t n) {
+    }
+    static void mix(float* rgb, std::size_t n) {
         for (std::size_t p = 0; p < n; ++p) {
             float* c = rgb + 3 * p;
             const float r = c[0], g = c[1], b = c[2], m = std::sqrt(std::fabs(r * g)) * 0.1f;
@@ -288,15 +283,26 @@ TEST(DisplayLutTest, EightAtATimeGivesTheSameBits) {
             c[1] = 0.1f * r + 0.8f * g + 0.1f * b;
             c[2] = 0.05f * r + 0.15f * g + 0.8f * b - 0.5f * m;
         }
-    };
-    auto exact = [&](float* rgb, std::size_t n) {
+    }
+    static void exact(float* rgb, std::size_t n) {
         mix(rgb, n);
         curve(rgb, n);
         mix(rgb, n);
         curve(rgb, n);
-    };
-    const DisplayLut lut({{mix, false}, {curve, true}, {mix, false}, {curve, true}}, exact);
+    }
+    celwater::io::DisplayLut lut{{{mix, false}, {curve, true}, {mix, false}, {curve, true}}, exact};
+};
 
+// DisplayLut eight pixels at a time (AVX2) gives the same bits as one at a time, on every kind of
+// pixel: inside the tables, on their nodes and edges (0, kLow, the top), ties between channels
+// (the tetrahedral interpolation's cases), and outside (negative, too large, NaN, infinity),
+// which both leave to the exact transform.
+TEST(DisplayLutTest, EightAtATimeGivesTheSameBits) {
+    using celwater::io::DisplayLut;
+    if (!DisplayLut::wideAvailable()) GTEST_SKIP() << "this CPU has no AVX2: one path only";
+    const MadeUpLut made;
+    const DisplayLut& lut = made.lut;
+    const auto exact = MadeUpLut::exact;
     std::mt19937 rng(8);
     std::uniform_real_distribution<float> octave(-14.0f, 8.5f);
     std::uniform_int_distribution<int> kind(0, 9);
@@ -340,4 +346,38 @@ TEST(DisplayLutTest, EightAtATimeGivesTheSameBits) {
         ++outside;
     }
     EXPECT_GT(outside, 1000u);
+}
+
+// A run of equal pixels is transformed once (DisplayLut::apply): the result is what each pixel
+// transformed alone gives, whatever the runs: long and short, across the chunks of 1024 pixels,
+// neighbours that compare equal but differ in bits (0 and -0), NaN and pixels outside the tables.
+TEST(DisplayLutTest, RepeatedPixelsGiveWhatEachPixelAloneGives) {
+    const MadeUpLut made;
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> octave(-14.0f, 8.5f);
+    std::uniform_int_distribution<int> runLength(1, 3000), kind(0, 5);
+    const float special[] = {0.0f, -0.0f, -1e-3f, 1e30f, std::numeric_limits<float>::quiet_NaN()};
+    std::vector<float> in;
+    while (in.size() < 3 * 50000) {
+        float c[3];
+        const int k = kind(rng);
+        for (int ch = 0; ch < 3; ++ch)
+            c[ch] = k == 0 ? special[(in.size() / 3 + ch) % std::size(special)]
+                           : std::exp2(octave(rng));
+        if (k >= 4 && !in.empty()) {  // the last pixel but its blue: another value, or 0 and -0
+            std::copy(in.end() - 3, in.end(), c);
+            c[2] = k == 4 ? std::nextafter(c[2], 1e9f) : (std::signbit(c[2]) ? 0.0f : -0.0f);
+            if (k == 5) in.end()[-1] = std::signbit(c[2]) ? 0.0f : -0.0f;
+        }
+        for (int n = k == 1 ? 1 : runLength(rng); n > 0; --n) in.insert(in.end(), c, c + 3);
+    }
+    const std::size_t count = in.size() / 3;
+    std::vector<float> together = in, alone = in;
+    made.lut.apply(together.data(), count);
+    for (std::size_t p = 0; p < count; ++p) made.lut.apply(&alone[3 * p], 1);
+    std::size_t differ = 0;
+    for (std::size_t k = 0; k < together.size(); ++k)
+        differ += std::memcmp(&together[k], &alone[k], sizeof(float)) != 0 &&
+                  !(std::isnan(together[k]) && std::isnan(alone[k]));
+    EXPECT_EQ(differ, 0u);
 }

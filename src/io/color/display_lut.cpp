@@ -23,6 +23,17 @@ float floatOf(std::uint32_t b) {
 }
 
 constexpr int kShift = DisplayLut::kCellShift;
+
+// How many of the `count` RGB pixels equal their left neighbour bit for bit.
+std::size_t countRepeats(const float* rgb, std::size_t count) {
+    std::size_t repeats = 0;
+    for (std::size_t i = 1; i < count; ++i) {
+        const float* p = rgb + 3 * i;
+        repeats += (bitsOf(p[0]) == bitsOf(p[-3])) & (bitsOf(p[1]) == bitsOf(p[-2])) &
+                   (bitsOf(p[2]) == bitsOf(p[-1]));
+    }
+    return repeats;
+}
 constexpr std::uint32_t kCurveLimitBits = DisplayLut::kCurveLimitBits;
 
 }  // namespace
@@ -173,6 +184,41 @@ DisplayLut::DisplayLut(const std::vector<Run>& runs, Apply exact) : mExact(std::
 }
 
 void DisplayLut::apply(float* rgb, std::size_t count, bool wide) const {
+    // A cel look is flat: many pixels of a band repeat their left neighbour bit for bit (a third
+    // of the caustics example's shot). Each run of equal pixels is then transformed once, in
+    // chunks that stay in cache; equal bits in give equal bits out, so the result is what
+    // transforming every pixel gives. A chunk with few repeats (a sky gradient, haze) is
+    // transformed in place, not copied.
+    constexpr std::size_t kChunk = 1024;
+    thread_local std::vector<float> distinct;
+    thread_local std::vector<std::uint32_t> runs;
+    distinct.resize(3 * kChunk);
+    runs.resize(kChunk);
+    for (std::size_t start = 0; start < count; start += kChunk) {
+        float* const px = rgb + 3 * start;
+        const std::size_t n = std::min(kChunk, count - start);
+        if (8 * countRepeats(px, n) < n) {
+            applyEach(px, n, wide);
+            continue;
+        }
+        std::size_t k = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (i > 0 && std::memcmp(px + 3 * i, px + 3 * i - 3, 3 * sizeof(float)) == 0) {
+                ++runs[k - 1];
+                continue;
+            }
+            std::memcpy(&distinct[3 * k], px + 3 * i, 3 * sizeof(float));
+            runs[k++] = 1;
+        }
+        applyEach(distinct.data(), k, wide);
+        float* out = px;
+        for (std::size_t j = 0; j < k; ++j)
+            for (std::uint32_t r = 0; r < runs[j]; ++r, out += 3)
+                std::memcpy(out, &distinct[3 * j], 3 * sizeof(float));
+    }
+}
+
+void DisplayLut::applyEach(float* rgb, std::size_t count, bool wide) const {
     std::vector<std::size_t> outside;  // pixels left for the exact processor
     const std::size_t first = wide && wideAvailable() ? count / 8 * 8 : 0;
     if (first > 0) applyWide(rgb, first, outside);

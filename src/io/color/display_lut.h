@@ -88,6 +88,8 @@ private:
         Curve curve;
     };
 
+    // `apply` without looking for repeated pixels: each pixel through the stages.
+    void applyEach(float* rgb, std::size_t count, bool wide) const;
     // Pixels [0, count) eight at a time (count a multiple of 8): those outside the tables'
     // domain are appended to `outside` and left as they were.
     void applyWide(float* rgb, std::size_t count, std::vector<std::size_t>& outside) const;
