@@ -3,6 +3,7 @@
 // $CELWATER_TEST_OUT (if set) for tests/integration/test_writers.py to check with other readers.
 #include "io/color/color.h"
 #include "io/exr/exr_writer.h"
+#include "io/exr/half_convert.h"
 #include "io/preview/preview_writer.h"
 #include "io/vdb/vdb_writer.h"
 #include "TestUtil.h"
@@ -388,4 +389,36 @@ TEST_F(WritersTest, FloatChannelsKeepExactIntegers) {
     std::vector<float> px(4 * 2 * 2);
     ASSERT_TRUE(in->read_image(0, 0, 0, 2, OIIO::TypeDesc::FLOAT, px.data()));
     for (int x = 0; x < 4; ++x) EXPECT_EQ(px[x * 2 + id], 4097.0f + static_cast<float>(x));
+}
+
+// floatsToHalves gives Imath::half's bits on every path: F16C eight at a time where the CPU has
+// it, one at a time else. Every 251st float bit pattern (both signs: normals, values that round to
+// half denormals, to zero, to infinity, ties), every pattern near the rounding boundaries of the
+// half range, and NaNs (quiet, signalling, with payloads) in groups and alone.
+TEST(HalfConvertTest, SameBitsAsImathEverywhere) {
+    std::vector<float> in;
+    auto add = [&](std::uint32_t bits) {
+        float f;
+        std::memcpy(&f, &bits, sizeof f);
+        in.push_back(f);
+    };
+    for (std::uint64_t b = 0; b <= 0xffffffffull; b += 251) add(std::uint32_t(b));
+    for (std::uint32_t edge : {0x33000000u, 0x38800000u, 0x477fe000u, 0x7f800000u})
+        for (std::uint32_t d = 0; d < 4096; ++d) {
+            add(edge - 2048 + d);
+            add((edge - 2048 + d) | 0x80000000u);
+        }
+    for (std::uint32_t nan : {0x7fc00000u, 0x7f800001u, 0x7fa00000u, 0xffc00123u, 0x7f80e000u})
+        for (int k = 0; k < 9; ++k) add(k == 4 ? nan : 0x3f800000u + std::uint32_t(k));
+    const std::size_t n = in.size();  // odd on purpose: a tail after the groups of eight
+    std::vector<Imath::half> wide(n), one(n);
+    cio::floatsToHalves(in.data(), n, wide.data(), true);
+    cio::floatsToHalves(in.data(), n, one.data(), false);
+    std::size_t differ = 0, first = n;
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::uint16_t want = Imath::half(in[i]).bits();
+        EXPECT_EQ(one[i].bits(), want);
+        if (wide[i].bits() != want && ++differ == 1) first = i;
+    }
+    EXPECT_EQ(differ, 0u) << "first at " << first;
 }

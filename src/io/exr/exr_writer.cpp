@@ -1,6 +1,7 @@
 #include "io/exr/exr_writer.h"
 
 #include "io/atomic_file.h"
+#include "io/exr/half_convert.h"
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
@@ -147,9 +148,17 @@ void writeStrips(Imf::OutputFile& file, const Imf::Header& header, const Image& 
         tbb::parallel_for(0, rows, [&](int r) {
             const float* src = img.pixels.data() + (y0 + r) * width * nch;
             Imath::half* dst = strip.data() + r * width * halves;
+            if (halves == nch) {  // every channel half: the row converts as it lies
+                floatsToHalves(src, width * nch, dst);
+                return;
+            }
+            // Else the half channels gathered first, then converted all at once.
+            thread_local std::vector<float> gathered;
+            gathered.resize(width * static_cast<std::size_t>(halves));
             for (std::size_t x = 0; x < width; ++x)
                 for (int c = 0; c < nch; ++c)
-                    if (halfIndex[c] >= 0) dst[x * halves + halfIndex[c]] = Imath::half(src[x * nch + c]);
+                    if (halfIndex[c] >= 0) gathered[x * halves + halfIndex[c]] = src[x * nch + c];
+            floatsToHalves(gathered.data(), gathered.size(), dst);
         });
         // Slices address pixel (0, 0): the strip's base is offset back by its first row.
         Imf::FrameBuffer fb;
