@@ -135,6 +135,10 @@ struct MaterialLook {
     float roughness = 0.0f;        ///< specular roughness, 0 (mirror) – 1
     float ior = 1.0f;              ///< index of refraction (specular strength)
     float opacity = 1.0f;          ///< 0 (clear) – 1 (opaque)
+    /// A data layer (its one channel; it must target the same mesh) of how much of what lies
+    /// behind the surface shows through it: the opacity is opacity · (1 − texel), so 0 (and
+    /// outside a map that does not repeat) keeps `opacity`. "" = `opacity` alone. Effect API 7.
+    std::string seeThroughLayer;
     /// true: the colour is emitted and the diffuse is black, so the surface looks the same
     /// under any light (the cel look is flat); false: the colour is the diffuse albedo.
     bool emissive = false;

@@ -86,14 +86,17 @@
  * - `layers`: "foam" (water; R, G, B = look.foam premultiplied, A, and data masks `incoming`,
  *   `backwash`, `foam`) over the swash zone, placed on the water's st by `placement`, repeat off;
  *   "beach" (target "Beach"; R, G, B, A = 1 sand with wetness and backwash foam blended in, data
- *   mask `wet`). Both resolution².
+ *   mask `wet`); "sheet" (water, written only with the textures; data: how much of the sand
+ *   shows through the swash sheet, kSheetSeeThrough · (1 − foam) where it covers the beach, as
+ *   the shot mixes it; on the foam's map and placement). Each resolution².
  * - `fields`: "height" (water surface y, m) and "mask" (foam on the water) over the swash zone,
  *   voxel_size apart.
  * - `camera` (fixed or moving), one distant light "Sun".
  * - `render`: the core shot renderer on a render-only mesh y = max(water, beach) with a colour
  *   map of sand, swash and foam.
  * - `looks` (docs/LOOK.md): the water emits the calm water's cel colour with the foam layer
- *   mixed over it (its premultiplied rgb by a per-channel gain); the beach emits its layer as
+ *   mixed over it (its premultiplied rgb by a per-channel gain) and is see-through by the sheet
+ *   layer (the beach mesh under the swash sheet shows as in the shot); the beach emits its layer as
  *   it is; `sky`: a dome of the mean sky colour.
  *
  * Checks before any work: a shore with two distinct points, foam.hole_min ≤ foam.hole_max,
@@ -252,7 +255,7 @@ public:
         data.effectState.reset();
         data.props.clear();
         if (maps) {
-            data.layers.resize(2);
+            data.layers.resize(mNeeds.layers ? 3 : 2);  // the sheet is for the stage alone
         } else {
             data.layers.clear();
         }
@@ -269,7 +272,12 @@ public:
                 [&] {
                     if (!maps) return;
                     foamLayer(waves, data.layers[0]);
-                    beachLayer(t, recent, data.layers[0].image, data.layers[1]);
+                    tbb::parallel_invoke(
+                        [&] { beachLayer(t, recent, data.layers[0].image, data.layers[1]); },
+                        [&] {
+                            if (data.layers.size() > 2)
+                                sheetLayer(waves, data.layers[0], data.layers[2]);
+                        });
                     if (mNeeds.fields) heightFields(f, waves, data.layers[0].image, data.fields);
                 });
         });
@@ -358,6 +366,7 @@ private:
         MaterialLook m = calmWaterLook(mLook, &mSun, "foam", "A");
         const glm::vec3 foam = glm::max(mLook.foamColor, glm::vec3(1e-3f));
         m.overlayColor = premultipliedOverlayGain(m.color, foam, foam);
+        m.seeThroughLayer = "sheet";  // the sand through the swash sheet, as the shot has it
         return m;
     }
 
@@ -509,6 +518,20 @@ private:
                                    layer.image);
     }
 
+    /// The swash sheet's see-through (maps.h renderSheet) on the foam layer's map and placement:
+    /// the water's opacity in the stage, so the beach mesh shows through as in the shot.
+    void sheetLayer(const std::vector<longshore::WaveState>& waves, const TextureLayer& foam,
+                    TextureLayer& layer) const {
+        layer.name = "sheet";
+        layer.hasColor = false;
+        layer.materialInput.clear();  // the look connects it (MaterialLook::seeThroughLayer)
+        layer.floatChannels.clear();
+        layer.target.clear();
+        layer.repeat = false;
+        layer.placement = foam.placement;
+        longshore::renderSheet(*mSwash, waves, toRect(mSwashRect), foam.image, layer.image);
+    }
+
     void beachLayer(double t, const std::vector<longshore::WaveState>& recent,
                     const Image& waterFoam, TextureLayer& layer) const {
         layer.name = "beach";
@@ -653,7 +676,7 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
                 a = 1.0f;
             } else {
                 // Water: the foam, and on the beach the sand seen through the thin sheet.
-                const float sheet = onBeach ? 0.5f : 0.0f;
+                const float sheet = onBeach ? longshore::kSheetSeeThrough : 0.0f;
                 a = f + (1.0f - f) * sheet;
                 rgb = a > 0.0f ? (mLook.foamColor * f + sand * ((1.0f - f) * sheet)) / a : glm::vec3(0.0f);
             }

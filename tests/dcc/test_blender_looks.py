@@ -62,12 +62,16 @@ print(json.dumps({name: {"blender": mean(mine, box), "preview": mean(ref, box),
 """
 
 # effect: (fixture, stage, frame, preview, {region: box}). Longshore frame 126: wave 0 washing
-# back, wave 1 coming in; the water and foam bands in the lower left, the dry sand upper right.
+# back, wave 1 coming in; the water and foam bands in the lower left, the dry sand upper right,
+# the swash sheet on the beach (sand through the water, half and half) and the backwash band
+# on it lower right (before the sheet layer: brightness 0.95, chromaticity 0.044, the water's
+# colour there instead of the sand's).
 # Caustics: the plane's far part with the sun and the near-sun light (upper half), the deep
 # background with the beams (lower third).
 LOOKS = {
     "longshore": ("longshore_small", "longshore.usda", 126, "longshore.0126.png",
-                  {"water": (0.55, 1.0, 0.0, 0.45), "beach": (0.3, 0.5, 0.55, 0.95)}),
+                  {"water": (0.55, 1.0, 0.0, 0.45), "beach": (0.3, 0.5, 0.55, 0.95),
+                   "swash": (0.8, 1.0, 0.75, 0.95)}),
     "caustics": ("caustics_small", "caustics.usda", 2, "caustics.0002.png",
                  {"plane": (0.0, 0.5, 0.0, 1.0), "beams": (0.66, 1.0, 0.0, 1.0)}),
 }

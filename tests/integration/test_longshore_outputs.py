@@ -74,6 +74,30 @@ def test_beach_maps(single):
     assert dry.mean() > 1.2 * lum[wet > 0.95].mean() or soaked.size, "wet sand is darker"
 
 
+def test_sheet_map_is_the_sand_seen_through_the_swash(single):
+    """The sheet layer (the water's see-through in the stage) on the foam's map: half where the
+    swash sheet covers the beach, less under foam, nothing at sea (z < 0: the example's shore is
+    the line z = 0, the beach at z > 0)."""
+    header, ch = channels(single / "textures" / f"sheet.{FIRST:04d}.exr")
+    assert set(ch) == {"sheet"} and header["celwater/dataChannels"] == "sheet"  # data
+    _, foam = channels(single / "textures" / f"foam.{FIRST:04d}.exr")
+    sheet = ch["sheet"]
+    assert sheet.shape == foam["A"].shape == (256, 256)
+    assert sheet.min() >= 0 and sheet.max() == pytest.approx(0.5, abs=1e-3)
+    assert (sheet <= 0.5 * (1 - foam["A"]) + 2e-3).all(), "foam hides the sand"
+    # The map's rows: z from the swash rectangle's top (limit + margin) down to its sea edge.
+    p = JOB["params"]
+    top = p["limit"] + 2.0  # water.margin's default
+    bottom = -(p["trigger"] + p["wave"]["amplitude"] * 1.35 + p["wave"]["width_end"]) - 2.0
+    z = top - (np.arange(256) + 0.5) / 256 * (top - bottom)
+    assert sheet[z < -0.1].max() == 0, "no sheet at sea"
+    assert sheet[z > p["limit"] + 0.1].max() == 0, "none above the limit"
+    covered = (sheet > 0.45).mean()
+    assert 0.005 < covered < 0.3, f"the sheet covers {covered:.1%} of the map"
+    for f in range(FIRST, LAST + 1):
+        assert (single / "textures" / f"sheet.{f:04d}.exr").is_file()
+
+
 def test_height_field_with_foam_mask(single):
     tool = shutil.which("vdb_print")
     assert tool, "vdb_print (libopenvdb-tools) is needed"

@@ -143,6 +143,24 @@ def test_longshore_look(stages, mode):
     assert not foam.GetInput("scale").GetAttr().HasColorSpace()  # a gain, no colour
     # Placed on the water (a map over the swash zone): black outside it, so the water stays.
     assert foam.GetInput("wrapS").Get() == "black"
+    # The swash sheet: the opacity is 1 - the sheet layer's see-through, so the beach mesh shows
+    # through it as in the shot; outside the map (black) the water is opaque.
+    sheet = shader(stage, "SheetTex")
+    assert source(surface.GetInput("opacity")) == ("SheetTex", "r")
+    assert tuple(sheet.GetInput("scale").Get()) == (-1, -1, -1, 1)
+    assert tuple(sheet.GetInput("bias").Get()) == (1, 1, 1, 0)
+    assert sheet.GetInput("wrapS").Get() == sheet.GetInput("wrapT").Get() == "black"
+    file = sheet.GetInput("file").GetAttr()
+    assert not file.HasColorSpace() and not sheet.GetInput("scale").GetAttr().HasColorSpace()  # data
+    assert file.GetTimeSamples() == [125, 126]
+    for f in (125, 126):
+        assert file.Get(f).path.endswith(f"textures/sheet.{f:04d}.exr") and file.Get(f).resolvedPath
+    # On the foam's map: the same placement.
+    place = {n: source(shader(stage, n).GetInput("st")) for n in ("FoamTex", "SheetTex")}
+    assert place["SheetTex"][0] == "SheetPlacement" and place["FoamTex"][0] == "FoamPlacement"
+    for key in ("scale", "rotation", "translation"):
+        assert shader(stage, "SheetPlacement").GetInput(key).Get(125) == \
+            shader(stage, "FoamPlacement").GetInput(key).Get(125), key
     # The beach: its layer (sand, wetness, backwash foam) as it is, matte, no specular.
     beach_mat = "/World/FX/Beach/Looks/BeachMat"
     bsurface, beach = emitted_overlay(stage, "BeachTex", beach_mat, ior=1.0)

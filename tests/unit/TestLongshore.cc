@@ -243,9 +243,14 @@ TEST(TestLongshore, EffectFrameAloneEqualsTheFrameInAFullRunWithOneOrTwoThreads)
     expectSameFrame(alone, data);
     ASSERT_EQ(data.meshes.size(), 1u);
     EXPECT_EQ(data.meshes[0].name, "Beach");
-    ASSERT_EQ(data.layers.size(), 2u);
+    ASSERT_EQ(data.layers.size(), 3u);
     EXPECT_EQ(data.layers[1].target, "Beach");
     EXPECT_FALSE(data.layers[0].repeat);
+    // The sheet (the water's see-through in the stage) lies on the foam's map.
+    EXPECT_EQ(data.layers[2].name, "sheet");
+    EXPECT_EQ(data.layers[2].image.width, data.layers[0].image.width);
+    EXPECT_TRUE(data.layers[2].placement.scale == data.layers[0].placement.scale &&
+                data.layers[2].placement.translation == data.layers[0].placement.translation);
 }
 
 TEST(TestLongshore, BadShoreIsAParamError) {

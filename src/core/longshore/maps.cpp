@@ -159,6 +159,45 @@ void renderWaterFoam(const Swash& swash, const std::vector<WaveState>& waves,
     });
 }
 
+void renderSheet(const Swash& swash, const std::vector<WaveState>& waves, const WorldRect& rect,
+                 const Image& waterFoam, Image& out) {
+    const int size = waterFoam.width;
+    const int alpha = waterFoam.channelIndex("A");
+    if (size != waterFoam.height || alpha < 0)
+        throw std::invalid_argument("longshore: the sheet needs the square water foam map");
+    // One polygon per wave between the shore line and max(0, C_f): shapes combine by maximum,
+    // so the union is what any wave covers (clamped, a front still at sea adds no area).
+    Rasterizer sheet(size, size);
+    const double length = swash.shore().length();
+    const int count =
+        std::max(8, static_cast<int>(std::ceil(length / (0.25 * swash.settings().cellSize))));
+    for (const WaveState& wave : waves) {
+        if (wave.beta >= 1.0) continue;
+        std::vector<glm::dvec2> ring;
+        ring.reserve(2 * static_cast<std::size_t>(count) + 2);
+        appendCurve(swash, rect, size, count, false, [](double) { return 0.0; }, ring);
+        appendCurve(swash, rect, size, count, true,
+                    [&](double s) { return std::max(0.0, swash.front(wave, s)); }, ring);
+        sheet.addPolygon(ring);
+    }
+    if (out.width != size || out.height != size || out.channels != sheetChannels())
+        out = Image(size, size, sheetChannels());
+    const Rasterizer::BandBins bins = sheet.binBands(false);
+    const int rowsPerBand = RasterOptions{}.bandHeight;
+    const std::size_t stride = waterFoam.channels.size();
+    tbb::parallel_for(0, sheet.bandCount(), [&](int b) {
+        const int row0 = b * rowsPerBand, row1 = std::min(size, row0 + rowsPerBand);
+        const std::size_t n = static_cast<std::size_t>(row1 - row0) * size;
+        float* px = out.pixels.data() + static_cast<std::size_t>(row0) * size;
+        std::fill(px, px + n, 0.0f);
+        if (bins[b].empty()) return;
+        sheet.renderBand(bins, b, px, false);
+        const float* foam = waterFoam.pixels.data() + static_cast<std::size_t>(row0) * size * stride + alpha;
+        for (std::size_t k = 0; k < n; ++k)
+            px[k] *= kSheetSeeThrough * (1.0f - clampf(foam[k * stride], 0.0f, 1.0f));
+    });
+}
+
 BeachGrid::BeachGrid(const Shore& shore, double w0, double w1, int size, std::uint64_t seed)
     : mSize(size), mW0(w0), mW1(w1) {
     const std::size_t n = static_cast<std::size_t>(size);

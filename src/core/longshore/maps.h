@@ -51,6 +51,20 @@ inline std::vector<std::string> waterFoamChannels() {
 void renderWaterFoam(const Swash& swash, const std::vector<WaveState>& waves,
                      const WorldRect& rect, int size, glm::vec3 color, Image& out);
 
+/// How much of the sand shows through the thin swash sheet on the beach (half and half): the
+/// shot's composite and the stage's see-through layer, one number.
+constexpr float kSheetSeeThrough = 0.5f;
+
+/// Channel of the water's sheet layer.
+inline std::vector<std::string> sheetChannels() { return {"sheet"}; }
+
+/// The swash sheet's see-through on the map of renderWaterFoam (same `rect`, `waterFoam` its
+/// output, out resized to its size and sheetChannels(), every pixel written): where water of
+/// `waves` covers the beach (0 < w ≤ C_f of a wave not gone, as Swash::covered; anti-aliased),
+/// sheet = kSheetSeeThrough · (1 − A), the foam hiding the sand; 0 elsewhere.
+void renderSheet(const Swash& swash, const std::vector<WaveState>& waves, const WorldRect& rect,
+                 const Image& waterFoam, Image& out);
+
 /// The shore-space grid of the beach map, made once per job.
 class BeachGrid {
 public:

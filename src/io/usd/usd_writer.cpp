@@ -186,7 +186,7 @@ json toJson(const MaterialLook& m) {
     return {{"target", m.target}, {"color", toJson(m.color)}, {"overlay", m.overlayLayer},
             {"channel", m.overlayChannel}, {"overlayColor", toJson(m.overlayColor)},
             {"roughness", m.roughness}, {"ior", m.ior}, {"opacity", m.opacity},
-            {"emissive", m.emissive}};
+            {"seeThrough", m.seeThroughLayer}, {"emissive", m.emissive}};
 }
 MaterialLook lookFrom(const json& j) {
     MaterialLook m;
@@ -198,6 +198,7 @@ MaterialLook lookFrom(const json& j) {
     m.roughness = num(j.at("roughness"));
     m.ior = num(j.at("ior"));
     m.opacity = num(j.at("opacity"));
+    m.seeThroughLayer = j.at("seeThrough").get<std::string>();
     m.emissive = j.at("emissive").get<bool>();
     return m;
 }
@@ -502,8 +503,9 @@ struct UsdStageWriter::Impl {
                             const TextureInfo& t, const SdfPath& in) const;
     const MaterialLook* lookOf(const std::string& target) const;
     void authorSurfaceLook(const SdfPrimSpecHandle& surface, const MaterialLook* look,
-                           const SdfPath& overlay) const;
+                           const SdfPath& overlay, const SdfPath& seeThrough) const;
     void authorOverlay(const SdfPrimSpecHandle& tex, const MaterialLook& look, bool hasColor) const;
+    void authorSeeThrough(const SdfPrimSpecHandle& tex, const MaterialLook& look) const;
     void checkLooks() const;
     void checkOverlays(const FrameData& frame) const;
     void authorSky(const SdfLayerHandle& layer) const;
@@ -1016,10 +1018,13 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
     // colour layers stay in the material unconnected.
     const MaterialLook* look = lookOf(target);
     const TextureInfo* overlay = nullptr;
-    for (const TextureInfo* t : mine)
+    const TextureInfo* seeThrough = nullptr;  // the opacity's map
+    for (const TextureInfo* t : mine) {
         if (look && t->name == look->overlayLayer) overlay = t;
+        if (look && t->name == look->seeThroughLayer && !t->hasColor) seeThrough = t;
+    }
     auto lookSets = [&](const TextureInfo* t) {
-        return look && (t == overlay || t->connectTo == "diffuseColor" ||
+        return look && (t == overlay || t == seeThrough || t->connectTo == "diffuseColor" ||
                         t->connectTo == "emissiveColor");
     };
 
@@ -1040,7 +1045,10 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
     authorSurfaceLook(surface, look,
                       overlay ? material.AppendChild(TfToken(overlay->shader))
                                     .AppendProperty(TfToken("outputs:rgb"))
-                              : SdfPath());
+                              : SdfPath(),
+                      seeThrough ? material.AppendChild(TfToken(seeThrough->shader))
+                                       .AppendProperty(TfToken("outputs:r"))
+                                 : SdfPath());
     attr(surface, "outputs:surface", SdfValueTypeNames->Token);
     if (displaced) attr(surface, "outputs:displacement", SdfValueTypeNames->Token);
 
@@ -1068,7 +1076,9 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
         attr(tex, "inputs:wrapS", SdfValueTypeNames->Token, wrap);
         attr(tex, "inputs:wrapT", SdfValueTypeNames->Token, wrap);
         if (t == overlay) authorOverlay(tex, *look, t->hasColor);
+        if (t == seeThrough) authorSeeThrough(tex, *look);
         attr(tex, "outputs:rgb", SdfValueTypeNames->Float3);
+        if (t == seeThrough) attr(tex, "outputs:r", SdfValueTypeNames->Float);
         if (t->connectTo == "displacement") attr(tex, "outputs:g", SdfValueTypeNames->Float);
     }
 
@@ -1098,22 +1108,29 @@ void UsdStageWriter::Impl::checkLooks() const {
     }
 }
 
-// A data overlay is its one channel (UsdUVTexture reads it as r = g = b): checked on frames,
-// which have the images (the structure has names only).
+// A data overlay is its one channel (UsdUVTexture reads it as r = g = b), and so is a
+// see-through layer, a data layer: checked on frames, which have the images (the structure has
+// names only).
 void UsdStageWriter::Impl::checkOverlays(const FrameData& frame) const {
     for (const MaterialLook& m : looks)
-        for (const TextureLayer& l : frame.layers)
-            if (l.name == m.overlayLayer && l.target == m.target && !l.hasColor &&
+        for (const TextureLayer& l : frame.layers) {
+            if (l.target != m.target) continue;
+            if (l.name == m.overlayLayer && !l.hasColor &&
                 l.image.channels != std::vector<std::string>{m.overlayChannel})
                 throw std::runtime_error("USD stage: the look's overlay '" + l.name +
                                          "' is not the one channel '" + m.overlayChannel + "'");
+            if (l.name == m.seeThroughLayer && (l.hasColor || l.image.channelCount() != 1))
+                throw std::runtime_error("USD stage: the look's see-through layer '" + l.name +
+                                         "' is not a data layer of one channel");
+        }
 }
 
 // UsdPreviewSurface inputs of a look (none: the former glossy default). `overlay`: the
-// overlay texture's output, or empty for the base colour alone.
+// overlay texture's output, or empty for the base colour alone; `seeThrough`: the see-through
+// texture's r (authorSeeThrough), or empty for the look's opacity alone.
 void UsdStageWriter::Impl::authorSurfaceLook(const SdfPrimSpecHandle& surface,
-                                             const MaterialLook* look,
-                                             const SdfPath& overlay) const {
+                                             const MaterialLook* look, const SdfPath& overlay,
+                                             const SdfPath& seeThrough) const {
     if (!look) {
         attr(surface, "inputs:roughness", SdfValueTypeNames->Float, 0.1f);
         return;
@@ -1130,7 +1147,17 @@ void UsdStageWriter::Impl::authorSurfaceLook(const SdfPrimSpecHandle& surface,
     if (!overlay.IsEmpty()) connect(base, overlay);
     attr(surface, "inputs:roughness", SdfValueTypeNames->Float, look->roughness);
     attr(surface, "inputs:ior", SdfValueTypeNames->Float, look->ior);
-    attr(surface, "inputs:opacity", SdfValueTypeNames->Float, look->opacity);
+    auto opacity = attr(surface, "inputs:opacity", SdfValueTypeNames->Float, look->opacity);
+    if (!seeThrough.IsEmpty()) connect(opacity, seeThrough);
+}
+
+// The opacity from a see-through map m (r = g = b): out.r = m · (−opacity) + opacity, i.e.
+// opacity · (1 − m); outside a placed map (black) the look's opacity. Data, not tagged.
+void UsdStageWriter::Impl::authorSeeThrough(const SdfPrimSpecHandle& tex,
+                                            const MaterialLook& look) const {
+    const float o = look.opacity;
+    attr(tex, "inputs:scale", SdfValueTypeNames->Float4, GfVec4f(-o, -o, -o, 1.0f));
+    attr(tex, "inputs:bias", SdfValueTypeNames->Float4, GfVec4f(o, o, o, 0.0f));
 }
 
 // UsdUVTexture's out = texel · scale + bias on the overlay: a mask m (r = g = b) gives
