@@ -360,6 +360,12 @@ def comparisons(effects, process, peers):
         "peer_ms": get(peers, "blender_ocean_usd_export/grid:1024", "inner_ms_per_frame"),
         "ours_ms": get(process, "ocean_all/grid:1024", "wall_ms_per_frame"),
         "goal": GOAL_OCEAN})
+    rows.append({
+        "what": "ocean 1024²: the same peer / celwater writing only what it writes (the "
+                "animated mesh in USD)",
+        "peer_ms": get(peers, "blender_ocean_usd_export/grid:1024", "inner_ms_per_frame"),
+        "ours_ms": get(process, "ocean_usd/grid:1024", "wall_ms_per_frame"),
+        "goal": None})
     pairs = (("cycles_voronoi_2048x2048/cells:100", "caustics_texture_2048/cells:100",
               "caustics 2048² texture, 100 cells: Cycles Voronoi {spp} / celwater evaluate"),
              ("cycles_voronoi_1920x1080/cells:100", "caustics_frame_1920x1080/cells:100",
@@ -574,6 +580,10 @@ def main():
                                        f"ocean_all/grid:{n}"))
             cases.append(celwater_case(celwater, OCEAN_JOB, sets, frames,
                                        f"ocean_textures/grid:{n}", write=["textures"]))
+        # What the Blender USD peer writes, alone: the animated mesh.
+        cases.append(celwater_case(celwater, OCEAN_JOB, ["params.grid=1024",
+                                                         "output.resolution=1024"], frames,
+                                   "ocean_usd/grid:1024", write=["usd"]))
         if os.path.exists(CAUSTICS_JOB):
             cases.append(celwater_case(celwater, CAUSTICS_JOB,
                                        ["params.cells=100", "output.resolution=2048"], frames,
