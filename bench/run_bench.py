@@ -473,8 +473,9 @@ def markdown(report):
         if cpu is None and "cpu_s" in p:
             cpu = 1000.0 * p["cpu_s"] / p["frames"]
         if "texture_layers" in p:
-            written = f"{p['files']} files, {p['bytes'] / 1e6:.0f} MB; EXR layers " + \
-                      ", ".join(p["texture_layers"])
+            written = f"{p['files']} files, {p['bytes'] / 1e6:.0f} MB" + \
+                      ("; EXR layers " + ", ".join(p["texture_layers"])
+                       if p["texture_layers"] else "")
         elif "grid_checked" in p:
             written = f"disp + foam EXR, {p['grid_checked']} px"
         elif "sampling" in p:
