@@ -250,19 +250,7 @@ struct Shader {
     const glm::vec2* st = nullptr;
 
     glm::vec3 sky(const glm::vec3& d, bool withSun) const {
-        const ShotLook& L = *look;
-        const float e = d.y > 0.0f ? std::sqrt(d.y) : 0.0f;
-        glm::vec3 c = mix3(L.skyHorizon, L.skyZenith, e);
-        if (withSun) {
-            const float cs = glm::dot(d, sun);
-            if (L.sunDiscIntensity > 0.0f && cs >= sunCosRadius)
-                c += sunTint * L.sunDiscIntensity;
-            if (L.sunGlow > 0.0f && cs > kGlowCutoff) {
-                const float ang = std::sqrt(std::max(0.0f, 2.0f * (1.0f - cs)));
-                c += sunTint * (L.sunGlow * std::exp(-ang / kGlowWidth));
-            }
-        }
-        return c;
+        return skyColor(*look, SkySun{sun, sunTint, sunCosRadius}, d, withSun);
     }
 
     /// Underwater fog colour seen along d: deep when looking down, shallow when looking up.
@@ -652,6 +640,64 @@ Lod levelOfDetail(const SurfaceMesh& mesh, const BlockGrid& blocks,
 
 }  // namespace
 
+glm::vec3 skyColor(const ShotLook& L, const SkySun& sun, const glm::vec3& d, bool withSun) {
+    const float e = d.y > 0.0f ? std::sqrt(d.y) : 0.0f;
+    glm::vec3 c = mix3(L.skyHorizon, L.skyZenith, e);
+    if (withSun) {
+        const float cs = glm::dot(d, sun.towards);
+        if (L.sunDiscIntensity > 0.0f && cs >= sun.cosRadius) c += sun.tint * L.sunDiscIntensity;
+        if (L.sunGlow > 0.0f && cs > kGlowCutoff) {
+            const float ang = std::sqrt(std::max(0.0f, 2.0f * (1.0f - cs)));
+            c += sun.tint * (L.sunGlow * std::exp(-ang / kGlowWidth));
+        }
+    }
+    return c;
+}
+
+SkySun skySun(const DistantLight* sun) {
+    SkySun s;
+    if (!sun) {
+        s.towards = kDefaultSun;
+        s.cosRadius = std::cos(0.265f * glm::pi<float>() / 180.0f);
+        return s;
+    }
+    s.towards = glm::normalize(glm::vec3(rotationXYZ(sun->xform.rotateXYZ) * glm::dvec3(0, 0, 1)));
+    s.tint = sun->color * sun->intensity;
+    const float radius = std::max(0.25f, 0.5f * sun->angle);
+    s.cosRadius = std::cos(radius * glm::pi<float>() / 180.0f);
+    return s;
+}
+
+Image skyEnvironment(const ShotLook& look, const SkySun& sun, int width) {
+    const int w = std::max(2, width), h = w / 2;
+    Image out(w, h, {"R", "G", "B"});
+    const double pi = glm::pi<double>();
+    tbb::parallel_for(0, h, [&](int y) {
+        // The latitude-longitude layout of the caustics' dome (underwater.h).
+        const double lat = 0.5 * pi - pi * (y + 0.5) / h;
+        const double cosLat = std::cos(lat), sinLat = std::sin(lat);
+        float* px = &out.pixels[static_cast<std::size_t>(y) * w * 3];
+        for (int x = 0; x < w; ++x, px += 3) {
+            const double lon = pi - 2.0 * pi * (x + 0.5) / w;
+            const glm::vec3 d(glm::dvec3(cosLat * std::sin(lon), sinLat, cosLat * std::cos(lon)));
+            const glm::vec3 c = skyColor(look, sun, d, true);
+            px[0] = c.r;
+            px[1] = c.g;
+            px[2] = c.b;
+        }
+    });
+    return out;
+}
+
+TextureLayer skyDomeLayer(const ShotLook& look, const DistantLight* sun, int resolution) {
+    TextureLayer layer;
+    layer.name = "sky";
+    layer.hasColor = true;
+    layer.repeat = true;
+    layer.image = skyEnvironment(look, skySun(sun), std::min(2 * std::max(1, resolution), 1024));
+    return layer;
+}
+
 glm::vec3 sunDirection(const FrameData& data) {
     if (data.lights.empty()) return kDefaultSun;
     const glm::dvec3 d = rotationXYZ(data.lights[0].xform.rotateXYZ) * glm::dvec3(0, 0, 1);
@@ -727,14 +773,10 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
     // Shader set-up.
     Shader sh;
     sh.look = &look;
-    sh.sun = sunDirection(data);
-    if (!data.lights.empty()) {
-        sh.sunTint = data.lights[0].color * data.lights[0].intensity;
-        const float radius = std::max(0.25f, 0.5f * data.lights[0].angle);
-        sh.sunCosRadius = std::cos(radius * glm::pi<float>() / 180.0f);
-    } else {
-        sh.sunCosRadius = std::cos(0.265f * glm::pi<float>() / 180.0f);
-    }
+    const SkySun sun = skySun(data.lights.empty() ? nullptr : &data.lights[0]);
+    sh.sun = sun.towards;
+    sh.sunTint = sun.tint;
+    sh.sunCosRadius = sun.cosRadius;
     sh.glintCos = std::cos(std::max(0.0f, look.glintSize) * glm::pi<float>() / 180.0f);
     std::vector<glm::vec3> ownNormals;
     if (haveMesh) {

@@ -137,6 +137,31 @@ glm::vec3 premultipliedOverlayGain(const glm::vec3& base, const glm::vec3& targe
 /// The sky of `look` as one dome colour: the mean of the renderer's sky over the hemisphere.
 SkyLook skyDomeLook(const ShotLook& look);
 
+/// The sun as the renderer's sky draws it (from `sun`, lights[0] of the frames; nullptr = the
+/// default sun): the unit direction towards it, its tint (colour × intensity) and the cosine of
+/// its disc's angular radius (half the light's angle, at least 0.25°).
+struct SkySun {
+    glm::vec3 towards{0.0f, 1.0f, 0.0f};
+    glm::vec3 tint{1.0f};
+    float cosRadius = 1.0f;
+};
+SkySun skySun(const DistantLight* sun);
+
+/// The renderer's sky along the unit direction `d` (what a ray that misses the water shows, and,
+/// without the sun, what the water reflects): look.skyHorizon to look.skyZenith by √d.y (the
+/// horizon colour below it), with the sun's disc and glow when `withSun`.
+glm::vec3 skyColor(const ShotLook& look, const SkySun& sun, const glm::vec3& d, bool withSun);
+
+/// skyColor with the sun in every direction, as a dome's environment (SkyLook::textureLayer):
+/// R, G, B of `width` × width/2 texels in the OpenEXR latitude-longitude layout (+Y the top
+/// pole, the centre column towards +Z, each texel the direction of its centre). width ≥ 2.
+Image skyEnvironment(const ShotLook& look, const SkySun& sun, int width);
+
+/// The layer "sky" for SkyLook::textureLayer of an effect drawn by this renderer (ocean, wake,
+/// longshore): skyEnvironment of `look` under `sun` (nullptr = the default sun), as wide as the
+/// caustics' dome, min(2 · resolution, 1024); a repeating colour layer on no material.
+TextureLayer skyDomeLayer(const ShotLook& look, const DistantLight* sun, int resolution);
+
 /// The unit direction towards the sun used for `data` (lights[0], or the default sun).
 glm::vec3 sunDirection(const FrameData& data);
 
