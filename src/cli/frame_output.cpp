@@ -103,6 +103,7 @@ void writeShot(FrameData& data, const FrameOutputContext& c, int frame, const io
     if (out.writeRender) {
         const std::string rel = c.paths.render(frame);
         io::ExrOptions ro = exr;
+        ro.compression = out.renderCompression;
         ro.colorSpace = c.color.workingSpace();
         ro.layerName = "render";
         io::writeExr(c.paths.absolute(rel), data.render, ro);

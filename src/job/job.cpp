@@ -376,6 +376,7 @@ Job parseJob(json document) {
     job.output.renderWidth = out["render_resolution"][0].get<int>();
     job.output.renderHeight = out["render_resolution"][1].get<int>();
     job.output.compression = out["compression"].get<std::string>();
+    job.output.renderCompression = out["render_compression"].get<std::string>();
     job.output.colorspace = out["colorspace"].get<std::string>();
     job.output.display = out["display"].get<std::string>();
     job.output.view = out["view"].get<std::string>();

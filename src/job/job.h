@@ -30,7 +30,8 @@ struct OutputSettings {
     int resolution = 1024;
     int renderWidth = 1280;
     int renderHeight = 720;
-    std::string compression = "piz";
+    std::string compression = "piz";        ///< output.compression: the texture maps
+    std::string renderCompression;          ///< output.render_compression: the shot renders
     std::string colorspace;  ///< "" = the config's scene_linear role
     std::string display;
     std::string view;

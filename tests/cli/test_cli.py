@@ -75,6 +75,8 @@ BAD_JOBS = [
     ("end_before_start", {"frames": {"start": 10, "end": 2}}, ["frames.end: expected an integer >= frames.start"]),
     ("range", {"output": {"resolution": 3}}, ["output.resolution: expected an integer >= 16", "found 3"]),
     ("enum", {"output": {"compression": "pizz"}}, ["output.compression: expected one of", "did you mean 'piz'"]),
+    ("render_enum", {"output": {"render_compression": "rl"}},
+     ["output.render_compression: expected one of", "did you mean 'rle'"]),
     ("bad_name", {"name": "my shot/1"}, ["name: expected a string"]),
     ("unknown_effect", {"effect": "oceann"}, ["effect: expected one of the installed effects", "did you mean 'ocean'"]),
     ("param_typo", {"params": {"wind_sped": 3}}, ["params.wind_sped: unknown key", "did you mean 'wind_speed'"]),
@@ -166,6 +168,18 @@ def test_set_overrides_change_the_output(tmp_path):
     ha = (a / "vdb" / "height.1001.vdb").read_bytes()
     hb = (b / "vdb" / "height.1001.vdb").read_bytes()
     assert ha != hb  # another wind gives other waves
+
+
+def test_maps_and_renders_take_their_own_compression(tmp_path):
+    import OpenEXR
+    job = small_ocean(tmp_path)
+    out = render(job, tmp_path / "o", "--frames", "1001", "--set", "output.compression=zip",
+                 "--set", "output.render_compression=zips")
+    with OpenEXR.File(str(out / "textures" / "foam.1001.exr")) as f:
+        assert f.header()["compression"] == OpenEXR.ZIP_COMPRESSION
+    (render_exr,) = (out / "render").glob("*.1001.exr")
+    with OpenEXR.File(str(render_exr)) as f:
+        assert f.header()["compression"] == OpenEXR.ZIPS_COMPRESSION
 
 
 def test_frames_subset_and_padding(tmp_path):

@@ -178,6 +178,8 @@ def test_exr_channels_and_header(ocean_single):
             assert "colorspace" in header and "chromaticities" in header
     with OpenEXR.File(str(ocean_single / "render" / f"{NAME}.{FRAMES[0]}.exr")) as f:
         assert f.header()["colorspace"] == "ACEScg"
+        # output.render_compression's default: the maps keep output.compression's piz.
+        assert f.header()["compression"] == OpenEXR.RLE_COMPRESSION
         assert {"R", "G", "B"} <= set(f.channels().keys()) or "RGBA" in f.channels() or "RGB" in f.channels()
 
 
