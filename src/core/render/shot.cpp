@@ -699,17 +699,13 @@ TextureLayer skyDomeLayer(const ShotLook& look, const DistantLight* sun, int res
 }
 
 glm::vec3 sunDirection(const FrameData& data) {
-    if (data.lights.empty()) return kDefaultSun;
-    const glm::dvec3 d = rotationXYZ(data.lights[0].xform.rotateXYZ) * glm::dvec3(0, 0, 1);
-    return glm::normalize(glm::vec3(d));
+    return skySun(data.lights.empty() ? nullptr : &data.lights[0]).towards;
 }
 
 MaterialLook calmWaterLook(const ShotLook& look, const DistantLight* sun,
                            const std::string& foamLayer, const std::string& foamChannel) {
-    const glm::vec3 towards =
-        sun ? glm::normalize(glm::vec3(rotationXYZ(sun->xform.rotateXYZ) * glm::dvec3(0, 0, 1)))
-            : kDefaultSun;
-    const glm::vec3 tint = sun ? sun->color * sun->intensity : glm::vec3(1.0f);
+    const SkySun s = skySun(sun);
+    const glm::vec3 towards = s.towards, tint = s.tint;
     // Shaded as surface() shades a fragment whose normal is +Y, before its Fresnel sky (the
     // material's specular reflects the dome instead).
     const float band = quantize(std::max(0.0f, towards.y), look.celBands);
