@@ -97,7 +97,8 @@
  * - `looks` (docs/LOOK.md): the water emits the calm water's cel colour with the foam layer
  *   mixed over it (its premultiplied rgb by a per-channel gain) and is see-through by the sheet
  *   layer (the beach mesh under the swash sheet shows as in the shot); the beach emits its layer as
- *   it is; `sky`: a dome of the mean sky colour.
+ *   it is; `sky`: a dome of the mean sky colour, with the textures the layer "sky" (as the
+ *   ocean's: the renderer's sky, latitude-longitude).
  *
  * Checks before any work: a shore with two distinct points, foam.hole_min ≤ foam.hole_max,
  * camera targets away from their positions, meshes and height field of at most 16M samples.
@@ -235,6 +236,12 @@ public:
         mBeachLook.foam = mLook.foamColor;
         readCamera(p.child("camera"));
         mLooks = {waterLook(), beachLook()};
+        mSky = skyDomeLook(mLook);
+        // With the textures, the dome shows the renderer's sky, one image for the job.
+        if (mNeeds.layers) {
+            mSkyLayer = skyDomeLayer(mLook, &mSun, mResolution);
+            mSky.textureLayer = mSkyLayer.name;
+        }
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
@@ -255,7 +262,7 @@ public:
         data.effectState.reset();
         data.props.clear();
         if (maps) {
-            data.layers.resize(mNeeds.layers ? 3 : 2);  // the sheet is for the stage alone
+            data.layers.resize(mNeeds.layers ? 4 : 2);  // the sheet and sky: the stage's alone
         } else {
             data.layers.clear();
         }
@@ -287,7 +294,8 @@ public:
         data.camera = cameraAt(frame);
         data.lights.assign(1, mSun);
         data.looks = mLooks;
-        data.sky = skyDomeLook(mLook);
+        data.sky = mSky;
+        if (data.layers.size() > 3) data.layers[3] = mSkyLayer;  // into the storage it had
     }
 
     void render(FrameData& data, const RenderSettings& settings) const override;
@@ -597,6 +605,8 @@ private:
     DistantLight mSun;
     ShotLook mLook;
     std::vector<MaterialLook> mLooks;  ///< the water's and the beach's
+    SkyLook mSky;
+    TextureLayer mSkyLayer;  ///< the dome's environment (with the textures)
     int mMapResolution = 1024;
     std::vector<glm::vec2> mLookShore;
     mutable tbb::enumerable_thread_specific<ocean::OceanFrame> mScratch;

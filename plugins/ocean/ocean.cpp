@@ -79,7 +79,10 @@
  *   each side, foam from the "foam" layer.
  * - `looks`: the water's USD material (docs/LOOK.md): the colour this renderer gives calm water
  *   under the sun (look.water_deep/water_shallow, the sun's band), emitted; look.foam over it
- *   by the "foam" mask; `sky`: a dome of look.sky_horizon/sky_zenith's mean.
+ *   by the "foam" mask; `sky`: a dome of look.sky_horizon/sky_zenith's mean, and with the
+ *   textures the layer "sky" (colour, min(2 · resolution, 1024) × half that, the same every
+ *   frame): the renderer's sky in every direction (gradient, sun disc and glow), latitude-
+ *   longitude, the dome's environment.
  *
  * `simd_fft` lets FFTW use the CPU's SIMD codelets: on this project's 2-core bench machine the
  * FFT synthesis at 1024² takes ~25 ms instead of ~50–58 ms a frame, at the price of bytes that
@@ -204,6 +207,12 @@ public:
         // The USD look (docs/LOOK.md): the cel colour of calm water, foam over it, the sky.
         mWaterLook = calmWaterLook(mLook, &mSun, "foam", "foam");
         mSky = skyDomeLook(mLook);
+        // With the textures, the dome shows the renderer's sky (gradient, sun and glow): one
+        // image for the job (the sun does not move), copied into every frame's layer.
+        if (mNeeds.layers) {
+            mSkyLayer = skyDomeLayer(mLook, &mSun, mResolution);
+            mSky.textureLayer = mSkyLayer.name;
+        }
 
         mOcean = std::make_unique<ocean::Ocean>(s);
     }
@@ -217,11 +226,12 @@ public:
     /// Reuses the maps' images and the mesh's arrays of the FrameData it is given (overwritten
     /// whole): two 2048² maps are 64 MB, and fresh pages cost more than filling them.
     void evaluateInto(double frame, FrameData& data, const Interrupter* interrupt) const override {
-        TextureLayer spare[2];
+        TextureLayer spare[3];
         SurfaceMesh mesh = std::move(data.surface);
         for (TextureLayer& l : data.layers)
             if (l.name == "displacement") spare[0] = std::move(l);
             else if (l.name == "foam") spare[1] = std::move(l);
+            else if (l.name == "sky") spare[2] = std::move(l);
         data = FrameData();
         data.frame = frame;
         // The FFT fields are scratch, kept per thread; isolated so that this thread cannot
@@ -240,6 +250,8 @@ public:
         if (mNeeds.layers) {
             data.layers.push_back(std::move(spare[0]));
             data.layers.push_back(std::move(spare[1]));
+            spare[2] = mSkyLayer;  // into the storage it had
+            data.layers.push_back(std::move(spare[2]));
         }
         data.camera = mCamera;
         data.lights.push_back(mSun);
@@ -262,6 +274,7 @@ private:
     ShotLook mLook;
     MaterialLook mWaterLook;
     SkyLook mSky;
+    TextureLayer mSkyLayer;  ///< the dome's environment (with the textures)
     std::unique_ptr<ocean::Ocean> mOcean;
     mutable tbb::enumerable_thread_specific<ocean::OceanFrame> mScratch;
 };

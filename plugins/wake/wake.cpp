@@ -81,7 +81,7 @@
  *   foam, the hull drawn flat.
  * - `looks`: the water's USD material (docs/LOOK.md): the ocean's emitted colour of calm water,
  *   the wake map's foam laid over it (the renderer's mix, by a per-channel gain); `sky`: the
- *   ocean's dome.
+ *   ocean's dome, with the textures its layer "sky" (the renderer's sky, latitude-longitude).
  *
  * Example job (examples/wake.json): a 30 m boat on a gentle S curve at 6 m/s.
  */
@@ -227,6 +227,11 @@ public:
         mLook.colorLayer = kHullLayer;
         mWaterLook = wakeWaterLook();
         mSky = skyDomeLook(mLook);
+        // With the textures, the dome shows the renderer's sky, one image for the job.
+        if (mNeeds.layers) {
+            mSkyLayer = skyDomeLayer(mLook, &mSun, mResolution);
+            mSky.textureLayer = mSkyLayer.name;
+        }
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
@@ -240,12 +245,13 @@ public:
     /// drawing it.
     void evaluateInto(double frame, FrameData& data, const Interrupter* interrupt) const override {
         Image spare;
-        TextureLayer displacement, foam;  // the ocean's maps, their storage reused too
+        TextureLayer displacement, foam, sky;  // the ocean's maps and the dome, storage reused
         SurfaceMesh mesh = std::move(data.surface);
         for (TextureLayer& l : data.layers)
             if (l.name == "wake") spare = std::move(l.image);
             else if (l.name == "displacement") displacement = std::move(l);
             else if (l.name == "foam") foam = std::move(l);
+            else if (l.name == "sky") sky = std::move(l);
         data = FrameData();
         data.frame = frame;
         const double t = frame / mFps;
@@ -267,6 +273,8 @@ public:
                 data.layers.push_back(std::move(wakeLayer));
                 data.layers.push_back(std::move(displacement));
                 data.layers.push_back(std::move(foam));
+                sky = mSkyLayer;
+                data.layers.push_back(std::move(sky));
             }
         });
         data.looks.push_back(mWaterLook);
@@ -530,6 +538,7 @@ private:
     ShotLook mLook;
     MaterialLook mWaterLook;
     SkyLook mSky;
+    TextureLayer mSkyLayer;  ///< the dome's environment (with the textures)
     mutable tbb::enumerable_thread_specific<ocean::OceanFrame> mScratch;
 };
 

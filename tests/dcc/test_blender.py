@@ -89,7 +89,7 @@ print(json.dumps(out))
 
 # effect: (fixture, stage, the images Blender imports, frame range). The ocean's displacement
 # map is not connected (the mesh is displaced), so Blender imports no image for it.
-SEQUENCES = {"ocean": ("ocean_small", "ocean.usda", {"foam.1001.exr"}, [1001, 1003]),
+SEQUENCES = {"ocean": ("ocean_small", "ocean.usda", {"foam.1001.exr", "sky.1001.exr"}, [1001, 1003]),
              "caustics": ("caustics_small", "caustics.usda", {"caustics.0001.exr", "sky.0001.exr"}, [1, 3])}
 
 
@@ -180,6 +180,5 @@ def test_cycles_render_resembles_the_preview(effect, request, tmp_path):
     print(f"{effect}: brightness {brightness:.3f}, chromaticity distance {chroma:.4f}")
     assert 0.8 < brightness < 1.25 and chroma < 0.03, (effect, brightness, chroma, got)
     # The sky is the world (not Blender's grey default): the render is not black around the water.
-    # The caustics' dome is a texture (the underwater view: test_blender_looks.py).
-    assert got["world"] == "texture" if effect == "caustics" else \
-        got["world"] and got["world"][2] > got["world"][0], got
+    # Both domes are textures (the caustics' underwater view, the ocean's sky: test_blender_looks.py).
+    assert got["world"] == "texture", got

@@ -26,6 +26,13 @@ def longshore_small(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def ocean_small(tmp_path_factory):
+    return render(EXAMPLES / "ocean.json", tmp_path_factory.mktemp("blender_ocean_sky"), "--usd-mode", "single",
+                  "--frames", "1001-1003", "--set", "params.grid=64", "--set", "output.resolution=64",
+                  *SAME_VIEW)
+
+
+@pytest.fixture(scope="module")
 def caustics_small(tmp_path_factory):
     return render(EXAMPLES / "caustics.json", tmp_path_factory.mktemp("blender_caustics_dome"), "--usd-mode",
                   "single", "--frames", "1-3", "--set", "output.resolution=256", *SAME_VIEW)
@@ -67,15 +74,20 @@ print(json.dumps({name: {"blender": mean(mine, box), "preview": mean(ref, box),
 # on it lower right (before the sheet layer: brightness 0.95, chromaticity 0.044, the water's
 # colour there instead of the sand's).
 # Caustics: the plane's far part with the sun and the near-sun light (upper half), the deep
-# background with the beams (lower third).
+# background with the beams (lower third). Ocean and longshore "sky": the sky above the horizon,
+# the renderer's gradient as the dome's texture (before, the dome's one colour: ocean 0.92, 0.025;
+# longshore 0.87, 0.040), held to SKY_BOUNDS.
 LOOKS = {
     "longshore": ("longshore_small", "longshore.usda", 126, "longshore.0126.png",
                   {"water": (0.55, 1.0, 0.0, 0.45), "beach": (0.3, 0.5, 0.55, 0.95),
-                   "swash": (0.8, 1.0, 0.75, 0.95)}),
+                   "swash": (0.8, 1.0, 0.75, 0.95), "sky": (0.0, 0.15, 0.0, 1.0)}),
     "caustics": ("caustics_small", "caustics.usda", 2, "caustics.0002.png",
                  {"plane": (0.0, 0.5, 0.0, 1.0), "beams": (0.66, 1.0, 0.0, 1.0)}),
+    "ocean": ("ocean_small", "ocean.usda", 1002, "ocean.1002.png", {"sky": (0.0, 0.25, 0.0, 1.0)}),
 }
 BOUNDS = {"brightness": (0.8, 1.25), "chroma": 0.03}
+# The sky is the same formula in both (a smooth gradient, no cel bands): much closer.
+SKY_BOUNDS = {"brightness": (0.97, 1.03), "chroma": 0.01}
 
 
 @pytest.mark.parametrize("effect", LOOKS)
@@ -87,8 +99,9 @@ def test_cycles_render_resembles_the_preview(effect, request, tmp_path):
     for region in boxes:
         brightness, chroma = compare(got[region])
         print(f"{effect} {region}: brightness {brightness:.3f}, chromaticity distance {chroma:.4f}")
-        low, high = BOUNDS["brightness"]
-        assert low < brightness < high and chroma < BOUNDS["chroma"], (effect, region, brightness, chroma, got)
+        bounds = SKY_BOUNDS if region == "sky" else BOUNDS
+        low, high = bounds["brightness"]
+        assert low < brightness < high and chroma < bounds["chroma"], (effect, region, brightness, chroma, got)
 
 
 def test_caustics_sun_and_beams_are_where_the_preview_has_them(caustics_small, tmp_path):

@@ -58,4 +58,4 @@ def test_cycles_render_of_the_wake_resembles_the_preview(wake_small, tmp_path):
     brightness, chroma = compare(got)
     print(f"wake: brightness {brightness:.3f}, chromaticity distance {chroma:.4f}")
     assert 0.8 < brightness < 1.25 and chroma < 0.03, (brightness, chroma, got)
-    assert got["world"] and got["world"][2] > got["world"][0], got
+    assert got["world"] == "texture", got  # the renderer's sky as the dome (docs/LOOK.md §3)

@@ -84,10 +84,7 @@ def test_ocean_look(stages, mode):
     assert surface.GetInput("opacity").Get() == 1
     # The displacement map stays, unconnected.
     assert shader(stage, "DisplacementTex")
-    dome = UsdLux.DomeLight(stage.GetPrimAtPath("/World/Lights/Sky"))
-    sky = dome.GetColorAttr().Get()
-    assert dome.GetIntensityAttr().Get() == 1 and sky[2] > sky[1] > sky[0]
-    assert dome.GetColorAttr().GetColorSpace() == "ACEScg"
+    check_sea_dome(stage, "ocean", [1001, 1002])
     assert stage.GetPrimAtPath("/World/Lights/Sun").GetAttribute("inputs:color").GetColorSpace() == "ACEScg"
 
 
@@ -169,10 +166,7 @@ def test_longshore_look(stages, mode):
     assert bsurface.GetInput("roughness").Get() == 1 and bsurface.GetInput("opacity").Get() == 1
     mesh = stage.GetPrimAtPath("/World/FX/Beach/Geom/BeachSurface")
     assert UsdShade.MaterialBindingAPI(mesh).ComputeBoundMaterial()[0].GetPath() == beach_mat
-    dome = UsdLux.DomeLight(stage.GetPrimAtPath("/World/Lights/Sky"))
-    sky = dome.GetColorAttr().Get()
-    assert dome.GetIntensityAttr().Get() == 1 and sky[2] > sky[0]
-    assert not dome.GetTextureFileAttr().HasAuthoredValue()
+    check_sea_dome(stage, "longshore", [125, 126])
 
 
 def direction_of_texel(x, y, w, h):
@@ -180,6 +174,43 @@ def direction_of_texel(x, y, w, h):
     lon = math.pi - 2 * math.pi * (x + 0.5) / w
     lat = math.pi / 2 - math.pi * (y + 0.5) / h
     return Gf.Vec3d(math.cos(lat) * math.sin(lon), math.sin(lat), math.cos(lat) * math.cos(lon))
+
+
+def check_sea_dome(stage, effect, frames):
+    """The dome of an effect drawn by the shot renderer (ocean, longshore): the renderer's sky as a
+    latitude-longitude texture, one file per frame: the zenith colour at the top, the horizon
+    colour just below the horizon (away from the sun), the sun's glow brightest where the stage's
+    Sun comes from."""
+    OpenEXR = pytest.importorskip("OpenEXR")
+    import numpy
+    dome = UsdLux.DomeLight(stage.GetPrimAtPath("/World/Lights/Sky"))
+    assert dome.GetIntensityAttr().Get() == 1 and tuple(dome.GetColorAttr().Get()) == (1, 1, 1)
+    assert dome.GetColorAttr().GetColorSpace() == "ACEScg"
+    assert dome.GetTextureFormatAttr().Get() == "latlong"
+    file = dome.GetTextureFileAttr()
+    assert file.GetColorSpace() == "ACEScg" and file.GetTimeSamples() == frames
+    assert file.Get(frames[-1]).path.endswith(f"textures/sky.{frames[-1]:04d}.exr")
+    assert not stage.GetPrimAtPath(f"{MAT}/SkyTex"), "the dome's layer is on no material"
+    with OpenEXR.File(file.Get(frames[0]).resolvedPath, separate_channels=True) as f:
+        ch = {k: v.pixels.astype(float) for k, v in f.channels().items()}
+    assert set(ch) == {"R", "G", "B"}
+    h, w = ch["R"].shape
+    assert w == 2 * h == 128  # twice the texture's width (64)
+    look = json.loads((EXAMPLES / f"{effect}.json").read_text())["params"].get("look", {})
+    shared = json.loads((ROOT / "schemas" / "shared" / "water_colors.json").read_text())["properties"]
+    colour = {k: srgb_to_acescg(look.get(k) or shared[k]["default"]) for k in ("sky_zenith", "sky_horizon")}
+    assert [ch[c][0].mean() for c in "RGB"] == pytest.approx(colour["sky_zenith"], abs=2e-2)
+    below = [sorted(ch[c][h // 2])[w // 2] for c in "RGB"]  # the row's median: not the glow
+    assert below == pytest.approx(colour["sky_horizon"], abs=2e-3)
+    # The glow over the gradient (each row's median: the gradient is the same along a row).
+    lum = ch["R"] + ch["G"] + ch["B"]
+    glow = lum - numpy.median(lum, axis=1, keepdims=True)
+    y, x = divmod(int(glow.argmax()), w)
+    assert glow[y, x] > 0.1, "the sun's glow"
+    sun = UsdGeom.Xformable(stage.GetPrimAtPath("/World/Lights/Sun")).ComputeLocalToWorldTransform(frames[0])
+    towards = sun.TransformDir(Gf.Vec3d(0, 0, 1)).GetNormalized()
+    angle = math.degrees(math.acos(min(1.0, Gf.Dot(direction_of_texel(x, y, w, h), towards))))
+    assert angle < 360 / w * 2, (x, y, angle)
 
 
 @pytest.mark.parametrize("mode", ["single", "clips"])

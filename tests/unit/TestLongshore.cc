@@ -243,7 +243,7 @@ TEST(TestLongshore, EffectFrameAloneEqualsTheFrameInAFullRunWithOneOrTwoThreads)
     expectSameFrame(alone, data);
     ASSERT_EQ(data.meshes.size(), 1u);
     EXPECT_EQ(data.meshes[0].name, "Beach");
-    ASSERT_EQ(data.layers.size(), 3u);
+    ASSERT_EQ(data.layers.size(), 4u);
     EXPECT_EQ(data.layers[1].target, "Beach");
     EXPECT_FALSE(data.layers[0].repeat);
     // The sheet (the water's see-through in the stage) lies on the foam's map.
@@ -251,6 +251,7 @@ TEST(TestLongshore, EffectFrameAloneEqualsTheFrameInAFullRunWithOneOrTwoThreads)
     EXPECT_EQ(data.layers[2].image.width, data.layers[0].image.width);
     EXPECT_TRUE(data.layers[2].placement.scale == data.layers[0].placement.scale &&
                 data.layers[2].placement.translation == data.layers[0].placement.translation);
+    EXPECT_EQ(data.layers[3].name, "sky");  // the dome's environment
 }
 
 TEST(TestLongshore, BadShoreIsAParamError) {
