@@ -107,7 +107,8 @@ def test_a_chunk_writes_only_its_frames(tmp_path):
     rec = json.loads((out / ".frames" / "1011.json").read_text())
     assert sorted(rec["files"]) == ["layers/clips/water_mesh.1011.usdc", "preview/ocean.1011.png",
                                     "render/ocean.1011.exr", "textures/displacement.1011.exr",
-                                    "textures/foam.1011.exr", "vdb/height.1011.vdb"]
+                                    "textures/foam.1011.exr", "textures/sky.1011.exr",
+                                    "vdb/height.1011.vdb"]
     assert "camera" in rec["usd"] and "structure" not in rec["usd"]
 
 
