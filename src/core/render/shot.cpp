@@ -99,10 +99,13 @@ struct Chunk {
     std::vector<BinRef> refs;
 };
 
-/// Set-up storage kept between renders. A frame's chunks hold tens of MB of triangles;
-/// allocating, growing and page-faulting them afresh every frame cost about as much as the
-/// set-up itself. At most a few sets are kept (one per concurrent render); what they held
-/// before never reaches an image, since every chunk is cleared on hand-out.
+/// Set-up storage kept between renders. A frame's chunks hold tens to hundreds of MB of
+/// triangles; allocating, growing and page-faulting them afresh every frame cost about as much
+/// as the set-up itself (at grid 1024, a fifth of the render: 1.30 s against 1.63 s a frame on
+/// one core). At most kKeep sets are kept (one per concurrent render), together at most
+/// kKeepBytes, so that many renders in flight on a large machine do not keep gigabytes between
+/// frames; what they held before never reaches an image, since every chunk is cleared on
+/// hand-out.
 class ChunkPool {
 public:
     std::vector<Chunk> acquire(std::size_t n) {
@@ -110,7 +113,8 @@ public:
         {
             std::lock_guard<std::mutex> lock(mMutex);
             if (!mFree.empty()) {
-                chunks = std::move(mFree.back());
+                chunks = std::move(mFree.back().chunks);
+                mKept -= mFree.back().bytes;
                 mFree.pop_back();
             }
         }
@@ -121,24 +125,28 @@ public:
         }
         return chunks;
     }
-    /// Keeps the set unless it is over 256 MB (grid 512 sets stay pooled): a mesh of grid 1024
-    /// seen to the horizon sets up hundreds of MB of triangles, which, kept, would stay resident
-    /// while the frame's other outputs are written, one set per concurrent render for the whole
-    /// run; faulting them in afresh is small next to such a render.
     void release(std::vector<Chunk>& chunks) {
         std::size_t bytes = 0;
         for (const Chunk& c : chunks)
             bytes += c.tris.capacity() * sizeof(ScreenTri) + c.refs.capacity() * sizeof(BinRef);
-        if (bytes > kKeepBytes) return;
         std::lock_guard<std::mutex> lock(mMutex);
-        if (mFree.size() < kKeep) mFree.push_back(std::move(chunks));
+        if (mFree.size() >= kKeep || mKept + bytes > kKeepBytes) return;
+        mFree.push_back({std::move(chunks), bytes});
+        mKept += bytes;
     }
 
 private:
+    struct Set {
+        std::vector<Chunk> chunks;
+        std::size_t bytes;
+    };
     static constexpr std::size_t kKeep = 4;
-    static constexpr std::size_t kKeepBytes = std::size_t(256) << 20;
+    // Two grid-1024 sets (~260 MB each with the example's camera); peak memory with 4096² maps
+    // measured 0.92 against 0.89 GB when no grid-1024 set was kept.
+    static constexpr std::size_t kKeepBytes = std::size_t(768) << 20;
     std::mutex mMutex;
-    std::vector<std::vector<Chunk>> mFree;
+    std::vector<Set> mFree;
+    std::size_t mKept = 0;
 };
 
 ChunkPool& chunkPool() {
