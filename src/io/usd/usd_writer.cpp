@@ -25,6 +25,7 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <new>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -233,9 +234,16 @@ XformSample toSample(const Xform& x) {
 
 GfVec3f gf(const glm::vec3& v) { return GfVec3f(v.x, v.y, v.z); }
 
+// Written in place into uninitialised elements (the elements are 3 floats either way): a
+// grid-1024 frame has four such arrays of a million points, zero-filled and then overwritten
+// before.
 VtVec3fArray toArray(const std::vector<glm::vec3>& v) {
-    VtVec3fArray out(v.size());
-    for (std::size_t i = 0; i < v.size(); ++i) out[i] = GfVec3f(v[i].x, v[i].y, v[i].z);
+    static_assert(sizeof(GfVec3f) == sizeof(glm::vec3), "both are three floats");
+    VtVec3fArray out;
+    out.resize(v.size(), [&](GfVec3f* begin, GfVec3f* end) {
+        for (std::size_t i = 0; begin + i != end; ++i)
+            new (begin + i) GfVec3f(v[i].x, v[i].y, v[i].z);
+    });
     return out;
 }
 
