@@ -9,6 +9,7 @@
 #include <glm/geometric.hpp>
 #include <glm/vec4.hpp>
 
+#include "core/math/latlong.h"
 #include "core/math/xform.h"
 
 #if defined(__SSE2__)
@@ -88,20 +89,12 @@ void renderEnvironmentInto(Image& out, const Camera& camera, const SkyParams& sk
     const double hAp = camera.horizontalAperture, vAp = hAp * vh / vw;
     const double f = camera.focalLength;
     const glm::dmat3 toCamera = glm::transpose(rotationXYZ(camera.xform.rotateXYZ));
-    const double pi = 3.14159265358979323846;
-    // Longitudes repeat on every row: their sines and cosines once.
-    std::vector<glm::dvec2> lonSinCos(static_cast<std::size_t>(w));
-    for (int x = 0; x < w; ++x) {
-        const double lon = pi - 2.0 * pi * (x + 0.5) / w;
-        lonSinCos[static_cast<std::size_t>(x)] = {std::sin(lon), std::cos(lon)};
-    }
+    const LatLongMap map(w, h);
     tbb::parallel_for(0, h, [&](int y) {
-        const double lat = 0.5 * pi - pi * (y + 0.5) / h;
-        const double cosLat = std::cos(lat), sinLat = std::sin(lat);
+        const glm::dvec2 lat = map.row(y);
         float* px = &out.pixels[static_cast<std::size_t>(y) * w * 3];
         for (int x = 0; x < w; ++x, px += 3) {
-            const glm::dvec2 sc = lonSinCos[static_cast<std::size_t>(x)];
-            const glm::dvec3 d(cosLat * sc.x, sinLat, cosLat * sc.y);
+            const glm::dvec3 d = map.direction(x, lat);
             const glm::dvec3 l = toCamera * d;
             // Where the ray crosses the view plane (behind: its mirror image, gradient only).
             const double depth = std::max(std::abs(l.z), 1e-9);

@@ -16,6 +16,7 @@
 //      earlier triangle), shades every sample and box-filters the samples into output pixels.
 #include "core/render/shot.h"
 
+#include "core/math/latlong.h"
 #include "core/raster/sample.h"
 
 #include <tbb/blocked_range.h>
@@ -141,7 +142,7 @@ private:
         std::size_t bytes;
     };
     static constexpr std::size_t kKeep = 4;
-    // Two grid-1024 sets (~260 MB each with the example's camera); peak memory with 4096² maps
+    // Two grid-1024 sets (~350 MB each with the example's camera); peak memory with 4096² maps
     // measured 0.92 against 0.89 GB when no grid-1024 set was kept.
     static constexpr std::size_t kKeepBytes = std::size_t(768) << 20;
     std::mutex mMutex;
@@ -679,15 +680,12 @@ SkySun skySun(const DistantLight* sun) {
 Image skyEnvironment(const ShotLook& look, const SkySun& sun, int width) {
     const int w = std::max(2, width), h = w / 2;
     Image out(w, h, {"R", "G", "B"});
-    const double pi = glm::pi<double>();
+    const LatLongMap map(w, h);  // the layout of the caustics' dome (underwater.h)
     tbb::parallel_for(0, h, [&](int y) {
-        // The latitude-longitude layout of the caustics' dome (underwater.h).
-        const double lat = 0.5 * pi - pi * (y + 0.5) / h;
-        const double cosLat = std::cos(lat), sinLat = std::sin(lat);
+        const glm::dvec2 lat = map.row(y);
         float* px = &out.pixels[static_cast<std::size_t>(y) * w * 3];
         for (int x = 0; x < w; ++x, px += 3) {
-            const double lon = pi - 2.0 * pi * (x + 0.5) / w;
-            const glm::vec3 d(glm::dvec3(cosLat * std::sin(lon), sinLat, cosLat * std::cos(lon)));
+            const glm::vec3 d(map.direction(x, lat));
             const glm::vec3 c = skyColor(look, sun, d, true);
             px[0] = c.r;
             px[1] = c.g;
