@@ -206,13 +206,8 @@ public:
         mLook.foamLayers = {"foam"};
         // The USD look (docs/LOOK.md): the cel colour of calm water, foam over it, the sky.
         mWaterLook = calmWaterLook(mLook, &mSun, "foam", "foam");
-        mSky = skyDomeLook(mLook);
-        // With the textures, the dome shows the renderer's sky (gradient, sun and glow): one
-        // image for the job (the sun does not move), copied into every frame's layer.
-        if (mNeeds.layers) {
-            mSkyLayer = skyDomeLayer(mLook, &mSun, mResolution);
-            mSky.textureLayer = mSkyLayer.name;
-        }
+        // With the textures, the dome shows the renderer's sky: one image for the job.
+        mSky = skyDome(mLook, &mSun, mResolution, mNeeds.layers ? &mSkyLayer : nullptr);
 
         mOcean = std::make_unique<ocean::Ocean>(s);
     }

@@ -226,12 +226,8 @@ public:
         mLook.foamLayers = {"foam", "wake"};
         mLook.colorLayer = kHullLayer;
         mWaterLook = wakeWaterLook();
-        mSky = skyDomeLook(mLook);
-        // With the textures, the dome shows the renderer's sky, one image for the job.
-        if (mNeeds.layers) {
-            mSkyLayer = skyDomeLayer(mLook, &mSun, mResolution);
-            mSky.textureLayer = mSkyLayer.name;
-        }
+        // With the textures, the dome shows the renderer's sky: one image for the job.
+        mSky = skyDome(mLook, &mSun, mResolution, mNeeds.layers ? &mSkyLayer : nullptr);
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {

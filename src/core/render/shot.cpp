@@ -704,6 +704,16 @@ TextureLayer skyDomeLayer(const ShotLook& look, const DistantLight* sun, int res
     return layer;
 }
 
+SkyLook skyDome(const ShotLook& look, const DistantLight* sun, int resolution,
+                TextureLayer* layer) {
+    SkyLook sky = skyDomeLook(look);
+    if (layer) {
+        *layer = skyDomeLayer(look, sun, resolution);
+        sky.textureLayer = layer->name;
+    }
+    return sky;
+}
+
 glm::vec3 sunDirection(const FrameData& data) {
     return skySun(data.lights.empty() ? nullptr : &data.lights[0]).towards;
 }

@@ -162,6 +162,11 @@ Image skyEnvironment(const ShotLook& look, const SkySun& sun, int width);
 /// caustics' dome, min(2 · resolution, 1024); a repeating colour layer on no material.
 TextureLayer skyDomeLayer(const ShotLook& look, const DistantLight* sun, int resolution);
 
+/// The dome of an effect drawn by this renderer: skyDomeLook(look), and, given `layer`,
+/// skyDomeLayer into it, named in the dome's textureLayer (its environment).
+SkyLook skyDome(const ShotLook& look, const DistantLight* sun, int resolution,
+                TextureLayer* layer);
+
 /// The unit direction towards the sun used for `data` (lights[0], or the default sun).
 glm::vec3 sunDirection(const FrameData& data);
 
