@@ -160,6 +160,13 @@ struct SkyLook {
 struct FrameData {
     double frame = 0.0;                ///< the frame number (USD time code)
     SurfaceMesh surface;               ///< may be empty (an effect without a displaced mesh)
+    /// The surface is one period of a sea that repeats: it is seen repeated this many times on
+    /// each side, (2k+1)² patches in all, patch (a, b) (a, b in [−k, k]) offset by (a·Lx, 0,
+    /// b·Lz), the period read from the mesh as the shot renderer reads it (ShotLook::tileRepeat:
+    /// Lx = points[nu−1].x − points[0].x, Lz = points[(nv−1)·nu].z − points[0].z). The USD stage
+    /// instances the (2k+1)² − 1 copies (docs/USD_TILES.md). 0 = the patch alone. The same every
+    /// frame. Effect API 8.
+    int surfaceRepeat = 0;
     std::vector<TextureLayer> layers;  ///< texture maps
     std::vector<HeightField> fields;   ///< height fields (same grid for all of one frame)
     Camera camera;                     ///< the shot camera

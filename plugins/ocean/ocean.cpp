@@ -75,6 +75,10 @@
  *   over world points (−L/2 + i L/N, −L/2 + k L/N), voxel size L/N, origin (−L/2, −L/2).
  * - `camera` looking from camera.position at camera.target without roll, and one distant
  *   light "Sun" shining from (elevation, azimuth).
+ * - `surfaceRepeat` = look.tile_repeat: the sea is the patch repeated that many times on each
+ *   side, in the shot and in the USD stage, where a PointInstancer `/World/FX/Water/Tiles`
+ *   places the (2k+1)² − 1 copies of the patch around it (docs/USD_TILES.md), so a DCC's render
+ *   through ShotCam shows sea to the horizon as the preview does.
  * - `render`: the core shot renderer over a sky, the patch repeated look.tile_repeat times on
  *   each side, foam from the "foam" layer.
  * - `looks`: the water's USD material (docs/LOOK.md): the colour this renderer gives calm water
@@ -202,7 +206,8 @@ public:
         mSun = readSun(context, p.child("sun"));
         const Params look = p.child("look");
         readWaterColors(context, look, mLook);
-        mLook.tileRepeat = integer(look, "tile_repeat", 2, 0, 64);
+        // The schema holds the default and the range; the stage instances the same copies.
+        mLook.tileRepeat = look.get<int>("tile_repeat");
         mLook.foamLayers = {"foam"};
         // The USD look (docs/LOOK.md): the cel colour of calm water, foam over it, the sky.
         mWaterLook = calmWaterLook(mLook, &mSun, "foam", "foam");
@@ -241,7 +246,10 @@ public:
                 [&] { if (mNeeds.layers) ocean::foamLayerInto(f, mResolution, spare[1]); },
                 [&] { if (mNeeds.fields) data.fields = ocean::worldHeightFields(f); });
         });
-        if (mNeeds.surface) data.surface = std::move(mesh);
+        if (mNeeds.surface) {
+            data.surface = std::move(mesh);
+            data.surfaceRepeat = mLook.tileRepeat;
+        }
         if (mNeeds.layers) {
             data.layers.push_back(std::move(spare[0]));
             data.layers.push_back(std::move(spare[1]));

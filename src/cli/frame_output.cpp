@@ -64,6 +64,7 @@ FrameData stageStructure(const FrameData& frame, const job::OutputSettings& out)
     FrameData structure;
     structure.frame = frame.frame;
     structure.surface = frame.surface;
+    structure.surfaceRepeat = frame.surfaceRepeat;
     structure.camera = frame.camera;
     structure.props = frame.props;
     structure.meshes = frame.meshes;

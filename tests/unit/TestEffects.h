@@ -56,6 +56,7 @@ inline void expectSameFrame(const FrameData& a, const FrameData& b) {
     EXPECT_TRUE(a.surface.normals == b.surface.normals);
     EXPECT_TRUE(a.surface.velocities == b.surface.velocities);
     EXPECT_TRUE(a.surface.st == b.surface.st);
+    EXPECT_EQ(a.surfaceRepeat, b.surfaceRepeat);
     ASSERT_EQ(a.layers.size(), b.layers.size());
     for (std::size_t i = 0; i < a.layers.size(); ++i) {
         EXPECT_EQ(a.layers[i].name, b.layers[i].name);
