@@ -377,6 +377,70 @@ ProjVert project(const glm::dvec3& p, const Projection& P) {
     return v;
 }
 
+/// The triangle's three barycentric planes with the reciprocals of their x slopes: what the
+/// coverage of a sample row needs. Set-up and rasterisation both build it from the same stored
+/// planes, so they agree on every sample.
+struct RowPlanes {
+    double lam[3][3];
+    double rcpA[3];
+};
+
+inline RowPlanes rowPlanes(const ScreenTri& t) {
+    RowPlanes p;
+    barycentricPlanes(t, p.lam);
+    for (int k = 0; k < 3; ++k) p.rcpA[k] = p.lam[k][0] != 0.0 ? 1.0 / p.lam[k][0] : 0.0;
+    return p;
+}
+
+/// The samples [sx0, sx1] of row y within columns [x0, x1] where all three barycentrics are
+/// >= 0; false when there are none.
+inline bool rowSpan(const RowPlanes& p, int y, int x0, int x1, int& sx0, int& sx1) {
+    const double py = double(y) + 0.5;
+    double lo = double(x0) + 0.5, hi = double(x1) + 0.5;
+    for (int k = 0; k < 3; ++k) {
+        const double a = p.lam[k][0];
+        const double r = p.lam[k][1] * py + p.lam[k][2];
+        if (a > 0.0) {
+            lo = std::max(lo, -r * p.rcpA[k]);
+        } else if (a < 0.0) {
+            hi = std::min(hi, -r * p.rcpA[k]);
+        } else if (r < 0.0) {
+            return false;
+        }
+    }
+    if (!(lo <= hi)) return false;
+    sx0 = std::max(x0, ceilInt(lo - 0.5));
+    sx1 = std::min(x1, floorInt(hi - 0.5));
+    return sx0 <= sx1;
+}
+
+/// Far water makes most triangles smaller than a sample: their boxes hold a few sample centres
+/// and often none inside the triangle. Set-up scans the rows of boxes up to this many rows tall
+/// (a few rowSpan() calls), drops a triangle that covers no sample and shrinks the box of one
+/// that does to the samples it covers, so that it is neither stored nor binned for nothing.
+constexpr int kScanRows = 4;
+
+/// Shrinks t's box to the samples t covers (exactly those rasterise() would write); false when
+/// it covers none.
+bool coveredBox(ScreenTri& t) {
+    const RowPlanes planes = rowPlanes(t);
+    int x0 = t.x1 + 1, x1 = t.x0 - 1, y0 = t.y1 + 1, y1 = t.y0 - 1;
+    for (int y = t.y0; y <= t.y1; ++y) {
+        int sx0, sx1;
+        if (!rowSpan(planes, y, t.x0, t.x1, sx0, sx1)) continue;
+        x0 = std::min(x0, sx0);
+        x1 = std::max(x1, sx1);
+        y0 = std::min(y0, y);
+        y1 = y;
+    }
+    if (y0 > y1) return false;
+    t.x0 = x0;
+    t.x1 = x1;
+    t.y0 = y0;
+    t.y1 = y1;
+    return true;
+}
+
 /// Appends one projected triangle (vertices in front of the near plane) with the source
 /// barycentrics of its corners, and the bins it touches.
 void emitTriangle(const ProjVert* v[3], const glm::dvec3* bary[3], const std::uint32_t tri[3],
@@ -421,6 +485,7 @@ void emitTriangle(const ProjVert* v[3], const glm::dvec3* bary[3], const std::ui
     st.x1 = x1;
     st.y0 = y0;
     st.y1 = y1;
+    if (y1 - y0 < kScanRows && !coveredBox(st)) return;  // covers no sample centre
     const std::uint32_t local = std::uint32_t(out.tris.size());
     out.tris.push_back(st);
     for (int by = y0 / binSide; by <= y1 / binSide; ++by)
@@ -480,28 +545,11 @@ void rasterise(const ScreenTri& t, std::uint32_t id, int ox, int oy, int n, floa
                float farIw, float* depth, std::uint32_t* owner) {
     const int x0 = std::max(t.x0, ox), x1 = std::min(t.x1, ox + n - 1);
     const int y0 = std::max(t.y0, oy), y1 = std::min(t.y1, oy + n - 1);
-    double lam[3][3], rcpA[3];
-    barycentricPlanes(t, lam);
-    for (int k = 0; k < 3; ++k) rcpA[k] = lam[k][0] != 0.0 ? 1.0 / lam[k][0] : 0.0;
+    const RowPlanes planes = rowPlanes(t);
     for (int y = y0; y <= y1; ++y) {
+        int sx0, sx1;
+        if (!rowSpan(planes, y, x0, x1, sx0, sx1)) continue;
         const double py = double(y) + 0.5;
-        // Span of sample x where all three barycentrics are >= 0.
-        double lo = double(x0) + 0.5, hi = double(x1) + 0.5;
-        bool empty = false;
-        for (int k = 0; k < 3; ++k) {
-            const double a = lam[k][0];
-            const double r = lam[k][1] * py + lam[k][2];
-            if (a > 0.0) {
-                lo = std::max(lo, -r * rcpA[k]);
-            } else if (a < 0.0) {
-                hi = std::min(hi, -r * rcpA[k]);
-            } else if (r < 0.0) {
-                empty = true;
-            }
-        }
-        if (empty || !(lo <= hi)) continue;
-        const int sx0 = std::max(x0, ceilInt(lo - 0.5));
-        const int sx1 = std::min(x1, floorInt(hi - 0.5));
         float* drow = depth + std::size_t(y - oy) * std::size_t(n) - ox;
         std::uint32_t* orow = owner + std::size_t(y - oy) * std::size_t(n) - ox;
         const double iwRow = t.iw[1] * py + t.iw[2];
