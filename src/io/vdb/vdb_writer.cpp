@@ -6,12 +6,15 @@
 #include <boost/uuid/string_generator.hpp>
 #include <boost/uuid/uuid_io.hpp>
 #include <openvdb/openvdb.h>
+#include <tbb/parallel_for.h>
 #include <xxhash.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <stdexcept>
@@ -93,6 +96,30 @@ void checkFields(const fs::path& path, const std::vector<HeightField>& fields) {
     }
 }
 
+// Every sample is an active voxel, even where it equals the background (no pruning): the
+// slab's active mask is the height field's domain. The leaves are made whole, in parallel, and
+// then added: the same tree (and file) as setting each voxel through an accessor, which cost
+// a hash lookup and a branch per voxel.
+void fillSlab(const HeightField& f, openvdb::FloatTree& tree) {
+    using Leaf = openvdb::FloatTree::LeafNodeType;
+    constexpr int kDim = static_cast<int>(Leaf::DIM);
+    const int lx = (f.nx + kDim - 1) / kDim, lz = (f.nz + kDim - 1) / kDim;
+    std::vector<std::unique_ptr<Leaf>> leaves(static_cast<std::size_t>(lx) * lz);
+    tbb::parallel_for(0, lz, [&](int bz) {
+        for (int bx = 0; bx < lx; ++bx) {
+            auto leaf = std::make_unique<Leaf>(openvdb::Coord(bx * kDim, 0, bz * kDim),
+                                               tree.background(), false);
+            const int i1 = std::min(f.nx, (bx + 1) * kDim), k1 = std::min(f.nz, (bz + 1) * kDim);
+            for (int k = bz * kDim; k < k1; ++k)
+                for (int i = bx * kDim; i < i1; ++i)
+                    leaf->setValueOn(Leaf::coordToOffset(openvdb::Coord(i, 0, k)),
+                                     f.values[static_cast<std::size_t>(k) * f.nx + i]);
+            leaves[static_cast<std::size_t>(bz) * lx + bx] = std::move(leaf);
+        }
+    });
+    for (auto& leaf : leaves) tree.addLeaf(leaf.release());  // the tree owns it from here
+}
+
 }  // namespace
 
 void initializeVdb() {
@@ -118,13 +145,7 @@ void writeHeightVdb(const fs::path& finalPath, const std::vector<HeightField>& f
         if (options.frame)
             grid->insertMeta("celwater:frame", openvdb::Int32Metadata(*options.frame));
 
-        // Every sample is an active voxel, even where it equals the background (no pruning):
-        // the slab's active mask is the height field's domain.
-        auto acc = grid->getAccessor();
-        for (int k = 0; k < f.nz; ++k)
-            for (int i = 0; i < f.nx; ++i)
-                acc.setValueOn(openvdb::Coord(i, 0, k),
-                               f.values[static_cast<std::size_t>(k) * f.nx + i]);
+        fillSlab(f, grid->tree());
         grids.push_back(grid);
     }
 
