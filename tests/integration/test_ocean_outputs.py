@@ -30,8 +30,18 @@ def stage_of(out):
     return stage
 
 
+def instanced(prim):
+    """Below a PointInstancer: a prototype, drawn only as its instances (docs/USD_TILES.md)."""
+    prim = prim.GetParent()
+    while prim and not prim.IsPseudoRoot():
+        if prim.IsA(UsdGeom.PointInstancer):
+            return True
+        prim = prim.GetParent()
+    return False
+
+
 def water_mesh(stage):
-    meshes = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
+    meshes = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh) and not instanced(p)]
     assert len(meshes) == 1
     return UsdGeom.Mesh(meshes[0])
 

@@ -109,9 +109,12 @@ UsdStageInfo makeInfo(const fs::path& dir, UsdMode mode) {
     return info;
 }
 
+using FrameOf = FrameData (*)(int frame);
+FrameData plainFrame(int frame) { return makeFrame(frame); }
+
 // Adds `order` with `threads` threads, then finishes. Returns every path written.
 std::vector<std::string> writeStage(const fs::path& dir, UsdMode mode, std::vector<int> order,
-                                    int threads) {
+                                    int threads, FrameOf makeFrame = plainFrame) {
     UsdStageWriter writer(makeInfo(dir, mode), makeFrame(1003));
     std::vector<std::vector<std::string>> perThread(threads);
     std::vector<std::thread> pool;
@@ -197,12 +200,11 @@ TEST(UsdWriter, Deterministic) {
     }
 }
 
-// A farm job: two frame tasks write clips and records (the first frame's task also the structure
-// layers), a last step writes the rest from the records alone. Same bytes as one process
-// writing everything, whichever frame serves as structure.
-TEST(UsdWriter, FarmChunksMatchOneProcess) {
-    const fs::path one = freshDir("farm_one"), farm = freshDir("farm_chunks");
-    writeStage(one, UsdMode::Clips, kFrames, 2);
+// A farm job into `farm`: two frame tasks write clips and records (the first frame's task also
+// the structure layers), a last step writes the rest from the records alone. The same bytes as
+// one process writing everything (into `one`), whichever frame serves as structure.
+void expectFarmMatchesOneProcess(const fs::path& one, const fs::path& farm, FrameOf makeFrame) {
+    writeStage(one, UsdMode::Clips, kFrames, 2, makeFrame);
     std::map<int, std::string> records;
     {
         UsdStageWriter taskA(makeInfo(farm, UsdMode::Clips), makeFrame(1002));
@@ -225,6 +227,47 @@ TEST(UsdWriter, FarmChunksMatchOneProcess) {
     fs::remove_all(farm);
 }
 
+TEST(UsdWriter, FarmChunksMatchOneProcess) {
+    expectFarmMatchesOneProcess(freshDir("farm_one"), freshDir("farm_chunks"), plainFrame);
+}
+
+// A repeating surface (FrameData::surfaceRepeat): the copies' PointInstancer is written by the
+// last step, in both modes, placed by the period of the stage's first frame; a farm gives the
+// same bytes as one process whichever frame gave the structure. The period here changes a
+// little from frame to frame (the last column stretched), as float rounding of a displaced
+// periodic mesh does.
+FrameData repeatingFrame(int frame) {
+    FrameData d = makeFrame(frame);
+    d.surfaceRepeat = 2;
+    for (int j = 0; j < d.surface.nv; ++j)
+        d.surface.points[static_cast<std::size_t>(j) * d.surface.nu + d.surface.nu - 1].x +=
+            1e-3f * static_cast<float>(frame - 1000);
+    return d;
+}
+
+TEST(UsdWriter, RepeatingSurfaceTiles) {
+    for (UsdMode mode : {UsdMode::Single, UsdMode::Clips}) {
+        const fs::path dir = freshDir("tiles");
+        UsdStageWriter writer(makeInfo(dir, mode), repeatingFrame(1003));
+        for (int f : {1004, 1002, 1001, 1003}) writer.addFrame(repeatingFrame(f));
+        if (mode == UsdMode::Clips) writer.writeStructureLayers(repeatingFrame(1001));
+        const std::vector<std::string> written = writer.finish();
+        EXPECT_NE(std::find(written.begin(), written.end(), "layers/water_tiles.usda"),
+                  written.end());
+        const std::string tiles = readAll(dir / "layers" / "water_tiles.usda");
+        EXPECT_NE(tiles.find("def PointInstancer \"Tiles\""), std::string::npos) << tiles;
+        EXPECT_NE(tiles.find("prepend references = </World/FX/Water/Geom>"), std::string::npos)
+            << tiles;
+        // Frame 1001's period: 7.5 + 0.001 along X, 7.5 along Z; 24 copies, (0, 0) left out.
+        EXPECT_NE(tiles.find("(-15.002, 0, -15)"), std::string::npos) << tiles;
+        EXPECT_NE(tiles.find("(15.002, 0, 15)"), std::string::npos) << tiles;
+        EXPECT_EQ(tiles.find("(0, 0, 0)"), std::string::npos) << tiles;
+        EXPECT_NE(readAll(dir / "shot.usda").find("./layers/water_tiles.usda"), std::string::npos);
+    }
+    expectFarmMatchesOneProcess(freshDir("tiles_one"), freshDir("tiles_farm"), repeatingFrame);
+    fs::remove_all(outRoot() / "tiles");
+}
+
 TEST(UsdWriter, Errors) {
     const fs::path dir = freshDir("errors");
     {
@@ -243,6 +286,11 @@ TEST(UsdWriter, Errors) {
         } catch (const std::runtime_error& e) {
             EXPECT_NE(std::string(e.what()).find("1002"), std::string::npos) << e.what();
         }
+    }
+    {
+        FrameData negative = makeFrame(1001);
+        negative.surfaceRepeat = -1;
+        EXPECT_THROW(UsdStageWriter(makeInfo(dir, UsdMode::Single), negative), std::runtime_error);
     }
     {
         FrameData unknown = makeFrame(1001);

@@ -53,6 +53,9 @@ const SdfPath kVolume("/World/FX/WaterHeight/HeightVolume");
 const SdfPath kCameras("/World/Cameras");
 const SdfPath kCamera("/World/Cameras/ShotCam");
 const SdfPath kLights("/World/Lights");
+// The copies of a repeating sea's patch (FrameData::surfaceRepeat; docs/USD_TILES.md).
+const SdfPath kTiles("/World/FX/Water/Tiles");
+const SdfPath kPatch("/World/FX/Water/Tiles/Prototypes/Patch");
 
 const std::string kMeshStem = "water_mesh";
 
@@ -111,6 +114,9 @@ struct SmallSamples {
     std::map<std::string, LightSample> lights;
     Bounds meshBounds;
     Bounds fieldBounds;
+    // The written mesh's period (Lx, Lz), last minus first vertex, as the shot renderer reads
+    // it; only for a surface that repeats (the copies are placed from the stage's first frame).
+    std::optional<GfVec2d> period;
 };
 
 // ---- Small samples as JSON (a frame's record): floats go through doubles, exactly. ----
@@ -161,6 +167,7 @@ json toJson(const SmallSamples& s) {
                              {"intensity", l.intensity}, {"angle", l.angle}};
     j["mesh_bounds"] = toJson(s.meshBounds);
     j["field_bounds"] = toJson(s.fieldBounds);
+    if (s.period) j["period"] = vec(*s.period, 2);
     return j;
 }
 float num(const json& j) { return static_cast<float>(j.get<double>()); }
@@ -177,6 +184,7 @@ SmallSamples smallFrom(const json& j) {
                           num(l.at("intensity")), num(l.at("angle"))};
     s.meshBounds = boundsFrom(j.at("mesh_bounds"));
     s.fieldBounds = boundsFrom(j.at("field_bounds"));
+    if (j.contains("period")) s.period = unvec<GfVec2d>(j.at("period"), 2);
     return s;
 }
 
@@ -456,6 +464,7 @@ struct UsdStageWriter::Impl {
     int nu = 0, nv = 0;
     GridTopology topology;
     bool hasAccelerations = false;
+    int repeat = 0;  // FrameData::surfaceRepeat: copies of the patch on each side
     // Shader displacement (UsdStageInfo::shaderDisplacement): the mesh is written flat on
     // these grid lines of the effect's nu × nv grid.
     bool flat = false;
@@ -502,6 +511,7 @@ struct UsdStageWriter::Impl {
     void authorMeshSamples(const SdfLayerHandle& layer, int frame, const MeshSamples& s) const;
 
     void writeClip(int frame, const MeshSamples& s) const;
+    std::string writeTiles() const;
     std::vector<std::string> writeMeshLayers();
     std::vector<std::string> writeClipStructure() const;
     std::string writeClipExtent() const;
@@ -558,6 +568,10 @@ void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skelet
                                      std::to_string(nu) + "x" + std::to_string(nv) + " grid");
         hasAccelerations = !m.accelerations.empty();
     }
+    if (structure.surfaceRepeat < 0)
+        throw std::runtime_error("USD stage: the surface's repeat count " +
+                                 std::to_string(structure.surfaceRepeat) + " is negative");
+    repeat = hasMesh ? structure.surfaceRepeat : 0;
     std::set<std::string> meshNames;
     for (const SceneMesh& sm : structure.meshes) {
         const SurfaceMesh& g = sm.mesh;
@@ -582,6 +596,7 @@ void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skelet
     nlohmann::json sj;
     sj["mesh"] = hasMesh;
     sj["accelerations"] = hasAccelerations;
+    sj["repeat"] = repeat;
     sj["meshes"] = sceneMeshNames;
     sj["props"] = nlohmann::json::array();
     for (const Prop& prop : structure.props) sj["props"].push_back({{"path", prop.path}, {"asset", prop.asset}});
@@ -680,6 +695,7 @@ void UsdStageWriter::Impl::fromRecord(const std::string& record) {
         skeleton.frame = info.frames.front();
         hasMesh = sj.at("mesh").get<bool>();
         hasAccelerations = sj.at("accelerations").get<bool>();
+        skeleton.surfaceRepeat = sj.at("repeat").get<int>();
         flat = sj.at("flat").get<bool>();
         for (const auto& name : sj.at("meshes")) skeleton.meshes.push_back({name.get<std::string>(), {}});
         for (const auto& p : sj.at("props")) {
@@ -766,8 +782,15 @@ SmallSamples UsdStageWriter::Impl::smallSamples(const FrameData& frame) const {
         s.lights[identifier(l.name)] = {toSample(l.xform), GfVec3f(l.color.x, l.color.y, l.color.z),
                                         l.intensity, l.angle};
     SurfaceMesh scratch;
-    for (const glm::vec3& p : writtenSurface(frame, scratch).points)
-        s.meshBounds.extend(GfVec3f(p.x, p.y, p.z));
+    const SurfaceMesh& written = writtenSurface(frame, scratch);
+    for (const glm::vec3& p : written.points) s.meshBounds.extend(GfVec3f(p.x, p.y, p.z));
+    // As the shot renderer reads it (ShotLook::tileRepeat), in double.
+    if (repeat > 0 && !written.empty() &&
+        written.points.size() == static_cast<std::size_t>(written.nu) * written.nv)
+        s.period = GfVec2d(
+            double(written.points[static_cast<std::size_t>(written.nu) - 1].x) - written.points[0].x,
+            double(written.points[static_cast<std::size_t>(written.nv - 1) * written.nu].z) -
+                written.points[0].z);
     for (const HeightField& f : frame.fields) {
         if (f.nx <= 0 || f.nz <= 0) continue;
         // Samples are voxel centres of a one-voxel slab at y = 0.
@@ -908,6 +931,48 @@ void UsdStageWriter::Impl::writeClip(int frame, const MeshSamples& s) const {
         authorMeshSampleSpecs(layer, false);
         authorMeshSamples(layer, frame, s);
     });
+}
+
+// The copies of the repeating patch around it: one PointInstancer whose one prototype references
+// the water's Geom scope (an internal reference: the mesh data stays in the mesh layers, the
+// clips anchored on /World/FX/Water and the material binding carry through it), with a position
+// per copy, (a·Lx, 0, b·Lz) for a, b in [−k, k] but (0, 0), rows of constant b in the order the
+// shot renderer draws them. The period is the stage's first frame's, so it does not depend on
+// which frames a process rendered. docs/USD_TILES.md.
+std::string UsdStageWriter::Impl::writeTiles() const {
+    const std::string tiles = info.paths.layer("water_tiles.usda");
+    const SmallSamples& first = small.at(info.frames.front());
+    if (!first.period)
+        throw std::runtime_error("USD stage: no period of the repeating surface at frame " +
+                                 std::to_string(info.frames.front()));
+    const GfVec2d period = *first.period;
+    writeLayer(tiles, [&](const SdfLayerHandle& layer) {
+        defineWater(layer);
+        SdfPrimSpecHandle instancer = definePrim(layer, kTiles, "PointInstancer");
+        target(SdfRelationshipSpec::New(instancer, "prototypes", false), kPatch);
+        VtVec3fArray positions;
+        for (int b = -repeat; b <= repeat; ++b)
+            for (int a = -repeat; a <= repeat; ++a)
+                if (a != 0 || b != 0)
+                    positions.push_back(GfVec3f(static_cast<float>(a * period[0]), 0.0f,
+                                                static_cast<float>(b * period[1])));
+        attr(instancer, "positions", SdfValueTypeNames->Point3fArray, positions);
+        attr(instancer, "protoIndices", SdfValueTypeNames->IntArray,
+             VtIntArray(positions.size(), 0));
+        // Conservative, as the mesh's: every frame's bounds, moved to the outermost copies.
+        Bounds b = meshBoundsUnion();
+        const GfVec3f reach(static_cast<float>(repeat * std::abs(period[0])), 0.0f,
+                            static_cast<float>(repeat * std::abs(period[1])));
+        if (!b.empty()) {
+            b.min -= reach;
+            b.max += reach;
+            attr(instancer, "extent", SdfValueTypeNames->Float3Array, b.extent());
+        }
+        definePrim(layer, kPatch.GetParentPath(), "Scope");
+        SdfPrimSpecHandle patch = definePrim(layer, kPatch, "Scope");
+        patch->GetReferenceList().Prepend(SdfReference(std::string(), kGeom));
+    });
+    return tiles;
 }
 
 std::vector<std::string> UsdStageWriter::Impl::writeMeshLayers() {
@@ -1534,6 +1599,11 @@ std::vector<std::string> UsdStageWriter::finish() {
     if (d.hasMesh) {
         for (std::string& s : d.writeMeshLayers()) written.push_back(std::move(s));
         subLayers.push_back(p.layer(kMeshStem + ".usda"));
+    }
+    if (d.hasMesh && d.repeat > 0) {
+        std::string tiles = d.writeTiles();
+        subLayers.push_back(tiles);
+        written.push_back(std::move(tiles));
     }
     // Static scene meshes: geometry (written here in single mode, with the first frame in
     // clips mode) and material, in that order as sublayers.

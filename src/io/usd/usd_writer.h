@@ -51,6 +51,9 @@ struct UsdStageInfo {
 ///     Clips:  `clips` metadata + subLayers water_mesh.extent.usda (the extent default:
 ///             union of every frame's), water_mesh.topology.usdc (statics),
 ///             water_mesh.manifest.usdc, clips/water_mesh.####.usdc (samples at t = frame)
+///   layers/water_tiles.usda          /World/FX/Water/Tiles, a PointInstancer of the patch's
+///                                    copies (only if FrameData::surfaceRepeat > 0): its
+///                                    prototype references /World/FX/Water/Geom
 ///   layers/<mesh>_mesh.usdc          each FrameData::meshes entry N: /World/FX/N/Geom/NSurface,
 ///   layers/<mesh>_look.usda          static, and its material /World/FX/N/Looks/NMat
 ///
