@@ -29,9 +29,16 @@ Runs in Blender (the Python console, `blender -b -P`, or PyPI's `bpy` 4.4 module
    to carry it.
 7. The scene's frame range follows the stage, and the shot camera (ShotCam) is the scene's
    camera when the scene had none, so that a first render looks through the shot.
+8. The ocean's repeated patches (`/World/FX/Water/Tiles`, a PointInstancer whose prototype
+   references the water's Geom: docs/USD_TILES.md) need nothing: Blender 4.4's importer makes
+   a point cloud with a Geometry Nodes "Instance on Points" of a hidden prototype collection,
+   whose mesh reads its animated points from the stage (a Mesh Sequence Cache on the
+   prototype's path, through the clips in clips mode) and has the water's material, so the
+   image sequences of 2. drive the copies too. Reported under "instancers".
 
 Returns a dict: the imported objects' names, per sequenced image its name, first and last
-frame, the keyed placement nodes and the converted colours.
+frame, the keyed placement nodes, the converted colours and the point instancers (object name,
+number of points).
 """
 from __future__ import annotations
 
@@ -354,5 +361,8 @@ def import_stage(path, *, scale=1.0):
     _displace_coarse_meshes(converted)
     if scene.camera is None and "ShotCam" in bpy.data.objects:
         scene.camera = bpy.data.objects["ShotCam"]
+    instancers = [{"object": name, "points": len(bpy.data.objects[name].data.points)}
+                  for name in imported if bpy.data.objects[name].type == "POINTCLOUD"
+                  and any(m.type == "NODES" for m in bpy.data.objects[name].modifiers)]
     return {"objects": imported, "sequences": sequences, "placements": placements,
-            "converted": converted}
+            "converted": converted, "instancers": instancers}

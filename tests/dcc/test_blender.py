@@ -132,7 +132,8 @@ scene.render.filepath = sys.argv[2]
 bpy.ops.render.render(write_still=True)
 """
 
-RENDER = CYCLES_SHOT + """
+# water(path): the mean RGB of an image's rows from argv 5 to argv 6 (fractions from the top).
+ROWS_MEAN = """
 top, bottom = float(sys.argv[5]), float(sys.argv[6])
 
 def water(path):  # mean RGB of the rows from `top` to `bottom` (fractions from the top)
@@ -142,7 +143,9 @@ def water(path):  # mean RGB of the rows from `top` to `bottom` (fractions from 
     rows = [y for y in range(h) if top <= 1 - (y + 0.5) / h < bottom]  # Blender's rows run bottom-up
     n = w * len(rows)
     return [sum(px[(y * w + x) * c + k] for y in rows for x in range(w)) / n for k in range(3)]
+"""
 
+RENDER = CYCLES_SHOT + ROWS_MEAN + """
 background = scene.world.node_tree.nodes["Background"].inputs["Color"] \
     if scene.world and scene.world.use_nodes else None
 print(json.dumps({"blender": water(sys.argv[2]), "preview": water(sys.argv[4]),
