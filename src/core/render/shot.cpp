@@ -471,6 +471,11 @@ void emitTriangle(const ProjVert* v[3], const glm::dvec3* bary[3], const std::ui
     const double lam[3][3] = {{a0, b0, c0}, {a1, b1, c1}, {-a0 - a1, -b0 - b1, 1.0 - c0 - c1}};
     for (int k = 0; k < 2; ++k)
         for (int c = 0; c < 3; ++c) st.lam[k][c] = lam[k][c];
+    st.x0 = x0;
+    st.x1 = x1;
+    st.y0 = y0;
+    st.y1 = y1;
+    if (y1 - y0 < kScanRows && !coveredBox(st)) return;  // covers no sample centre
     for (int c = 0; c < 3; ++c) {
         st.iw[c] = lam[0][c] * v[0]->iw + lam[1][c] * v[1]->iw + lam[2][c] * v[2]->iw;
         for (int j = 0; j < 2; ++j)
@@ -481,15 +486,10 @@ void emitTriangle(const ProjVert* v[3], const glm::dvec3* bary[3], const std::ui
     st.v[0] = tri[0];
     st.v[1] = tri[1];
     st.v[2] = tri[2];
-    st.x0 = x0;
-    st.x1 = x1;
-    st.y0 = y0;
-    st.y1 = y1;
-    if (y1 - y0 < kScanRows && !coveredBox(st)) return;  // covers no sample centre
     const std::uint32_t local = std::uint32_t(out.tris.size());
     out.tris.push_back(st);
-    for (int by = y0 / binSide; by <= y1 / binSide; ++by)
-        for (int bx = x0 / binSide; bx <= x1 / binSide; ++bx)
+    for (int by = st.y0 / binSide; by <= st.y1 / binSide; ++by)
+        for (int bx = st.x0 / binSide; bx <= st.x1 / binSide; ++bx)
             out.refs.push_back({std::uint32_t(by * binsX + bx), local});
 }
 
