@@ -52,6 +52,10 @@ struct TextureLayer {
     /// Channels stored as 32-bit float (exact integers such as cell ids above 2048); every
     /// other channel is half float.
     std::vector<std::string> floatChannels;
+    /// true: continuous-tone content (a displacement, sand grain), which PIZ's wavelet packs
+    /// best; false: flat cel content (foam, caustic lines, masks, the sky's gradient), which zip
+    /// packs smaller and faster. Read by the maps' `output.compression` "auto" only.
+    bool continuousTone = false;
     /// Where the layer lies on its mesh: the texture is looked up at placement(st) (a layer that
     /// follows a ship is placed anew every frame). Identity for layers in the mesh's st space.
     Transform2d placement;

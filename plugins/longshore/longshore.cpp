@@ -539,6 +539,7 @@ private:
     void beachLayer(double t, const std::vector<longshore::WaveState>& recent,
                     const Image& waterFoam, TextureLayer& layer) const {
         layer.name = "beach";
+        layer.continuousTone = true;  // sand grain
         layer.hasColor = true;
         layer.materialInput = "diffuse";
         layer.floatChannels.clear();

@@ -177,18 +177,24 @@ def test_vdb_read_by_openvdb(ocean_single):
 def test_exr_channels_and_header(ocean_single):
     import OpenEXR
     res = JOB["output"]["resolution"]
-    for name, channels in (("displacement", {"dx", "dy", "dz"}), ("foam", {"foam"})):
-        with OpenEXR.File(str(ocean_single / "textures" / f"{name}.{FRAMES[0]}.exr")) as f:
+    # output.compression's default "auto": piz for the continuous-tone displacement, zip for
+    # the flat foam and sky.
+    for name, channels, codec in (("displacement", {"dx", "dy", "dz"}, OpenEXR.PIZ_COMPRESSION),
+                                  ("foam", {"foam"}, OpenEXR.ZIP_COMPRESSION),
+                                  ("sky", {"R", "G", "B"}, OpenEXR.ZIP_COMPRESSION)):
+        with OpenEXR.File(str(ocean_single / "textures" / f"{name}.{FRAMES[0]}.exr"),
+                          separate_channels=True) as f:
             header = f.header()
             assert set(f.channels().keys()) >= channels
             for c in channels:
                 assert f.channels()[c].pixels.dtype.name == "float16"
-            assert header["compression"] == OpenEXR.PIZ_COMPRESSION
-            assert header["dataWindow"][1][0] == res - 1
+            assert header["compression"] == codec, name
+            if name != "sky":  # the sky's lat-long is min(2 x resolution, 1024) wide
+                assert header["dataWindow"][1][0] == res - 1
             assert "colorspace" in header and "chromaticities" in header
     with OpenEXR.File(str(ocean_single / "render" / f"{NAME}.{FRAMES[0]}.exr")) as f:
         assert f.header()["colorspace"] == "ACEScg"
-        # output.render_compression's default: the maps keep output.compression's piz.
+        # output.render_compression's default, whatever the maps take.
         assert f.header()["compression"] == OpenEXR.RLE_COMPRESSION
         assert {"R", "G", "B"} <= set(f.channels().keys()) or "RGBA" in f.channels() or "RGB" in f.channels()
 

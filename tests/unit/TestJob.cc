@@ -38,7 +38,7 @@ TEST_F(TestJob, DefaultsAreFilled) {
     EXPECT_EQ(job.frames.step, 1);
     EXPECT_DOUBLE_EQ(job.frames.fps, 24.0);
     EXPECT_EQ(job.output.resolution, 1024);
-    EXPECT_EQ(job.output.compression, "piz");
+    EXPECT_EQ(job.output.compression, "auto");
     EXPECT_EQ(job.output.padding, 4);
     EXPECT_TRUE(job.output.writeUsd && job.output.writeVdb && job.output.writePreview);
     EXPECT_EQ(job.frameList().size(), 10u);
@@ -87,7 +87,7 @@ TEST_F(TestJob, EveryProblemIsReported) {
     auto p = problemsOf(doc);
     EXPECT_EQ(p.size(), 4u);
     EXPECT_TRUE(anyContains(p, "frames.step: expected an integer >= 1"));
-    EXPECT_TRUE(anyContains(p, "output.compression: expected one of \"none\""));
+    EXPECT_TRUE(anyContains(p, "output.compression: expected one of \"auto\""));
     EXPECT_TRUE(anyContains(p, "output.resolution: expected an integer"));
     EXPECT_TRUE(anyContains(p, "effect: expected a string"));
 }

@@ -220,6 +220,29 @@ TEST_F(WritersTest, LayerExrTagsColourAndData) {
     EXPECT_EQ(data->spec().get_string_attribute("celwater/dataChannels"), "mask");
 }
 
+TEST_F(WritersTest, AutoCompressionPicksPizForContinuousToneAndZipForTheRest) {
+    cio::ExrOptions o;
+    o.compression = cio::kAutoCompression;
+    TextureLayer flat;
+    flat.name = "foam";
+    flat.image = pattern(64, 64, {"foam"});
+    TextureLayer tone = flat;
+    tone.name = "displacement";
+    tone.continuousTone = true;
+    cio::writeLayerExr(mDir / "flat.exr", flat, "ACEScg", o);
+    cio::writeLayerExr(mDir / "tone.exr", tone, "ACEScg", o);
+    auto compression = [&](const char* file) {
+        auto in = OIIO::ImageInput::open((mDir / file).string());
+        return in ? std::string(in->spec().get_string_attribute("compression")) : std::string("unreadable");
+    };
+    EXPECT_EQ(compression("flat.exr"), "zip");
+    EXPECT_EQ(compression("tone.exr"), "piz");
+    // zlib level 1, not OpenEXR's 6: the same pixels written as plain zip differ in bytes.
+    o.compression = "zip";
+    cio::writeLayerExr(mDir / "zip6.exr", flat, "ACEScg", o);
+    EXPECT_NE(bytesOf(mDir / "flat.exr"), bytesOf(mDir / "zip6.exr"));
+}
+
 TEST_F(WritersTest, VdbReadsBackAsSlabWithWorldPlacement) {
     const auto in = fields(19, 11);
     cio::VdbOptions o;

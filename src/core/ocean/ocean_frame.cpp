@@ -322,6 +322,7 @@ TextureLayer foamLayer(const OceanFrame& frame, int resolution) {
 void displacementLayerInto(const OceanFrame& frame, int resolution, TextureLayer& layer) {
     textureLayerInto(frame, resolution, "displacement", "displacement", {"dx", "dy", "dz"},
                      {&frame.dispX, &frame.height, &frame.dispZ}, layer);
+    layer.continuousTone = true;
 }
 
 void foamLayerInto(const OceanFrame& frame, int resolution, TextureLayer& layer) {

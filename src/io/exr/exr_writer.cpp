@@ -106,6 +106,7 @@ int allCores() { return static_cast<int>(std::max(1u, std::thread::hardware_conc
 Imf::Header headerFor(const Image& img, const ExrOptions& options) {
     Imf::Header header(img.width, img.height);  // windows [0, w-1] x [0, h-1], increasing y
     header.compression() = compressionOf(options.compression);
+    if (options.zipLevel >= 0) header.zipCompressionLevel() = options.zipLevel;
     for (const auto& name : img.channels) {
         const bool full = std::find(options.floatChannels.begin(), options.floatChannels.end(),
                                     name) != options.floatChannels.end();
@@ -207,6 +208,12 @@ void writeExr(const fs::path& finalPath, const Image& img, const ExrOptions& opt
 void writeLayerExr(const fs::path& finalPath, const TextureLayer& layer,
                    const std::string& workingSpace, const ExrOptions& options) {
     ExrOptions o = options;
+    if (o.compression == kAutoCompression) {
+        // Measured per layer on the examples' maps (docs/TEXTURES.md): piz wins on continuous
+        // tone, zip at level 1 everywhere else (smaller and faster than piz and than zip's 6).
+        o.compression = layer.continuousTone ? "piz" : "zip";
+        o.zipLevel = layer.continuousTone ? -1 : 1;
+    }
     o.layerName = layer.name;
     o.colorSpace = layer.hasColor ? workingSpace : std::string("Raw");
     o.chromaticitiesOf = workingSpace;

@@ -19,6 +19,8 @@ struct ExrOptions {
     /// none, rle, zips, zip, piz, pxr24, b44, b44a, dwaa, dwab (lossless: none rle zips zip piz;
     /// pxr24 is lossless for half).
     std::string compression = "piz";
+    /// zlib level for zip and zips (1 fastest … 9 smallest); -1 = OpenEXR's default (6).
+    int zipLevel = -1;
     /// Header `colorspace`: the working-space name for colour layers, "Raw" for data-only ones.
     std::string colorSpace = "Raw";
     /// Colour space whose primaries go into `chromaticities`; "" = `colorSpace`. Data layers
@@ -54,8 +56,13 @@ void writeExr(const std::filesystem::path& finalPath, const Image& img, const Ex
 /// default when this is never called). The bytes do not depend on it.
 void setExrThreads(int threads);
 
+/// The maps' compression that picks per layer: piz for continuous tone
+/// (TextureLayer::continuousTone), zip at zlib level 1 for the rest.
+inline const char* const kAutoCompression = "auto";
+
 /// A texture layer: colorspace = `workingSpace` if layer.hasColor (R, G, B), else "Raw"; every
-/// channel but R, G, B is listed as data. `options` supplies compression and frame.
+/// channel but R, G, B is listed as data. `options` supplies compression (also
+/// kAutoCompression) and frame.
 void writeLayerExr(const std::filesystem::path& finalPath, const TextureLayer& layer,
                    const std::string& workingSpace, const ExrOptions& options = {});
 
