@@ -199,6 +199,10 @@ std::vector<Case> allCases() {
                          {"params.grid=" + n, "output.resolution=" + n, "params.simd_fft=true"},
                          false});
     }
+    // Evaluate + the shot (1280×720, supersample 2) at grid 1024: the renderer's share of the
+    // issue-8 export, which is its largest stage.
+    cases.push_back({"ocean_frame/grid:1024", "ocean.json",
+                     {"params.grid=1024", "output.resolution=1024"}, true});
     for (int cells : {50, 100, 500, 5000}) {
         const std::string n = std::to_string(cells);
         cases.push_back({"caustics_texture_2048/cells:" + n, "caustics.json",
