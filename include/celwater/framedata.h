@@ -29,6 +29,16 @@ struct SurfaceMesh {
     bool empty() const { return nu < 2 || nv < 2; }
 };
 
+/// The period (Lx, Lz) of a mesh that closes one period of a repeating sea with its last row
+/// and column (last = first + L): last minus first vertex along each grid axis, in double. What
+/// the shot renderer tiles by and the USD stage places its copies by (FrameData::surfaceRepeat).
+/// Needs points.size() == nu · nv and a non-empty mesh.
+inline glm::dvec2 surfacePeriod(const SurfaceMesh& m) {
+    const std::size_t nu = static_cast<std::size_t>(m.nu), nv = static_cast<std::size_t>(m.nv);
+    return {double(m.points[nu - 1].x) - m.points[0].x,
+            double(m.points[(nv - 1) * nu].z) - m.points[0].z};
+}
+
 /// UsdTransform2d's mapping of texture coordinates, applied in its order: scale, then rotate
 /// (degrees, counter-clockwise), then translate: out = R(rotation) · (st ⊙ scale) + translation.
 struct Transform2d {
@@ -166,8 +176,7 @@ struct FrameData {
     SurfaceMesh surface;               ///< may be empty (an effect without a displaced mesh)
     /// The surface is one period of a sea that repeats: it is seen repeated this many times on
     /// each side, (2k+1)² patches in all, patch (a, b) (a, b in [−k, k]) offset by (a·Lx, 0,
-    /// b·Lz), the period read from the mesh as the shot renderer reads it (ShotLook::tileRepeat:
-    /// Lx = points[nu−1].x − points[0].x, Lz = points[(nv−1)·nu].z − points[0].z). The USD stage
+    /// b·Lz), (Lx, Lz) = surfacePeriod(surface), as the shot renderer tiles it. The USD stage
     /// instances the (2k+1)² − 1 copies (docs/USD_TILES.md). 0 = the patch alone. The same every
     /// frame. Effect API 8.
     int surfaceRepeat = 0;

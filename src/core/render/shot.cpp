@@ -870,10 +870,8 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
     const int repeat = std::max(0, look.tileRepeat);
     if (haveMesh) {
         const int k = repeat;
-        const double lx = double(mesh.points[std::size_t(mesh.nu) - 1].x) - mesh.points[0].x;
-        const double lz =
-            double(mesh.points[std::size_t(mesh.nv - 1) * std::size_t(mesh.nu)].z) -
-            mesh.points[0].z;
+        const glm::dvec2 period = surfacePeriod(mesh);
+        const double lx = period.x, lz = period.y;
         glm::dvec3 lo(std::numeric_limits<double>::max());
         glm::dvec3 hi(-std::numeric_limits<double>::max());
         for (const glm::vec3& p : mesh.points) {

@@ -77,8 +77,9 @@ struct ShotLook {
     int celBands = 3;
     /// Draw the periodic surface patch repeated this many times around its centre on each side
     /// (0 = the patch alone), so a wide camera sees open water to the horizon. The period is read
-    /// from the mesh: Lx = points[nu-1].x - points[0].x, Lz = points[(nv-1)·nu].z - points[0].z,
-    /// which is exact when the mesh closes its period with (N+1)² vertices, last = first + L.
+    /// from the mesh by surfacePeriod(): Lx = points[nu-1].x - points[0].x,
+    /// Lz = points[(nv-1)·nu].z - points[0].z, which is exact when the mesh closes its period
+    /// with (N+1)² vertices, last = first + L.
     /// Copies meet without cracks only if the mesh really is periodic (the last row and column
     /// equal the first plus L). Copies, and blocks of 16×16 quads of a copy, that lie outside the
     /// view are skipped before any triangle set-up.

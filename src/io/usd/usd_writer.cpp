@@ -784,13 +784,12 @@ SmallSamples UsdStageWriter::Impl::smallSamples(const FrameData& frame) const {
     SurfaceMesh scratch;
     const SurfaceMesh& written = writtenSurface(frame, scratch);
     for (const glm::vec3& p : written.points) s.meshBounds.extend(GfVec3f(p.x, p.y, p.z));
-    // As the shot renderer reads it (ShotLook::tileRepeat), in double.
+    // As the shot renderer tiles it (ShotLook::tileRepeat).
     if (repeat > 0 && !written.empty() &&
-        written.points.size() == static_cast<std::size_t>(written.nu) * written.nv)
-        s.period = GfVec2d(
-            double(written.points[static_cast<std::size_t>(written.nu) - 1].x) - written.points[0].x,
-            double(written.points[static_cast<std::size_t>(written.nv - 1) * written.nu].z) -
-                written.points[0].z);
+        written.points.size() == static_cast<std::size_t>(written.nu) * written.nv) {
+        const glm::dvec2 period = surfacePeriod(written);
+        s.period = GfVec2d(period.x, period.y);
+    }
     for (const HeightField& f : frame.fields) {
         if (f.nx <= 0 || f.nz <= 0) continue;
         // Samples are voxel centres of a one-voxel slab at y = 0.
