@@ -360,21 +360,65 @@ struct Projection {
 };
 
 /// A projected vertex: screen position in samples and 1 / view depth (valid when in front of
-/// the near plane).
+/// the near plane), with the sample columns and rows its position bounds.
+/// Most triangles of far water lie between sample centres. Their box test needs only these
+/// integers: ceil and floor are monotone, so the min / max over a triangle's corners of
+/// (ceil / floor of each corner) is the ceil / floor of its min / max coordinate, the very box
+/// emitTriangle() computed from doubles before.
 struct ProjVert {
     double x, y, iw;
-    bool front;  ///< z <= -near
-    bool far;    ///< z < -far
+    int cx, fx, cy, fy;  ///< ceil / floor of x − 0.5 and y − 0.5 (clamped just outside the image)
+    bool front;   ///< z <= -near
+    bool far;     ///< z < -far
+    bool finite;  ///< x and y are finite (cx … fy are 0 otherwise)
 };
 
-ProjVert project(const glm::dvec3& p, const Projection& P) {
+/// Sets v's sample bounds from v.x, v.y (which must be final).
+inline void sampleBounds(ProjVert& v, const Projection& P) {
+    v.finite = std::isfinite(v.x) && std::isfinite(v.y);
+    if (!v.finite) {
+        v.cx = v.fx = v.cy = v.fy = 0;
+        return;
+    }
+    // Clamped to just outside the image, so that the casts cannot overflow.
+    const double x = std::min(double(P.sw) + 1.0, std::max(-1.0, v.x)) - 0.5;
+    const double y = std::min(double(P.sh) + 1.0, std::max(-1.0, v.y)) - 0.5;
+    v.cx = ceilInt(x);
+    v.fx = floorInt(x);
+    v.cy = ceilInt(y);
+    v.fy = floorInt(y);
+}
+
+inline ProjVert project(const glm::dvec3& p, const Projection& P) {
     ProjVert v;
     v.front = p.z <= -P.nearZ;
     v.far = p.z < -P.farZ;
     v.iw = v.front ? 1.0 / -p.z : 0.0;
     v.x = P.cx + P.f * p.x * v.iw;
     v.y = P.cy - P.f * p.y * v.iw;
+    sampleBounds(v, P);
     return v;
+}
+
+/// The inclusive sample box of the corners `v` (n of them), clamped to the image; empty (x0 > x1
+/// or y0 > y1) when it holds no sample centre.
+struct SampleBox {
+    int x0, x1, y0, y1;
+    bool empty() const { return x0 > x1 || y0 > y1; }
+};
+inline SampleBox sampleBox(const ProjVert* const* v, int n, const Projection& P) {
+    SampleBox b{v[0]->cx, v[0]->fx, v[0]->cy, v[0]->fy};
+    for (int k = 1; k < n; ++k) {
+        b.x0 = std::min(b.x0, v[k]->cx);
+        b.x1 = std::max(b.x1, v[k]->fx);
+        b.y0 = std::min(b.y0, v[k]->cy);
+        b.y1 = std::max(b.y1, v[k]->fy);
+    }
+    b.x0 = std::max(0, b.x0);
+    b.x1 = std::min(P.sw - 1, b.x1);
+    b.y0 = std::max(0, b.y0);
+    b.y1 = std::min(P.sh - 1, b.y1);
+    return b;
 }
 
 /// The triangle's three barycentric planes with the reciprocals of their x slopes: what the
@@ -445,21 +489,10 @@ bool coveredBox(ScreenTri& t) {
 /// barycentrics of its corners, and the bins it touches.
 void emitTriangle(const ProjVert* v[3], const glm::dvec3* bary[3], const std::uint32_t tri[3],
                   const Projection& P, int binSide, int binsX, Chunk& out) {
-    for (int k = 0; k < 3; ++k)
-        if (!(std::isfinite(v[k]->x) && std::isfinite(v[k]->y))) return;
-    // Bounds clamped to just outside the image, so that the casts below cannot overflow.
-    auto clampX = [&](double x) { return std::min(double(P.sw) + 1.0, std::max(-1.0, x)); };
-    auto clampY = [&](double y) { return std::min(double(P.sh) + 1.0, std::max(-1.0, y)); };
-    const double minX = clampX(std::min({v[0]->x, v[1]->x, v[2]->x}));
-    const double maxX = clampX(std::max({v[0]->x, v[1]->x, v[2]->x}));
-    const double minY = clampY(std::min({v[0]->y, v[1]->y, v[2]->y}));
-    const double maxY = clampY(std::max({v[0]->y, v[1]->y, v[2]->y}));
-    // Samples sit at integer + 0.5.
-    const int x0 = std::max(0, ceilInt(minX - 0.5));
-    const int x1 = std::min(P.sw - 1, floorInt(maxX - 0.5));
-    const int y0 = std::max(0, ceilInt(minY - 0.5));
-    const int y1 = std::min(P.sh - 1, floorInt(maxY - 0.5));
-    if (x0 > x1 || y0 > y1) return;  // off screen, or between sample centres
+    if (!(v[0]->finite && v[1]->finite && v[2]->finite)) return;
+    const SampleBox box = sampleBox(v, 3, P);  // samples sit at integer + 0.5
+    if (box.empty()) return;  // off screen, or between sample centres
+    const int x0 = box.x0, x1 = box.x1, y0 = box.y0, y1 = box.y1;
     const double det = (v[1]->y - v[2]->y) * (v[0]->x - v[2]->x) +
                        (v[2]->x - v[1]->x) * (v[0]->y - v[2]->y);
     if (!(std::abs(det) > 1e-12)) return;  // degenerate
@@ -538,6 +571,7 @@ void setupTriangle(const ProjVert pv[3], const glm::dvec3 pc[3], const std::uint
 }
 
 constexpr std::uint32_t kNoOwner = 0xffffffffu;
+constexpr std::uint32_t kPrefetch = 4;  ///< triangles a bin task fetches ahead of rasterise()
 
 /// Rasterises `t` (number `id` of the bin's list) into a bin's local buffers (origin ox, oy;
 /// side n samples).
@@ -981,6 +1015,12 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                         jb * std::uint32_t(nu) + std::uint32_t(in),
                         jb * std::uint32_t(nu) + std::uint32_t(i)};
                     const ProjVert* pq[4] = {&r0[i], &r0[in], &r1[in], &r1[i]};
+                    // A quad wholly in front whose box holds no sample centre: neither of its
+                    // triangles (each within that box) would be emitted.
+                    if (pq[0]->front && pq[1]->front && pq[2]->front && pq[3]->front &&
+                        pq[0]->finite && pq[1]->finite && pq[2]->finite && pq[3]->finite &&
+                        sampleBox(pq, 4, P).empty())
+                        continue;
                     for (int k = 0; k < 2; ++k) {
                         // (i,j)-(i+1,j)-(i+1,j+1), then (i,j)-(i+1,j+1)-(i,j+1).
                         const std::uint32_t v[3] = {quad[0], quad[1 + k], quad[2 + k]};
@@ -1039,8 +1079,17 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
         owner.assign(n2, kNoOwner);
         const ScreenTri* const* list = binList.data() + binStart[bin];
         const std::uint32_t listSize = std::uint32_t(binStart[bin + 1] - binStart[bin]);
-        for (std::uint32_t k = 0; k < listSize; ++k)
+        for (std::uint32_t k = 0; k < listSize; ++k) {
+            // The list points into every chunk: fetch a triangle ahead (152 bytes) or each
+            // rasterise() starts with a cache miss.
+            if (k + kPrefetch < listSize) {
+                const char* ahead = reinterpret_cast<const char*>(list[k + kPrefetch]);
+                __builtin_prefetch(ahead);
+                __builtin_prefetch(ahead + 64);
+                __builtin_prefetch(ahead + 128);
+            }
             rasterise(*list[k], k, ox, oy, binSide, nearIw, farIw, depth.data(), owner.data());
+        }
 
         // Shades at sample-space point (fx, fy) for the triangle `id` of the list (or the sky).
         auto shadeAt = [&](std::uint32_t id, double fx, double fy) -> glm::vec3 {
