@@ -13,7 +13,6 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
-#include <iterator>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -47,11 +46,14 @@ bool looksLikeUuid(const std::string& bytes, std::size_t at) {
 // with a UUID derived from everything else in the file: same content, same bytes; different
 // content, different UUID (which is all readers use it for: telling files apart).
 void makeUuidDeterministic(const fs::path& path) {
-    std::string bytes;
+    // One read of the whole file (through istreambuf_iterator, a character at a time, it cost
+    // about a tenth of a frame's VDB stage).
+    std::string bytes(static_cast<std::size_t>(fs::file_size(path)), '\0');
     {
         std::ifstream in(path, std::ios::binary);
-        bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-        if (!in.good() && !in.eof()) throw std::runtime_error("cannot read back " + path.string());
+        in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+        if (!in || in.gcount() != static_cast<std::streamsize>(bytes.size()))
+            throw std::runtime_error("cannot read back " + path.string());
     }
     if (!looksLikeUuid(bytes, kUuidOffset))
         throw std::runtime_error("VDB " + path.string() + ": no UUID at the expected header "
