@@ -389,14 +389,20 @@ inline void sampleBounds(ProjVert& v, const Projection& P) {
     v.fy = floorInt(y);
 }
 
-inline ProjVert project(const glm::dvec3& p, const Projection& P) {
-    ProjVert v;
+/// Projects p into v in place: the set-up writes a chunk's rows of vertices this way, since
+/// building each on the stack and copying it stalled on the copy (a third of the loop's time).
+inline void projectTo(ProjVert& v, const glm::dvec3& p, const Projection& P) {
     v.front = p.z <= -P.nearZ;
     v.far = p.z < -P.farZ;
     v.iw = v.front ? 1.0 / -p.z : 0.0;
     v.x = P.cx + P.f * p.x * v.iw;
     v.y = P.cy - P.f * p.y * v.iw;
     sampleBounds(v, P);
+}
+
+inline ProjVert project(const glm::dvec3& p, const Projection& P) {
+    ProjVert v;
+    projectTo(v, p, P);
     return v;
 }
 
@@ -993,7 +999,7 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                 const std::size_t row = std::size_t(std::min(j0 + r * sv, j1)) * std::size_t(nu);
                 ProjVert* out = proj.data() + std::size_t(r) * std::size_t(nu);
                 for (int i = i0;; i = std::min(i + su, i1)) {
-                    out[i] = project(glm::dvec3(camPts[row + std::size_t(i)]) + off, P);
+                    projectTo(out[i], glm::dvec3(camPts[row + std::size_t(i)]) + off, P);
                     if (i == i1) break;
                 }
             }
