@@ -399,6 +399,12 @@ def comparisons(effects, process, peers):
                  "peer_ms": get(peers, cycles_label(1920, 1080, 100), "inner_ms_per_frame"),
                  "ours_ms": get(process, "caustics_all_1024/cells:100", "wall_ms_per_frame"),
                  "goal": GOAL_CAUSTICS_EXPORT})
+    rows.append({"what": "caustics: the same peer / celwater writing only what it writes (the "
+                         "1920×1080 shot as one EXR a frame, whole process)",
+                 "peer_ms": get(peers, cycles_label(1920, 1080, 100), "inner_ms_per_frame"),
+                 "ours_ms": get(process, "caustics_render_1920x1080/cells:100",
+                                "wall_ms_per_frame"),
+                 "goal": None})
     for r in rows:
         r["ratio"] = ratio(r["peer_ms"], r["ours_ms"])
         r["goal_met"] = (r["ratio"] >= r["goal"]) if r["ratio"] and r["goal"] else None
@@ -592,6 +598,9 @@ def main():
             # The example job as it stands: 1024² maps, 1920x1080 shot, every output.
             cases.append(celwater_case(celwater, CAUSTICS_JOB, ["params.cells=100"], frames,
                                        "caustics_all_1024/cells:100"))
+            # Only what the Cycles peer writes: the 1920x1080 shot as one EXR a frame.
+            cases.append(celwater_case(celwater, CAUSTICS_JOB, ["params.cells=100"], frames,
+                                       "caustics_render_1920x1080/cells:100", write=["render"]))
         else:
             report["notes"].append("examples/caustics.json missing: no caustics process figure")
         for spec in VS_OCEAN:
