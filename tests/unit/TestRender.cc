@@ -133,6 +133,25 @@ TEST_F(RenderTest, FlatPlaneFromAboveIsUniform) {
         }
 }
 
+TEST_F(RenderTest, MeshFinerThanTheSamplesLeavesNoHoles) {
+    // Quads a quarter of a sample wide: most triangles and many quads hold no sample centre
+    // and are dropped at set-up by their integer sample box; one dropped wrongly would leave
+    // the sky showing through.
+    FrameData data;
+    data.surface = flatPlane(561, 12.0f);
+    data.lights.push_back(sunFromAbove());
+    data.camera.xform.translate = glm::dvec3(0.0, 10.0, 0.0);
+    data.camera.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);  // straight down
+    const float footprint = 10.0f * data.camera.horizontalAperture / data.camera.focalLength;
+    ASSERT_LT(footprint, 11.0f);  // the plane fills the view (its height is 36/64 of this)
+    ASSERT_GT(footprint / (64.0f * 2.0f), 3.0f * 12.0f / 560.0f);  // a sample spans > 3 quads
+    ShotLook look = plainLook();
+    look.foamLayers.clear();
+    const Image im = renderShot(data, settings(64, 36), look);
+    for (int y = 0; y < im.height; ++y)
+        for (int x = 0; x < im.width; ++x) expectColor(im, x, y, look.waterShallow, 1e-5f);
+}
+
 TEST_F(RenderTest, LambertBandsAreFlat) {
     // The sun 50 degrees from the normal: Lambert 0.643 -> band floor(1.93) = 1 of 0..2 -> 0.5.
     FrameData data;
