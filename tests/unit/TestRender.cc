@@ -9,6 +9,7 @@
 #include <glm/gtc/constants.hpp>
 
 #include <cmath>
+#include <utility>
 #include <vector>
 
 namespace celwater {
@@ -67,6 +68,16 @@ protected:
         return sun;
     }
 
+    /// `mesh` under the sun from above, seen straight down from 10 m over the origin.
+    static FrameData seenFromAbove(SurfaceMesh mesh) {
+        FrameData data;
+        data.surface = std::move(mesh);
+        data.lights.push_back(sunFromAbove());
+        data.camera.xform.translate = glm::dvec3(0.0, 10.0, 0.0);
+        data.camera.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);
+        return data;
+    }
+
     static RenderSettings settings(int w, int h) {
         RenderSettings s;
         s.width = w;
@@ -113,11 +124,7 @@ TEST_F(RenderTest, XformConventionMatchesUsd) {
 }
 
 TEST_F(RenderTest, FlatPlaneFromAboveIsUniform) {
-    FrameData data;
-    data.surface = flatPlane(9, 400.0f);
-    data.lights.push_back(sunFromAbove());
-    data.camera.xform.translate = glm::dvec3(0.0, 10.0, 0.0);
-    data.camera.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);  // straight down
+    const FrameData data = seenFromAbove(flatPlane(9, 400.0f));
     ShotLook look = plainLook();
     look.foamLayers.clear();
     const Image im = renderShot(data, settings(64, 36), look);
@@ -137,11 +144,7 @@ TEST_F(RenderTest, MeshFinerThanTheSamplesLeavesNoHoles) {
     // Quads a quarter of a sample wide: most triangles and many quads hold no sample centre
     // and are dropped at set-up by their integer sample box; one dropped wrongly would leave
     // the sky showing through.
-    FrameData data;
-    data.surface = flatPlane(561, 12.0f);
-    data.lights.push_back(sunFromAbove());
-    data.camera.xform.translate = glm::dvec3(0.0, 10.0, 0.0);
-    data.camera.xform.rotateXYZ = glm::vec3(-90.0f, 0.0f, 0.0f);  // straight down
+    const FrameData data = seenFromAbove(flatPlane(561, 12.0f));
     const float footprint = 10.0f * data.camera.horizontalAperture / data.camera.focalLength;
     ASSERT_LT(footprint, 11.0f);  // the plane fills the view (its height is 36/64 of this)
     ASSERT_GT(footprint / (64.0f * 2.0f), 3.0f * 12.0f / 560.0f);  // a sample spans > 3 quads
