@@ -363,8 +363,8 @@ struct Projection {
 /// the near plane), with the sample columns and rows its position bounds.
 /// Most triangles of far water lie between sample centres. Their box test needs only these
 /// integers: ceil and floor are monotone, so the min / max over a triangle's corners of
-/// (ceil / floor of each corner) is the ceil / floor of its min / max coordinate, the very box
-/// emitTriangle() computed from doubles before.
+/// (ceil / floor of each corner) equals the ceil / floor of the corners' min / max coordinate,
+/// the triangle's exact sample box.
 struct ProjVert {
     double x, y, iw;
     int cx, fx, cy, fy;  ///< ceil / floor of x − 0.5 and y − 0.5 (clamped just outside the image)
@@ -578,6 +578,7 @@ void setupTriangle(const ProjVert pv[3], const glm::dvec3 pc[3], const std::uint
 
 constexpr std::uint32_t kNoOwner = 0xffffffffu;
 constexpr std::uint32_t kPrefetch = 4;  ///< triangles a bin task fetches ahead of rasterise()
+constexpr std::size_t kCacheLine = 64;  ///< bytes (x86-64)
 
 /// Rasterises `t` (number `id` of the bin's list) into a bin's local buffers (origin ox, oy;
 /// side n samples).
@@ -1086,13 +1087,12 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
         const ScreenTri* const* list = binList.data() + binStart[bin];
         const std::uint32_t listSize = std::uint32_t(binStart[bin + 1] - binStart[bin]);
         for (std::uint32_t k = 0; k < listSize; ++k) {
-            // The list points into every chunk: fetch a triangle ahead (152 bytes) or each
-            // rasterise() starts with a cache miss.
+            // The list points into every chunk: fetch a triangle ahead, every cache line of it,
+            // or each rasterise() starts with a cache miss.
             if (k + kPrefetch < listSize) {
                 const char* ahead = reinterpret_cast<const char*>(list[k + kPrefetch]);
-                __builtin_prefetch(ahead);
-                __builtin_prefetch(ahead + 64);
-                __builtin_prefetch(ahead + 128);
+                for (std::size_t b = 0; b < sizeof(ScreenTri); b += kCacheLine)
+                    __builtin_prefetch(ahead + b);
             }
             rasterise(*list[k], k, ox, oy, binSide, nearIw, farIw, depth.data(), owner.data());
         }
