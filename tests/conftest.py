@@ -3,6 +3,7 @@ import json
 import os
 import pathlib
 import subprocess
+import tempfile
 
 import pytest
 
@@ -24,6 +25,28 @@ def run(args, env=None, timeout=600, **kw):
     """Runs celwater with `args`; returns the CompletedProcess (text output)."""
     return subprocess.run([str(CELWATER), *map(str, args)], capture_output=True, text=True,
                           env=env or clean_env(), timeout=timeout, **kw)
+
+
+# The child's half of run_python: emit(obj) hands obj to the parent through a file of its own.
+_EMIT = ("import json as _celwater_json, os as _celwater_os\n"
+         "def emit(obj):\n"
+         "    with open(_celwater_os.environ['CELWATER_CHILD_RESULT'], 'w') as _f:\n"
+         "        _celwater_json.dump(obj, _f)\n")
+
+
+def run_python(python, script, *args, timeout=600):
+    """Runs `script` in a child `python` (with `args` as sys.argv[1:]) and returns what the child
+    passed to emit(obj), which it must call once. The answer travels through a file, never the
+    child's stdout: libraries in the child (Blender writes through C stdio) share that stream and
+    flush it in their own order, which depends on the environment (PYTHONUNBUFFERED, a terminal)."""
+    with tempfile.TemporaryDirectory(prefix="celwater-child-") as tmp:
+        answer = pathlib.Path(tmp) / "result.json"
+        env = dict(os.environ, CELWATER_CHILD_RESULT=str(answer))
+        result = subprocess.run([str(python), "-c", _EMIT + script, *map(str, args)],
+                                capture_output=True, text=True, env=env, timeout=timeout)
+        assert result.returncode == 0, f"child exited {result.returncode}:\n{result.stdout[-2000:]}\n{result.stderr[-4000:]}"
+        assert answer.is_file(), f"the child never called emit():\n{result.stdout[-2000:]}\n{result.stderr[-4000:]}"
+        return json.loads(answer.read_text())
 
 
 def render(job, out, *args, env=None):

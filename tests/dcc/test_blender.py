@@ -4,13 +4,13 @@ Each check runs Blender in a child process (bpy is a whole Blender: one per proc
 its own state), on the ocean and caustics examples rendered once per module at a small size. The
 previews use the un-tone-mapped view (the sRGB encoding of the scene-linear frame), which is what
 Blender's "Standard" view does, so a render and a preview compare by the look alone."""
-import json
+import re
 import subprocess
 import sys
 
 import pytest
 
-from conftest import EXAMPLES, ROOT, render
+from conftest import EXAMPLES, ROOT, render, run_python
 
 try:
     import importlib.util
@@ -27,14 +27,11 @@ SAME_VIEW = ("--set", "output.view=Un-tone-mapped", "--set", "output.render_reso
 
 
 def blender(script, *args):
-    """Runs `script` in a child Python with bpy and the helper importable; returns its last
-    stdout line as JSON."""
+    """Runs `script` in a child Python with bpy and the helper importable; returns what it
+    passed to emit() (conftest.run_python)."""
     prologue = (f"import sys, json; sys.path.insert(0, {str(HELPER)!r}); import bpy, celwater_blender; "
                 "bpy.ops.wm.read_factory_settings(use_empty=True)\n")
-    result = subprocess.run([sys.executable, "-c", prologue + script, *map(str, args)],
-                            capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr[-4000:]
-    return json.loads(result.stdout.strip().splitlines()[-1])
+    return run_python(sys.executable, prologue + script, *args)
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +57,7 @@ scene = bpy.context.scene
 out["range"] = [scene.frame_start, scene.frame_end]
 out["camera"] = scene.camera.name if scene.camera else None
 if len(sys.argv) < 3:
-    print(json.dumps(out))
+    emit(out)
     raise SystemExit(0)
 # Blender updates an image user's frame in its editors only; a render works it out itself, so
 # the check renders: at the first frame (argv[3]) the sequence shows what the stage's default file
@@ -83,7 +80,7 @@ for img in bpy.data.images:
 still = {f: shot(f, "still") for f in (first, later)}
 out["same_at_first"] = seq[first] == still[first]
 out["differ_later"] = seq[later] != still[later]
-print(json.dumps(out))
+emit(out)
 """
 
 
@@ -148,10 +145,10 @@ def water(path):  # mean RGB of the rows from `top` to `bottom` (fractions from 
 RENDER = CYCLES_SHOT + ROWS_MEAN + """
 background = scene.world.node_tree.nodes["Background"].inputs["Color"] \
     if scene.world and scene.world.use_nodes else None
-print(json.dumps({"blender": water(sys.argv[2]), "preview": water(sys.argv[4]),
-                  "world": None if background is None else
-                  "texture" if background.is_linked else list(background.default_value),
-                  "converted": r["converted"]}))
+emit({"blender": water(sys.argv[2]), "preview": water(sys.argv[4]),
+     "world": None if background is None else
+     "texture" if background.is_linked else list(background.default_value),
+     "converted": r["converted"]})
 """
 
 # effect: (fixture, stage, frame, preview, water rows from the top as fractions): the ocean's
@@ -185,3 +182,14 @@ def test_cycles_render_resembles_the_preview(effect, request, tmp_path):
     # The sky is the world (not Blender's grey default): the render is not black around the water.
     # Both domes are textures (the caustics' underwater view, the ocean's sky: test_blender_looks.py).
     assert got["world"] == "texture", got
+
+
+def test_import_bpy_prints_no_error():
+    """bpy 4.4 is built against NumPy 1.x: with NumPy 2 in the environment `import bpy` prints
+    "A module that was compiled using NumPy 1.x cannot be run in NumPy 2 ..." (issue 26)."""
+    result = subprocess.run([sys.executable, "-c", "import bpy, numpy; print('numpy=' + numpy.__version__)"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-4000:]
+    said = result.stdout + result.stderr
+    assert "NumPy" not in said and "failed to import" not in said, said[-4000:]
+    assert re.search(r"^numpy=1\.", result.stdout, re.M), said

@@ -63,9 +63,9 @@ def brightest(image, box):  # (x, y) in pixels of the brightest pixel in the box
     return best[1:]
 
 mine, ref = load(sys.argv[2]), load(sys.argv[4])
-print(json.dumps({name: {"blender": mean(mine, box), "preview": mean(ref, box),
-                         "brightest": [brightest(mine, box), brightest(ref, box)]}
-                  for name, box in boxes.items()} | {"converted": r["converted"]}))
+emit({name: {"blender": mean(mine, box), "preview": mean(ref, box),
+            "brightest": [brightest(mine, box), brightest(ref, box)]}
+     for name, box in boxes.items()} | {"converted": r["converted"]})
 """
 
 # effect: (fixture, stage, frame, preview, {region: box}). Longshore frame 126: wave 0 washing
@@ -132,11 +132,11 @@ obj = bpy.data.objects["WaterSurface"]
 mat = obj.material_slots[0].material
 nodes = {n.type for n in mat.node_tree.nodes}
 out = next(n for n in mat.node_tree.nodes if n.type == "OUTPUT_MATERIAL")
-print(json.dumps({"nodes": sorted(nodes), "method": mat.displacement_method,
-                  "linked": out.inputs["Displacement"].is_linked,
-                  "modifiers": [m.type for m in obj.modifiers],
-                  "heights": sorted({round((obj.matrix_world @ v.co).z, 6) for v in obj.data.vertices}),
-                  "converted": r["converted"]}))
+emit({"nodes": sorted(nodes), "method": mat.displacement_method,
+     "linked": out.inputs["Displacement"].is_linked,
+     "modifiers": [m.type for m in obj.modifiers],
+     "heights": sorted({round((obj.matrix_world @ v.co).z, 6) for v in obj.data.vertices}),
+     "converted": r["converted"]})
 """
 
 

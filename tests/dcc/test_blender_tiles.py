@@ -52,11 +52,11 @@ instances = sum(1 for i in bpy.context.evaluated_depsgraph_get().object_instance
 def images(obj):
     return sorted(n.image.name + ":" + n.image.source for s in obj.material_slots for n in s.material.node_tree.nodes
                   if n.type == "TEX_IMAGE" and n.image)
-print(json.dumps({"tiles": tiles.type, "modifiers": [m.type for m in tiles.modifiers],
-                  "instances": instances, "copy_in_render": not copy.users_collection[0].hide_render,
-                  "materials": [[s.material.name for s in o.material_slots] for o in (original, copy)],
-                  "same_material": original.material_slots[0].material == copy.material_slots[0].material,
-                  "images": images(copy), "frames": frames, "instancers": r["instancers"]}))
+emit({"tiles": tiles.type, "modifiers": [m.type for m in tiles.modifiers],
+     "instances": instances, "copy_in_render": not copy.users_collection[0].hide_render,
+     "materials": [[s.material.name for s in o.material_slots] for o in (original, copy)],
+     "same_material": original.material_slots[0].material == copy.material_slots[0].material,
+     "images": images(copy), "frames": frames, "instancers": r["instancers"]})
 """
 
 
@@ -82,7 +82,7 @@ for name, hidden in (("before", True), ("after", False)):
     scene.render.filepath = sys.argv[2] + f".{name}.png"
     bpy.ops.render.render(write_still=True)
     out[name] = water(scene.render.filepath)
-print(json.dumps(out))
+emit(out)
 """
 
 

@@ -19,7 +19,7 @@ for f in (1001, 1003):
     bpy.context.scene.frame_set(f)
     out["frames"][f] = [list(node.inputs["Location"].default_value)[:2],
                         node.inputs["Rotation"].default_value[2]]
-print(json.dumps(out))
+emit(out)
 """
 
 

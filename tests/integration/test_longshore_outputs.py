@@ -11,7 +11,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, all_files, render
+from conftest import EXAMPLES, all_files, render, run_python
 
 OpenEXR = pytest.importorskip("OpenEXR")
 from pxr import Usd, UsdGeom, UsdShade, UsdValidation  # noqa: E402
@@ -108,10 +108,8 @@ def test_height_field_with_foam_mask(single):
     assert all(abs(s - VOXEL) < 1e-3 for s in sizes), sizes
     script = ("import sys, pyopenvdb as vdb\n"
               "grids, meta = vdb.readAll(sys.argv[1])\n"
-              "print(sorted((g.name, g.evalMinMax()) for g in grids))")
-    res = subprocess.run(["/usr/bin/python3", "-c", script, str(single / "vdb" / f"height.{FIRST:04d}.vdb")],
-                         capture_output=True, text=True, check=True).stdout
-    grids = dict(eval(res))
+              "emit({g.name: g.evalMinMax() for g in grids})")
+    grids = run_python("/usr/bin/python3", script, single / "vdb" / f"height.{FIRST:04d}.vdb")
     lo, hi = grids["height"]
     assert hi > 0.2, "the swash sheet and the ridges rise above the still water"
     assert -5 < lo and hi < 5

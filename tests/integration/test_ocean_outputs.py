@@ -9,7 +9,7 @@ import subprocess
 
 import pytest
 
-from conftest import EXAMPLES
+from conftest import EXAMPLES, run_python
 
 pxr = pytest.importorskip("pxr")
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdValidation, UsdVol  # noqa: E402
@@ -162,10 +162,8 @@ def test_vdb_read_by_openvdb(ocean_single):
     """OpenVDB's own reader (Debian's python3-openvdb, for Debian's python3) lists the grids."""
     script = ("import sys, pyopenvdb as vdb\n"
               "grids, meta = vdb.readAll(sys.argv[1])\n"
-              "print(sorted((g.name, g.transform.voxelSize()[0], g.activeVoxelCount()) for g in grids))")
-    out = subprocess.run(["/usr/bin/python3", "-c", script, str(ocean_single / "vdb" / f"height.{FRAMES[0]}.vdb")],
-                         capture_output=True, text=True, check=True).stdout
-    grids = eval(out)  # a list of tuples printed by the reader above
+              "emit(sorted((g.name, g.transform.voxelSize()[0], g.activeVoxelCount()) for g in grids))")
+    grids = run_python("/usr/bin/python3", script, ocean_single / "vdb" / f"height.{FRAMES[0]}.vdb")
     grid = JOB["params"].get("grid", 256)
     voxel = JOB["params"].get("patch_size", 200.0) / grid
     assert [g[0] for g in grids] == ["height", "mask"]

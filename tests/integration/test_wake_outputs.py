@@ -12,7 +12,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, all_files, render
+from conftest import EXAMPLES, all_files, render, run_python
 
 OpenEXR = pytest.importorskip("OpenEXR")
 from pxr import Gf, Usd, UsdGeom, UsdLux, UsdShade, UsdValidation  # noqa: E402
@@ -210,11 +210,9 @@ def test_height_fields_cover_the_ship_and_its_trail(wake):
               "import numpy as np\n"
               "lo, hi = box; shape = (hi[0]-lo[0]+1, 1, hi[2]-lo[2]+1)\n"
               "a = np.zeros(shape, np.float32); m.copyToArray(a, ijk=lo)\n"
-              "print(json.dumps({'lo': lo, 'hi': hi, 'vs': vs, 'mask_max': float(a.max()),\n"
-              "                  'mask_mean': float(a.mean())}))\n")
-    out = subprocess.run(["/usr/bin/python3", "-c", script, str(wake / "vdb" / "height.1004.vdb")],
-                         capture_output=True, text=True, check=True).stdout
-    info = json.loads(out)
+              "emit({'lo': lo, 'hi': hi, 'vs': vs, 'mask_max': float(a.max()),\n"
+              "      'mask_mean': float(a.mean())})\n")
+    info = run_python("/usr/bin/python3", script, wake / "vdb" / "height.1004.vdb")
     side = (info["hi"][0] - info["lo"][0]) * info["vs"]
     assert side >= 4 * 30, "at least 4 ship lengths across"
     assert info["mask_max"] > 0.9, "the wake's foam is in the union mask"
