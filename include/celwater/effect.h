@@ -20,7 +20,7 @@
 namespace celwater {
 
 /// Bumped whenever a type in this header or in framedata.h / image.h / params.h changes layout.
-constexpr int kEffectApiVersion = 8;
+constexpr int kEffectApiVersion = 9;
 
 /// Polled by long computations; `true` means stop as soon as possible (OpenVDB's interrupter idea).
 class Interrupter {

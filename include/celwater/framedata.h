@@ -131,6 +131,43 @@ struct SceneMesh {
     SurfaceMesh mesh;  ///< normals required; velocities may be empty (static)
 };
 
+/// A mask read from one channel of a texture layer (the layer's name and the channel's).
+struct CelMask {
+    std::string layer;
+    std::string channel;
+};
+
+/// How the effect's own shot renderer shades a material, for a DCC helper that rebuilds the
+/// preview's cel look from the stage's maps and lights (docs/LOOK.md §7): UsdPreviewSurface
+/// cannot say it. The USD export writes it into the facts file beside the stage. Colours are
+/// working space, linear. Constant over a job. Effect API 9.
+struct CelShading {
+    /// "" = none (the MaterialLook alone). "water": water seen from above as the core shot
+    /// renderer shades it (src/core/render/shot.h): mix(waterDeep, waterShallow · sun, band of
+    /// the sun's elevation over the normal, `bands` flat levels), the Fresnel sky reflection cut
+    /// into bands, the sun's glint, lit foam, the colour layers over it, then haze. "flat": the
+    /// material's own colour (its look) as it is, then haze. "underwater": a plane seen from
+    /// below as the caustics' view composites it over what lies behind: the look's colour at the
+    /// look's opacity, the colour layers over it, all fading out with distance (fogDistance)
+    /// and over the outer quarter of the square |x|, |z| ≤ fadeHalfSize.
+    std::string model;
+    glm::vec3 waterDeep{0.0f}, waterShallow{0.0f};
+    glm::vec3 foam{0.0f};  ///< foam colour (lit by the band: × mix(foamShadow, sun, band))
+    glm::vec3 skyZenith{0.0f}, skyHorizon{0.0f};  ///< the reflected sky's gradient; haze colour
+    int bands = 0;              ///< light bands (0 = smooth)
+    float glintSize = 0.0f;     ///< degrees between the mirror direction and the sun
+    float glintStrength = 0.0f;  ///< × the sun's colour × intensity
+    float hazeDistance = 0.0f;  ///< metres: haze 1 − exp(−distance / hazeDistance); 0 = none
+    float foamShadow = 0.0f;    ///< the foam's brightness in the darkest band
+    std::vector<CelMask> foamMasks;  ///< foam coverage: the maximum of these masks
+    /// Colour layers (R, G, B premultiplied by A) laid over the water, in order, each at
+    /// `overOpacity`: out · (1 − A · o) + rgb · o.
+    std::vector<std::string> overLayers;
+    float overOpacity = 1.0f;
+    float fogDistance = 0.0f;   ///< "underwater": metres to 1/e
+    float fadeHalfSize = 0.0f;  ///< "underwater": half the plane's side, metres
+};
+
 /// What a material looks like in the effect's own preview, for the USD stage's UsdPreviewSurface
 /// (docs/LOOK.md): the base colour with one texture layer laid over it. Constant over a job.
 struct MaterialLook {
@@ -156,6 +193,8 @@ struct MaterialLook {
     /// true: the colour is emitted and the diffuse is black, so the surface looks the same
     /// under any light (the cel look is flat); false: the colour is the diffuse albedo.
     bool emissive = false;
+    /// The preview's shading of the material, for DCC helpers (not the stage). Effect API 9.
+    CelShading cel;
 };
 
 /// The light of the sky as a dome around the scene (a UsdLux DomeLight), so a render of the

@@ -462,6 +462,12 @@ private:
         m.roughness = 1.0f;  // the underside shows no mirror image of the deep
         m.ior = 1.333f;
         m.emissive = true;
+        // The view's composite (core/caustics/underwater.h), for DCC helpers.
+        m.cel.model = "underwater";
+        m.cel.overLayers = {"caustics"};
+        m.cel.overOpacity = static_cast<float>(lineOpacity);
+        m.cel.fogDistance = static_cast<float>(look.fogDistance);
+        m.cel.fadeHalfSize = static_cast<float>(0.5 * look.size);
         return m;
     }
 

@@ -371,12 +371,15 @@ private:
         const glm::vec3 foam = glm::max(mLook.foamColor, glm::vec3(1e-3f));
         m.overlayColor = premultipliedOverlayGain(m.color, foam, foam);
         m.seeThroughLayer = "sheet";  // the sand through the swash sheet, as the shot has it
+        // The shot lays the foam over the water unlit, as a colour (its render-only look map).
+        m.cel.foamMasks.clear();
+        m.cel.overLayers = {"foam"};
         return m;
     }
 
     /// The beach's USD look: the beach layer as it is (sand with its wetness and the backwash
     /// foam, A = 1), emitted like the shot's unlit sand, matte and without a specular (ior 1).
-    static MaterialLook beachLook() {
+    MaterialLook beachLook() const {
         MaterialLook m;
         m.target = "Beach";
         m.color = glm::vec3(0.0f);
@@ -387,6 +390,9 @@ private:
         m.ior = 1.0f;
         m.opacity = 1.0f;
         m.emissive = true;
+        m.cel.model = "flat";  // the shot draws the sand unlit, in the haze
+        m.cel.skyHorizon = mLook.skyHorizon;
+        m.cel.hazeDistance = mLook.hazeDistance;
         return m;
     }
 

@@ -482,6 +482,8 @@ private:
     MaterialLook wakeWaterLook() const {
         MaterialLook m = calmWaterLook(mLook, &mSun, "wake", "A");
         m.overlayColor = premultipliedOverlayGain(m.color, m.overlayColor, mLook.foamColor);
+        // The shot's foam: the ocean's whitecaps everywhere, the map's union foam (A) on it.
+        m.cel.foamMasks = {{"foam", "foam"}, {"wake", "A"}};
         return m;
     }
 

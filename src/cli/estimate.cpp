@@ -98,7 +98,9 @@ Measured measureFrame(const PreparedJob& p, const Effect& effect, int frame, con
     if (job.output.writeUsd)
         usd = std::make_unique<io::UsdStageWriter>(
             io::UsdStageInfo{paths, jobFrames, job.frames.fps, io::UsdMode::Clips, p.color->workingSpace(), assetBase,
-                             job.output.usdShaderDisplacement},
+                             job.output.usdShaderDisplacement,
+                             job.output.copyAssets ? io::AssetMode::Copy : io::AssetMode::Reference,
+                             p.color->workingToLinearRec709()},
             stageStructure(data, job.output));
     StageClock clock;
     const FrameOutputContext context{job, paths, *p.color, &effect, usd.get(), true, jobFrames.front()};

@@ -80,7 +80,8 @@ FinishResult finishJob(const job::Job& job, const FinishOptions& o) {
         if (!first || first->samples.empty())
             throw std::runtime_error(
                 "the record of the job's first frame has no USD samples: render the frames with --usd-mode clips");
-        io::UsdStageInfo info{paths, jobFrames, job.frames.fps, io::UsdMode::Clips, o.workingSpace, o.assetBase};
+        io::UsdStageInfo info{paths, jobFrames, job.frames.fps, io::UsdMode::Clips, o.workingSpace, o.assetBase, 0,
+                              job.output.copyAssets ? io::AssetMode::Copy : io::AssetMode::Reference};
         io::UsdStageWriter usd(info, first->samples);
         for (int f : jobFrames) usd.addSamplesRecord(f, manifest.frame(f)->samples);
         result.written = usd.finish();

@@ -175,7 +175,9 @@ int runRender(const RenderOptions& o) {
                               p.color->workingSpace(),
                               // Relative prop assets are relative to the job file.
                               std::filesystem::absolute(o.common.jobFile).parent_path().string(),
-                              job.output.usdShaderDisplacement};
+                              job.output.usdShaderDisplacement,
+                              job.output.copyAssets ? io::AssetMode::Copy : io::AssetMode::Reference,
+                              p.color->workingToLinearRec709()};
         // A frame this run evaluates anyway gives the stage its structure (constant over the
         // job), then goes on to be that frame. The writer sees a copy without texels.
         firstFrame = frames.front();

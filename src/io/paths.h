@@ -39,6 +39,11 @@ public:
     std::string render(int frame) const { return "render/" + mName + "." + frameToken(frame) + ".exr"; }
     std::string preview(int frame) const { return "preview/" + mName + "." + frameToken(frame) + ".png"; }
     std::string manifest() const { return "manifest.json"; }
+    /// The facts a DCC helper reads beside the stage (io/usd/dcc_facts.h).
+    std::string dccFacts() const { return mName + ".dcc.json"; }
+    /// The copies of the assets the stage composes (io/usd/asset_copy.h).
+    std::string assetsDir() const { return "assets"; }
+    std::string asset(const std::string& fileName) const { return "assets/" + fileName; }
     /// A frame's own record (io/manifest): written by the frame's task, merged into
     /// manifest.json by the step that completes the job, then removed.
     std::string recordsDir() const { return ".frames"; }

@@ -383,6 +383,7 @@ Job parseJob(json document) {
     job.output.padding = out["padding"].get<int>();
     job.output.usdMode = out["usd_mode"].get<std::string>();
     job.output.usdShaderDisplacement = out["usd_shader_displacement"].get<int>();
+    job.output.copyAssets = out["assets"].get<std::string>() == "copy";
     {
         std::string example;
         const std::size_t longest = longestFileName(job.name, job.output.padding, job.frames.start,

@@ -39,6 +39,7 @@ struct OutputSettings {
     int padding = 4;
     std::string usdMode = "single";
     int usdShaderDisplacement = 0;  ///< output.usd_shader_displacement (io::UsdStageInfo)
+    bool copyAssets = true;  ///< output.assets == "copy" (io::AssetMode)
 };
 
 struct Job {

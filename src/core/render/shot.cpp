@@ -825,7 +825,25 @@ MaterialLook calmWaterLook(const ShotLook& look, const DistantLight* sun,
     m.ior = kWaterIor;
     m.opacity = 1.0f;
     m.emissive = true;
+    m.cel = celWaterShading(look);
+    if (!foamLayer.empty()) m.cel.foamMasks = {{foamLayer, foamChannel}};
     return m;
+}
+
+CelShading celWaterShading(const ShotLook& look) {
+    CelShading c;
+    c.model = "water";
+    c.waterDeep = look.waterDeep;
+    c.waterShallow = look.waterShallow;
+    c.foam = look.foamColor;
+    c.skyZenith = look.skyZenith;
+    c.skyHorizon = look.skyHorizon;
+    c.bands = look.celBands;
+    c.glintSize = look.glintSize;
+    c.glintStrength = look.glintStrength;
+    c.hazeDistance = look.hazeDistance;
+    c.foamShadow = kFoamShadow;
+    return c;
 }
 
 glm::vec3 premultipliedOverlayGain(const glm::vec3& base, const glm::vec3& target,

@@ -125,9 +125,14 @@ struct ShotLook {
 /// water facing up under `sun` (lights[0] of the frames; nullptr = the default sun), emitted so
 /// that any renderer shows the flat cel colour whatever its lights, with `foamLayer` ("" =
 /// none; channel `foamChannel`) mixing in the foam as lit by the same band; roughness from the
-/// glint's size, water's index of refraction.
+/// glint's size, water's index of refraction; `cel` the renderer's own shading
+/// (celWaterShading) with `foamLayer`'s channel as its foam mask.
 MaterialLook calmWaterLook(const ShotLook& look, const DistantLight* sun,
                            const std::string& foamLayer, const std::string& foamChannel);
+
+/// What surface() does to water seen from above, for MaterialLook::cel (model "water"): the
+/// look's colours, bands, glint, haze and the foam's shadow; no masks or layers (the caller's).
+CelShading celWaterShading(const ShotLook& look);
 
 /// The per-channel gain (a MaterialLook's overlayColor) that turns an overlay layer of one colour,
 /// premultiplied (rgb = layerColor · A), into mix(base, target, A) through UsdUVTexture's

@@ -7,6 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstdint>
 #include <map>
@@ -436,6 +437,23 @@ glm::vec3 ColorManager::convert(glm::vec3 rgb, const std::string& from,
     float px[3] = {rgb.r, rgb.g, rgb.b};
     mImpl->processor(from, to)->applyRGB(px);
     return {px[0], px[1], px[2]};
+}
+
+std::optional<glm::mat3> ColorManager::workingToLinearRec709() const {
+    for (const char* name : kLinearRec709Names) {
+        if (!hasColorSpace(name)) continue;
+        glm::mat3 m;
+        for (int col = 0; col < 3; ++col) {
+            glm::vec3 unit(0.0f);
+            unit[col] = 1.0f;
+            m[col] = convert(unit, workingSpace(), name);
+        }
+        const glm::vec3 probe(0.3f, 0.5f, 0.7f);
+        const glm::vec3 diff = m * probe - convert(probe, workingSpace(), name);
+        if (std::max({std::abs(diff.x), std::abs(diff.y), std::abs(diff.z)}) > 1e-4f) return std::nullopt;
+        return m;
+    }
+    return std::nullopt;
 }
 
 const std::string& ColorManager::displayName() const { return mImpl->display; }

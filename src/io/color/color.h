@@ -5,6 +5,7 @@
 
 #include <celwater/image.h>
 
+#include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
 #include <cstddef>
@@ -15,6 +16,11 @@
 #include <vector>
 
 namespace celwater::io {
+
+/// Names of linear Rec.709 in the configs a studio meets: the built-in's (and ACES CG
+/// config's) name and alias, Blender's, OCIO's older conventions.
+inline const char* const kLinearRec709Names[] = {"Linear Rec.709 (sRGB)", "Utility - Linear - sRGB",
+                                                 "Linear Rec.709", "lin_rec709", "lin_srgb"};
 
 /// The largest OCIO config file read (16 MiB; real configs are tens of kilobytes).
 constexpr unsigned long long kMaxOcioConfigBytes = 16ull << 20;
@@ -65,6 +71,11 @@ public:
     glm::vec3 srgbToWorking(glm::vec3 rgb) const;
     /// Any colour space to any other (processors cached per pair).
     glm::vec3 convert(glm::vec3 rgb, const std::string& from, const std::string& to) const;
+    /// The working space's colours in linear Rec.709 (D65; Blender's scene-linear space) as a
+    /// matrix, rec709 = M · working, by the config's own transform to the first linear Rec.709
+    /// space it has (kLinearRec709Names); none when it has none or the transform is not a
+    /// matrix (checked on a fourth colour).
+    std::optional<glm::mat3> workingToLinearRec709() const;
     /// The R, G, B channels of `image` from colour space `from` to the working space, in place
     /// (other channels untouched). Throws std::runtime_error for an unknown `from`.
     void toWorking(Image& image, const std::string& from) const;

@@ -111,6 +111,8 @@ Imf::Header headerFor(const Image& img, const ExrOptions& options) {
         const bool full = std::find(options.floatChannels.begin(), options.floatChannels.end(),
                                     name) != options.floatChannels.end();
         header.channels().insert(name, Imf::Channel(full ? Imf::FLOAT : Imf::HALF));
+        if (name == options.luminanceCopyOf)
+            header.channels().insert("Y", Imf::Channel(full ? Imf::FLOAT : Imf::HALF));
     }
     header.insert("colorspace", Imf::StringAttribute(options.colorSpace.empty()
                                                          ? std::string("Raw")
@@ -135,7 +137,8 @@ Imf::Header headerFor(const Image& img, const ExrOptions& options) {
 /// a strip at a time (a whole 4096² 10-channel map in half would be another 335 MB in flight);
 /// float channels are read from the image itself. Each strip still holds several blocks for
 /// OpenEXR's threads to compress at once.
-void writeStrips(Imf::OutputFile& file, const Imf::Header& header, const Image& img) {
+void writeStrips(Imf::OutputFile& file, const Imf::Header& header, const Image& img,
+                 const std::string& luminanceCopyOf) {
     constexpr int kStrip = 256;
     const int nch = img.channelCount();
     std::vector<int> halfIndex(nch, -1);  // channel → its slot in the strip, or -1 (float)
@@ -169,10 +172,12 @@ void writeStrips(Imf::OutputFile& file, const Imf::Header& header, const Image& 
                 char* base = reinterpret_cast<char*>(strip.data() + halfIndex[c]) -
                              static_cast<std::ptrdiff_t>(y0) * static_cast<std::ptrdiff_t>(ys);
                 fb.insert(img.channels[c], Imf::Slice(Imf::HALF, base, xs, ys));
+                if (img.channels[c] == luminanceCopyOf) fb.insert("Y", Imf::Slice(Imf::HALF, base, xs, ys));
             } else {
                 const std::size_t xs = sizeof(float) * nch, ys = xs * width;
                 char* base = reinterpret_cast<char*>(const_cast<float*>(img.pixels.data() + c));
                 fb.insert(img.channels[c], Imf::Slice(Imf::FLOAT, base, xs, ys));
+                if (img.channels[c] == luminanceCopyOf) fb.insert("Y", Imf::Slice(Imf::FLOAT, base, xs, ys));
             }
         }
         file.setFrameBuffer(fb);
@@ -198,7 +203,7 @@ void writeExr(const fs::path& finalPath, const Image& img, const ExrOptions& opt
     try {
         const Imf::Header header = headerFor(img, options);
         Imf::OutputFile file(out.temp().c_str(), header);
-        writeStrips(file, header, img);
+        writeStrips(file, header, img, options.luminanceCopyOf);
     } catch (const std::exception& e) {
         throw std::runtime_error("EXR " + finalPath.string() + ": " + e.what());
     }
@@ -221,6 +226,10 @@ void writeLayerExr(const fs::path& finalPath, const TextureLayer& layer,
     o.dataChannels.clear();
     for (const auto& c : layer.image.channels)
         if (!layer.hasColor || (c != "R" && c != "G" && c != "B")) o.dataChannels.push_back(c);
+    if (!layer.hasColor && layer.image.channelCount() == 1 && layer.image.channels[0] != "Y") {
+        o.luminanceCopyOf = layer.image.channels[0];
+        o.dataChannels.push_back("Y");
+    }
     writeExr(finalPath, layer.image, o);
 }
 

@@ -31,6 +31,10 @@ struct ExrOptions {
     std::optional<int> frame;               ///< `celwater/frame`, omitted if unset
     std::vector<std::string> dataChannels;  ///< `celwater/dataChannels` (comma-separated)
     std::vector<std::string> floatChannels;  ///< written as 32-bit float; the rest as half
+    /// A channel also written as "Y" (the same pixels, as a luminance image): readers that
+    /// take only R, G, B, A or Y (Blender's image nodes read a lone "foam" as garbage) then read
+    /// the one data channel of a mask layer. "" = none.
+    std::string luminanceCopyOf;
     /// `capDate` ("YYYY:MM:DD hh:mm:ss"), omitted if empty (the default): the same Image must
     /// give the same bytes, so give a reproducible date only, never the wall clock.
     std::string captureDate;
@@ -61,8 +65,9 @@ void setExrThreads(int threads);
 inline const char* const kAutoCompression = "auto";
 
 /// A texture layer: colorspace = `workingSpace` if layer.hasColor (R, G, B), else "Raw"; every
-/// channel but R, G, B is listed as data. `options` supplies compression (also
-/// kAutoCompression) and frame.
+/// channel but R, G, B is listed as data; a data layer of one channel also as "Y"
+/// (ExrOptions::luminanceCopyOf). `options` supplies compression (also kAutoCompression) and
+/// frame.
 void writeLayerExr(const std::filesystem::path& finalPath, const TextureLayer& layer,
                    const std::string& workingSpace, const ExrOptions& options = {});
 

@@ -1,6 +1,9 @@
 #include "io/usd/usd_writer.h"
 
+#include "core/math/xform.h"
 #include "io/atomic_file.h"
+#include "io/usd/asset_copy.h"
+#include "io/usd/dcc_facts.h"
 #include "io/usd/usd_runtime.h"
 
 #include <nlohmann/json.hpp>
@@ -139,6 +142,11 @@ json toJson(const XformSample& x) { return {{"t", vec(x.translate, 3)}, {"r", ve
 XformSample xformFrom(const json& j) {
     return {unvec<GfVec3d>(j.at("t"), 3), unvec<GfVec3f>(j.at("r"), 3)};
 }
+json rowsOf(const glm::mat3& m) {  // glm is column-major: m[col][row]
+    json rows = json::array();
+    for (int row = 0; row < 3; ++row) rows.push_back(vec(glm::vec3(m[0][row], m[1][row], m[2][row]), 3));
+    return rows;
+}
 json toJson(const Bounds& b) {
     if (b.empty()) return nullptr;
     return {vec(b.min, 3), vec(b.max, 3)};
@@ -195,7 +203,7 @@ json toJson(const MaterialLook& m) {
     return {{"target", m.target}, {"color", toJson(m.color)}, {"overlay", m.overlayLayer},
             {"channel", m.overlayChannel}, {"overlayColor", toJson(m.overlayColor)},
             {"roughness", m.roughness}, {"ior", m.ior}, {"opacity", m.opacity},
-            {"seeThrough", m.seeThroughLayer}, {"emissive", m.emissive}};
+            {"seeThrough", m.seeThroughLayer}, {"emissive", m.emissive}, {"cel", celToJson(m.cel)}};
 }
 MaterialLook lookFrom(const json& j) {
     MaterialLook m;
@@ -209,6 +217,7 @@ MaterialLook lookFrom(const json& j) {
     m.opacity = num(j.at("opacity"));
     m.seeThroughLayer = j.at("seeThrough").get<std::string>();
     m.emissive = j.at("emissive").get<bool>();
+    m.cel = celFromJson(j.at("cel"));
     return m;
 }
 
@@ -482,6 +491,11 @@ struct UsdStageWriter::Impl {
     std::map<std::string, LightSample> fallbackLights;
     Bounds fallbackMeshBounds, fallbackFieldBounds;
 
+    // Copy mode: the props' assets and what they compose, copied (asset_copy.h).
+    std::unique_ptr<AssetCopier> copier;
+    // The DCC facts (dcc_facts.h), collected while finish() authors the layers it names.
+    mutable json facts;
+
     std::mutex mutex;
     std::map<int, SmallSamples> small;
     std::map<int, MeshSamples> mesh;  // Single mode only
@@ -527,14 +541,15 @@ struct UsdStageWriter::Impl {
     void checkLooks() const;
     void checkOverlays(const FrameData& frame) const;
     void authorSky(const SdfLayerHandle& layer) const;
-    void tagWorkingSpace(const SdfAttributeSpecHandle& colour) const {
-        if (colour && !info.workingSpace.empty()) colour->SetColorSpace(TfToken(info.workingSpace));
-    }
+    void tagWorkingSpace(const SdfAttributeSpecHandle& colour) const;
+    void noteTexture(const SdfPath& prim, const std::string& layer, bool colour, bool placed) const;
+    json celFacts(const SdfPath& material, const std::string& target) const;
+    std::string writeFacts() const;
     void writeLook() const;
     std::vector<std::string> writeSceneMesh(const SceneMesh& m) const;
     bool sceneMeshHasLook(const std::string& name) const;
     std::string writeSceneLook(const std::string& name) const;
-    std::string resolveAsset(const std::string& asset) const;
+    std::string resolveAsset(const std::string& asset);
     void writeHeight() const;
     void writeCamera() const;
     void writeLights() const;
@@ -658,6 +673,7 @@ void UsdStageWriter::Impl::initStructure(const FrameData& structure, bool skelet
                    return t.target.empty() && t.connectTo == "displacement";
                });
     sj["flat"] = flat;
+    sj["to_rec709"] = info.toLinearRec709 ? rowsOf(*info.toLinearRec709) : json();
     structureJson = sj.dump();
     if (hasMesh && !skeleton) {
         if (flat) {
@@ -697,6 +713,15 @@ void UsdStageWriter::Impl::fromRecord(const std::string& record) {
         hasAccelerations = sj.at("accelerations").get<bool>();
         skeleton.surfaceRepeat = sj.at("repeat").get<int>();
         flat = sj.at("flat").get<bool>();
+        info.toLinearRec709.reset();
+        if (!sj.at("to_rec709").is_null()) {
+            glm::mat3 m;
+            for (int row = 0; row < 3; ++row) {
+                const glm::vec3 r = vec3From(sj.at("to_rec709").at(row));
+                for (int col = 0; col < 3; ++col) m[col][row] = r[col];
+            }
+            info.toLinearRec709 = m;
+        }
         for (const auto& name : sj.at("meshes")) skeleton.meshes.push_back({name.get<std::string>(), {}});
         for (const auto& p : sj.at("props")) {
             Prop prop;
@@ -1140,6 +1165,7 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
         // names their working space for colour-managed renderers.
         if (t->hasColor && !info.workingSpace.empty())
             file->SetColorSpace(TfToken(info.workingSpace));
+        noteTexture(tex->GetPath(), t->name, t->hasColor, t->placed);
         SdfPath stSource = readerPath.AppendProperty(TfToken("outputs:result"));
         if (t->placed) stSource = authorPlacement(layer, material, *t, stSource);
         connect(attr(tex, "inputs:st", SdfValueTypeNames->Float2), stSource);
@@ -1159,6 +1185,7 @@ void UsdStageWriter::Impl::authorMaterial(const SdfLayerHandle& layer, const Sdf
          SdfVariabilityUniform);
     attr(reader, "inputs:varname", SdfValueTypeNames->String, std::string("st"));
     attr(reader, "outputs:result", SdfValueTypeNames->Float2);
+    if (json cel = celFacts(material, target); !cel.is_null()) facts["cel"][material.GetString()] = cel;
 }
 
 const MaterialLook* UsdStageWriter::Impl::lookOf(const std::string& target) const {
@@ -1270,7 +1297,92 @@ SdfPath UsdStageWriter::Impl::authorPlacement(const SdfLayerHandle& layer, const
     authorMaybeAnimated(layer, xf, "inputs:translation", SdfValueTypeNames->Float2, translation,
                         GfVec2f(0.0f));
     attr(xf, "outputs:result", SdfValueTypeNames->Float2);
+    // For the DCC facts: the value, and a sample per frame when it varies, as authored above.
+    json& fact = facts["placements"][xf->GetPath().GetString()];
+    const auto value = [&](const auto& m, const auto& fallback) { return m.empty() ? fallback : m.begin()->second; };
+    fact = {{"texture", material.AppendChild(TfToken(t.shader)).GetString()},
+            {"scale", vec(value(scale, GfVec2f(1.0f)), 2)},
+            {"rotation", double(value(rotation, 0.0f))},
+            {"translation", vec(value(translation, GfVec2f(0.0f)), 2)},
+            {"samples", json::array()}};
+    if (varies(scale) || varies(rotation) || varies(translation))
+        for (const auto& [frame, r] : rotation)
+            fact["samples"].push_back({frame, scale.at(frame)[0], scale.at(frame)[1], r,
+                                       translation.at(frame)[0], translation.at(frame)[1]});
     return xf->GetPath().AppendProperty(TfToken("outputs:result"));
+}
+
+// Tags a colour with the working space, and notes its value for the DCC facts.
+void UsdStageWriter::Impl::tagWorkingSpace(const SdfAttributeSpecHandle& colour) const {
+    if (!colour || info.workingSpace.empty()) return;
+    colour->SetColorSpace(TfToken(info.workingSpace));
+    const VtValue v = colour->GetDefaultValue();
+    if (v.IsHolding<GfVec3f>()) facts["colours"][colour->GetPath().GetString()] = vec(v.UncheckedGet<GfVec3f>(), 3);
+    else if (v.IsHolding<GfVec4f>()) facts["colours"][colour->GetPath().GetString()] = vec(v.UncheckedGet<GfVec4f>(), 4);
+}
+
+// A file-per-frame texture for the DCC facts: its layer, the first frame's file, and whether
+// it is a colour texture and placed (black outside its map).
+void UsdStageWriter::Impl::noteTexture(const SdfPath& prim, const std::string& layer, bool colour,
+                                       bool placed) const {
+    facts["textures"][prim.GetString()] = {{"layer", layer},
+                                           {"file", info.paths.texture(layer, info.frames.front())},
+                                           {"colour", colour && !info.workingSpace.empty()},
+                                           {"wrap", placed ? "black" : "repeat"}};
+}
+
+// The preview's cel shading of the material for `target` (dcc_facts.h), its layers named by
+// their shaders in `material`; null without one.
+json UsdStageWriter::Impl::celFacts(const SdfPath& material, const std::string& target) const {
+    const MaterialLook* look = lookOf(target);
+    if (!look || look->cel.model.empty()) return nullptr;
+    auto shader = [&](const std::string& layer) -> json {
+        for (const TextureInfo& t : textures)
+            if (t.target == target && !t.sky && t.name == layer)
+                return material.AppendChild(TfToken(t.shader)).GetString();
+        return nullptr;
+    };
+    json c = celToJson(look->cel);
+    c["foam_masks"] = json::array();
+    for (const CelMask& m : look->cel.foamMasks)
+        if (json s = shader(m.layer); !s.is_null()) c["foam_masks"].push_back({{"texture", s}, {"channel", m.channel}});
+    c["over"] = json::array();
+    for (const std::string& layer : look->cel.overLayers)
+        if (json s = shader(layer); !s.is_null()) c["over"].push_back(s);
+    c["see_through"] = look->seeThroughLayer.empty() ? json() : shader(look->seeThroughLayer);
+    c["color"] = vec(gf(look->color), 3);
+    c["opacity"] = double(look->opacity);
+    // The renderer's sun is the frames' first light, as the stage's first frame has it.
+    c["sun"] = nullptr;
+    if (!lightNames.empty()) {
+        const std::string& name = lightNames.front();
+        const auto& lights = small.count(info.frames.front()) ? small.at(info.frames.front()).lights
+                                                              : fallbackLights;
+        const LightSample& l = lights.count(name) ? lights.at(name) : fallbackLights.at(name);
+        const glm::dvec3 towards = rotationXYZ(glm::vec3(l.xform.rotate[0], l.xform.rotate[1],
+                                                         l.xform.rotate[2])) * glm::dvec3(0, 0, 1);
+        c["sun"] = kLights.AppendChild(TfToken(name)).GetString();
+        c["sun_towards"] = vec(towards, 3);
+        c["sun_tint"] = vec(l.color * l.intensity, 3);
+    }
+    return c;
+}
+
+// NAME.dcc.json beside the root (dcc_facts.h), from what finish() noted while authoring.
+std::string UsdStageWriter::Impl::writeFacts() const {
+    json f = facts;
+    f["format"] = "celwater-dcc";
+    f["version"] = kDccFactsVersion;
+    f["stage"] = info.paths.rootLayer();
+    f["frames"] = info.frames;
+    f["fps"] = info.fps;
+    f["working_space"] = info.workingSpace;
+    f["to_linear_rec709"] = info.toLinearRec709 ? rowsOf(*info.toLinearRec709) : json();
+    for (const char* key : {"colours", "textures", "placements", "cel"})
+        if (!f.contains(key)) f[key] = json::object();
+    const std::string relative = info.paths.dccFacts();
+    writeFileAtomic(info.paths.absolute(relative), f.dump(1) + "\n");
+    return relative;
 }
 
 void UsdStageWriter::Impl::writeLook() const {
@@ -1404,6 +1516,7 @@ void UsdStageWriter::Impl::authorSky(const SdfLayerHandle& layer) const {
         layer->SetTimeSample(file->GetPath(), f,
                              SdfAssetPath(fromLayers(info.paths.texture(sky.textureLayer, f))));
     tagWorkingSpace(file);
+    noteTexture(dome->GetPath(), sky.textureLayer, true, false);
     attr(dome, "inputs:texture:format", SdfValueTypeNames->Token, TfToken("latlong"));
 }
 
@@ -1466,18 +1579,17 @@ void UsdStageWriter::Impl::writeProps() const {
     });
 }
 
-// A prop's asset as the reference authors it: absolute paths stay; relative ones are taken
-// from the job file's folder and written relative to layers/, so the stage and the assets
-// can move together.
-std::string UsdStageWriter::Impl::resolveAsset(const std::string& asset) const {
+// A prop's asset as the reference authors it (relative paths are taken from the job file's
+// folder): Copy, its copy in assets/ (copied now, with what it composes), relative to layers/,
+// so the folder composes whole wherever it goes; Reference, its absolute path.
+std::string UsdStageWriter::Impl::resolveAsset(const std::string& asset) {
     if (asset.empty()) return asset;
     const fs::path given(asset);
-    if (given.is_absolute()) return asset;
     const fs::path base = info.assetBase.empty() ? fs::current_path() : fs::path(info.assetBase);
-    const fs::path absolute = fs::weakly_canonical(fs::absolute(base / given));
-    const fs::path layers = fs::weakly_canonical(fs::absolute(info.paths.absolute("layers")));
-    const fs::path rel = absolute.lexically_relative(layers);
-    return rel.empty() ? absolute.string() : rel.generic_string();
+    const fs::path absolute = fs::weakly_canonical(given.is_absolute() ? given : fs::absolute(base / given));
+    if (info.assets == AssetMode::Reference) return absolute.string();
+    if (!copier) copier = std::make_unique<AssetCopier>(info.paths);
+    return fromLayers(copier->copy(absolute));
 }
 
 void UsdStageWriter::Impl::writeRoot(const std::vector<std::string>& subLayers) const {
@@ -1571,6 +1683,7 @@ std::vector<std::string> UsdStageWriter::finish() {
     std::vector<std::string> written;
     std::vector<std::string> subLayers;  // strongest first
     const OutputPaths& p = d.info.paths;
+    d.facts = json::object();
 
     d.writeCamera();
     written.push_back(p.layer("camera.usda"));
@@ -1622,6 +1735,9 @@ std::vector<std::string> UsdStageWriter::finish() {
             written.push_back(std::move(look));
         }
     }
+    if (d.copier)
+        for (std::string& f : d.copier->files()) written.push_back(std::move(f));
+    written.push_back(d.writeFacts());
     // The root last: it appears only once everything it names is in place.
     d.writeRoot(subLayers);
     written.push_back(p.rootLayer());

@@ -6,7 +6,10 @@
 
 #include <celwater/framedata.h>
 
+#include <glm/mat3x3.hpp>
+
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -16,6 +19,12 @@ namespace celwater::io {
 /// Clips: one value clip `layers/clips/water_mesh.####.usdc` per frame (written by addFrame()),
 /// stitched by explicit `clips` metadata; for frames rendered by independent farm tasks.
 enum class UsdMode { Single, Clips };
+
+/// How the stage refers to the assets the frames' props name (the job's output.assets).
+/// Copy: copies of them and of everything they compose, in OUT/assets/ (io/usd/asset_copy.h),
+/// referenced relative to the layer, so the folder composes whole wherever it is moved.
+/// Reference: the asset's own file, by its absolute path (for a studio's asset resolver).
+enum class AssetMode { Copy, Reference };
 
 struct UsdStageInfo {
     OutputPaths paths;        ///< output folder, job name, frame padding
@@ -33,6 +42,12 @@ struct UsdStageInfo {
     /// UsdPreviewSurface displacement, for a coarse-mesh set-up (docs/LOOK.md). Carried in the
     /// first frame's record, so the last step of a farm job needs no setting.
     int shaderDisplacement = 0;
+    AssetMode assets = AssetMode::Copy;
+    /// The working space's colours in linear Rec.709 (Blender's scene-linear space), by the
+    /// colour config: rec709 = toLinearRec709 · working. For DCC helpers, in the facts file
+    /// beside the stage (NAME.dcc.json); unset when the config has no linear Rec.709. Carried in
+    /// the first frame's record, so the last step of a farm job needs no colour config.
+    std::optional<glm::mat3> toLinearRec709;
 };
 
 /// Writes the stage of one job:
@@ -56,6 +71,10 @@ struct UsdStageInfo {
 ///                                    prototype references /World/FX/Water/Geom
 ///   layers/<mesh>_mesh.usdc          each FrameData::meshes entry N: /World/FX/N/Geom/NSurface,
 ///   layers/<mesh>_look.usda          static, and its material /World/FX/N/Looks/NMat
+///   assets/<name>.<hash>.<ext>       copies of the props' assets (AssetMode::Copy)
+///   NAME.dcc.json                    facts for DCC helpers: what the stage's colours, textures
+///                                    and placements are, and the preview's cel shading of each
+///                                    material (io/usd/dcc_facts.h)
 ///
 /// Every layer carries the stage metadata and `def`s its ancestors, so it opens alone. Asset
 /// paths are relative to the layer that holds them. Output bytes depend only on the inputs, not
