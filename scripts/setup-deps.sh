@@ -25,9 +25,22 @@ if [ ! -x "$venv/bin/python" ]; then
   echo "setup: creating $venv from /usr/bin/python3"
   /usr/bin/python3 -m venv "$venv"
 fi
-stamp="$venv/.celwater-requirements"
-if ! cmp -s "$here/scripts/requirements.txt" "$stamp" 2>/dev/null; then
-  echo "setup: installing Python packages into .venv"
-  "$venv/bin/pip" install -q --disable-pip-version-check -r "$here/scripts/requirements.txt"
-  cp "$here/scripts/requirements.txt" "$stamp"
+# Each venv is (re)filled when its requirements file changed since it was last installed.
+install_requirements() {  # VENV REQUIREMENTS
+  local stamp="$1/.celwater-requirements"
+  if ! cmp -s "$2" "$stamp" 2>/dev/null; then
+    echo "setup: installing Python packages into $(basename "$1")"
+    "$1/bin/pip" install -q --disable-pip-version-check -r "$2"
+    cp "$2" "$stamp"
+  fi
+}
+install_requirements "$venv" "$here/scripts/requirements.txt"
+
+# Blender's Python as a lighter has it (bpy and NumPy, no usd-core): the Blender tests run the
+# helper there (scripts/requirements-blender.txt).
+blender_venv="$here/.venv-blender"
+if [ ! -x "$blender_venv/bin/python" ]; then
+  echo "setup: creating $blender_venv from /usr/bin/python3"
+  /usr/bin/python3 -m venv "$blender_venv"
 fi
+install_requirements "$blender_venv" "$here/scripts/requirements-blender.txt"

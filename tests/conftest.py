@@ -12,6 +12,8 @@ BUILD = (ROOT / os.environ.get("CELWATER_BUILD_DIR", "build")).resolve()
 CELWATER = BUILD / "bin" / "celwater"
 EXAMPLES = ROOT / "examples"
 BROKEN_PLUGINS = BUILD / "tests" / "broken_plugins"
+# Blender's Python as a lighter has it: PyPI bpy and NumPy, no usd-core (scripts/setup-deps.sh).
+BLENDER_PYTHON = ROOT / ".venv-blender" / "bin" / "python"
 
 
 def clean_env(**extra):

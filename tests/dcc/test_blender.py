@@ -10,15 +10,12 @@ import sys
 
 import pytest
 
-from conftest import EXAMPLES, ROOT, render, run_python
+from conftest import BLENDER_PYTHON, EXAMPLES, ROOT, render, run_python
 
-try:
-    import importlib.util
-    HAVE_BPY = importlib.util.find_spec("bpy") is not None
-except ValueError:
-    HAVE_BPY = False
-pytestmark = pytest.mark.skipif(not HAVE_BPY, reason="PyPI bpy==4.4.0 (scripts/requirements.txt) "
-                                "is not installed in this Python")
+HAVE_BPY = BLENDER_PYTHON.is_file()
+NEEDS_BPY = pytest.mark.skipif(not HAVE_BPY, reason=f"{BLENDER_PYTHON} (PyPI bpy 4.4 without usd-core) "
+                               "is missing: scripts/setup-deps.sh makes it")
+pytestmark = NEEDS_BPY
 
 HELPER = ROOT / "dcc" / "blender"
 FRAMES = "1001-1003"
@@ -26,12 +23,12 @@ FRAMES = "1001-1003"
 SAME_VIEW = ("--set", "output.view=Un-tone-mapped", "--set", "output.render_resolution=[160,90]")
 
 
-def blender(script, *args):
-    """Runs `script` in a child Python with bpy and the helper importable; returns what it
-    passed to emit() (conftest.run_python)."""
+def blender(script, *args, python=BLENDER_PYTHON):
+    """Runs `script` in a child Blender Python (a lighter's: bpy without usd-core's `pxr`) with
+    the helper importable; returns what it passed to emit() (conftest.run_python)."""
     prologue = (f"import sys, json; sys.path.insert(0, {str(HELPER)!r}); import bpy, celwater_blender; "
                 "bpy.ops.wm.read_factory_settings(use_empty=True)\n")
-    return run_python(sys.executable, prologue + script, *args)
+    return run_python(python, prologue + script, *args)
 
 
 @pytest.fixture(scope="module")
@@ -184,10 +181,11 @@ def test_cycles_render_resembles_the_preview(effect, request, tmp_path):
     assert got["world"] == "texture", got
 
 
-def test_import_bpy_prints_no_error():
+@pytest.mark.parametrize("python", [sys.executable, BLENDER_PYTHON], ids=["venv", "venv-blender"])
+def test_import_bpy_prints_no_error(python):
     """bpy 4.4 is built against NumPy 1.x: with NumPy 2 in the environment `import bpy` prints
     "A module that was compiled using NumPy 1.x cannot be run in NumPy 2 ..." (issue 26)."""
-    result = subprocess.run([sys.executable, "-c", "import bpy, numpy; print('numpy=' + numpy.__version__)"],
+    result = subprocess.run([str(python), "-c", "import bpy, numpy; print('numpy=' + numpy.__version__)"],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-4000:]
     said = result.stdout + result.stderr

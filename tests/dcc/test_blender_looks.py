@@ -9,10 +9,9 @@ import json
 import pytest
 
 from conftest import EXAMPLES, render
-from test_blender import CYCLES_SHOT, HAVE_BPY, SAME_VIEW, blender, compare
+from test_blender import CYCLES_SHOT, NEEDS_BPY, SAME_VIEW, blender, compare
 
-pytestmark = pytest.mark.skipif(not HAVE_BPY, reason="PyPI bpy==4.4.0 (scripts/requirements.txt) "
-                                "is not installed in this Python")
+pytestmark = NEEDS_BPY
 
 LONGSHORE = ("--set", "output.resolution=256", "--set", "params.water.mesh_spacing=0.5",
              "--set", "params.water.voxel_size=0.25", "--set", "params.water.sea_extent=20",

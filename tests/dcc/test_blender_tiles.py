@@ -6,10 +6,9 @@ just below the horizon is water as in the preview, where without the copies it w
 import pytest
 
 from conftest import EXAMPLES, render
-from test_blender import CYCLES_SHOT, HAVE_BPY, ROWS_MEAN, blender, compare
+from test_blender import CYCLES_SHOT, NEEDS_BPY, ROWS_MEAN, blender, compare
 
-pytestmark = pytest.mark.skipif(not HAVE_BPY, reason="PyPI bpy==4.4.0 (scripts/requirements.txt) "
-                                "is not installed in this Python")
+pytestmark = NEEDS_BPY
 
 # The example at its own grid (256) and tile_repeat (2); previews in Blender's Standard view.
 FRAMES = ("--set", "frames.end=1003", "--set", "output.view=Un-tone-mapped",

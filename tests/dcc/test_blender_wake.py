@@ -6,10 +6,9 @@ import pytest
 from pxr import Usd
 
 from conftest import EXAMPLES, render
-from test_blender import HAVE_BPY, RENDER, SAME_VIEW, blender, compare
+from test_blender import NEEDS_BPY, RENDER, SAME_VIEW, blender, compare
 
-pytestmark = pytest.mark.skipif(not HAVE_BPY, reason="PyPI bpy==4.4.0 (scripts/requirements.txt) "
-                                "is not installed in this Python")
+pytestmark = NEEDS_BPY
 
 CHECK = """
 r = celwater_blender.import_stage(sys.argv[1])
