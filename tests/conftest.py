@@ -36,11 +36,12 @@ _EMIT = ("import json as _celwater_json, os as _celwater_os\n"
          "        _celwater_json.dump(obj, _f)\n")
 
 
-def run_python(python, script, *args, timeout=600):
+def run_python(python, script, *args, timeout=600, with_output=False):
     """Runs `script` in a child `python` (with `args` as sys.argv[1:]) and returns what the child
     passed to emit(obj), which it must call once. The answer travels through a file, never the
     child's stdout: libraries in the child (Blender writes through C stdio) share that stream and
-    flush it in their own order, which depends on the environment (PYTHONUNBUFFERED, a terminal)."""
+    flush it in their own order, which depends on the environment (PYTHONUNBUFFERED, a terminal).
+    `with_output`: (answer, the child's stdout and stderr), for a test of what it prints."""
     with tempfile.TemporaryDirectory(prefix="celwater-child-") as tmp:
         answer = pathlib.Path(tmp) / "result.json"
         env = dict(os.environ, CELWATER_CHILD_RESULT=str(answer))
@@ -48,7 +49,8 @@ def run_python(python, script, *args, timeout=600):
                                 capture_output=True, text=True, env=env, timeout=timeout)
         assert result.returncode == 0, f"child exited {result.returncode}:\n{result.stdout[-2000:]}\n{result.stderr[-4000:]}"
         assert answer.is_file(), f"the child never called emit():\n{result.stdout[-2000:]}\n{result.stderr[-4000:]}"
-        return json.loads(answer.read_text())
+        got = json.loads(answer.read_text())
+        return (got, result.stdout + result.stderr) if with_output else got
 
 
 def render(job, out, *args, env=None):
