@@ -4,6 +4,7 @@
 #define CELWATER_CLI_COMMANDS_H
 
 #include "cli/progress.h"
+#include "pipeline/prepare.h"
 
 #include <optional>
 #include <string>
@@ -47,17 +48,13 @@ struct ShipBOptions {
     int points = 16;      ///< --points: control points of ShipB
 };
 
+/// Renders through pipeline::render, with progress on stderr.
 int runRender(const RenderOptions& options);
 /// Prints the waterline of a ship asset as the wake's shipb.points (JSON).
 int runShipB(const ShipBOptions& options);
 /// Prints the job's Open Job Description template, or (--finish) checks every frame and
 /// writes what spans the job.
 int runFarm(const FarmOptions& options);
-/// "1001-1024", "1-9:2", "1,5": an OpenJD range expression of sorted frames.
-std::string openJdRange(const std::vector<int>& frames);
-/// The tasks OpenJD makes of sorted `frames` in chunks of at most `chunk` (the template's
-/// CONTIGUOUS chunking): ceil(frames / chunk) for a plain range.
-std::size_t openJdTaskCount(const std::vector<int>& frames, int chunk);
 
 struct ValidateOptions {
     CommonOptions common;
@@ -72,6 +69,12 @@ int runEffects(const std::optional<std::string>& name, Verbosity verbosity);
 
 /// Prints `celwater: error: <line>` for each line to stderr.
 void printErrors(const std::vector<std::string>& lines, const std::string& context = "");
+/// Prints bad input: the job's problems naming `jobFile`, an ArgumentError's without it.
+void printBadInput(const job::JobError& error, const std::string& jobFile);
+
+/// pipeline::prepareJob of the command's job file: on bad input its problems are printed
+/// (naming the job file) and the answer is empty, for the command to return kExitBadInput.
+std::optional<pipeline::PreparedJob> prepareOrReport(const CommonOptions& common);
 
 }  // namespace celwater::cli
 

@@ -1,9 +1,11 @@
 #include "cli/estimate.h"
 
-#include "cli/frame_output.h"
 #include "cli/progress.h"
+#include "cli/stop.h"
 
 #include "io/manifest/manifest.h"
+#include "pipeline/farm_template.h"
+#include "pipeline/frame_output.h"
 
 #include <fmt/format.h>
 
@@ -16,13 +18,10 @@
 #include <map>
 #include <stdexcept>
 
-#ifndef CELWATER_VERSION
-#define CELWATER_VERSION "0.0.0"
-#endif
-
 namespace celwater::cli {
 
 namespace fs = std::filesystem;
+using pipeline::FileKind;
 
 namespace {
 
@@ -83,7 +82,7 @@ std::uint64_t jobLayers(io::UsdStageWriter& usd, FrameData& staged, int frame, c
     return bytes + sizeOf(paths, usd.finish());
 }
 
-Measured measureFrame(const PreparedJob& p, const Effect& effect, int frame, const fs::path& dir,
+Measured measureFrame(const pipeline::PreparedJob& p, const Effect& effect, int frame, const fs::path& dir,
                       const std::string& assetBase) {
     const job::Job& job = p.job;
     const std::vector<int> jobFrames = job.frameList();
@@ -99,17 +98,17 @@ Measured measureFrame(const PreparedJob& p, const Effect& effect, int frame, con
         usd = std::make_unique<io::UsdStageWriter>(
             io::UsdStageInfo{paths, jobFrames, job.frames.fps, io::UsdMode::Clips, p.color->workingSpace(), assetBase,
                              job.output.usdShaderDisplacement},
-            stageStructure(data, job.output));
-    StageClock clock;
-    const FrameOutputContext context{job, paths, *p.color, &effect, usd.get(), true, jobFrames.front()};
-    const FrameFiles written = writeFrameFiles(data, context, clock);
+            pipeline::stageStructure(data, job.output));
+    pipeline::StageClock clock;
+    const pipeline::FrameOutputContext context{job, paths, *p.color, &effect, usd.get(), true, jobFrames.front()};
+    const pipeline::FrameFiles written = pipeline::writeFrameFiles(data, context, clock);
     m.frameSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     for (std::size_t i = 0; i < written.files.size(); ++i) {
         const std::uint64_t bytes = fs::file_size(paths.absolute(written.files[i]));
         if (written.kinds[i] == FileKind::UsdStructure) m.stageLayers += bytes;
         else m.perFrame[written.kinds[i]] += bytes;
     }
-    io::Manifest manifest(paths, job.effect, job.hash(), CELWATER_VERSION);
+    io::Manifest manifest(paths, job.effect, job.hash(), pipeline::version());
     manifest.addFrame(frame, written.files, written.samples);
     m.record = fs::file_size(paths.absolute(paths.record(frame)));
     if (usd) m.stageLayers += jobLayers(*usd, data, frame, jobFrames, written.samples, paths);
@@ -142,7 +141,7 @@ void printEstimate(const job::Job& job, const std::vector<int>& frames, const Me
     std::printf("estimate from frame %d, rendered as a farm task renders it (--usd-mode clips) in %.2f s:\n",
                 frames.front(), m.frameSeconds);
     std::printf("  frames        %zu\n", frames.size());
-    std::printf("  tasks         %zu (chunks of %d frames%s)\n", openJdTaskCount(frames, chunk), chunk, why.c_str());
+    std::printf("  tasks         %zu (chunks of %d frames%s)\n", pipeline::openJdTaskCount(frames, chunk), chunk, why.c_str());
     std::printf("  per frame     %s\n", bytesText(perFrame).c_str());
     for (const auto& [kind, name] : kKinds)
         if (m.perFrame.count(kind)) std::printf("    %-11s %s\n", name, bytesText(m.perFrame.at(kind)).c_str());
@@ -155,14 +154,13 @@ void printEstimate(const job::Job& job, const std::vector<int>& frames, const Me
 
 }  // namespace
 
-int runEstimate(const PreparedJob& p, const Effect& effect, const std::vector<int>& frames,
+int runEstimate(const pipeline::PreparedJob& p, const Effect& effect, const std::vector<int>& frames,
                 const ValidateOptions& o) {
     installStopSignals();
     Measured m;
     try {
         const TempFolder dir;
-        m = measureFrame(p, effect, frames.front(), dir.path(),
-                         fs::absolute(o.common.jobFile).parent_path().string());
+        m = measureFrame(p, effect, frames.front(), dir.path(), p.baseDir.string());
     } catch (const std::exception& e) {
         if (!stopRequested()) {
             printErrors({fmt::format("estimate: frame {}: {}", frames.front(), e.what())});

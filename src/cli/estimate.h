@@ -5,7 +5,6 @@
 #define CELWATER_CLI_ESTIMATE_H
 
 #include "cli/commands.h"
-#include "cli/prepare.h"
 
 #include <celwater/effect.h>
 
@@ -15,7 +14,7 @@ namespace celwater::cli {
 
 /// Renders the first of `frames` (checked: the job's, sorted) and prints the estimate on stdout.
 /// Returns an exit code: 0, 1 (the frame failed to render or be written), 130 (interrupted).
-int runEstimate(const PreparedJob& prepared, const Effect& effect, const std::vector<int>& frames,
+int runEstimate(const pipeline::PreparedJob& prepared, const Effect& effect, const std::vector<int>& frames,
                 const ValidateOptions& options);
 
 }  // namespace celwater::cli

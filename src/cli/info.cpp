@@ -1,7 +1,6 @@
 // celwater validate / celwater effects.
 #include "cli/commands.h"
 #include "cli/estimate.h"
-#include "cli/prepare.h"
 
 #include "core/framespec/framespec.h"
 
@@ -15,11 +14,12 @@ namespace celwater::cli {
 int runValidate(const ValidateOptions& v) {
     const CommonOptions& o = v.common;
     try {
-        PreparedJob p = prepareJob(o.jobFile, o.overrides, o.ocioConfig);
+        pipeline::PreparedJob p =
+            pipeline::prepareJob(pipeline::JobSource::fromFile(o.jobFile), o.overrides, o.ocioConfig);
         // Let the effect read its params too: problems it finds are bad input as well.
-        std::unique_ptr<Effect> effect = p.plugin->create(makeContext(p));
+        std::unique_ptr<Effect> effect = pipeline::createEffect(p);
         // The frames are checked before anything is said to be ok.
-        const std::vector<int> frames = selectFrames(v.frames, p.job.frameList());
+        const std::vector<int> frames = pipeline::selectFrames(v.frames, p.job.frameList());
         if (o.verbosity != Verbosity::Quiet)
             std::printf("%s: ok: job '%s', effect %s, frames %s (%zu), working space %s\n", o.jobFile.c_str(),
                         p.job.name.c_str(), p.job.effect.c_str(), formatFrameList(p.job.frameList()).c_str(),
@@ -31,7 +31,7 @@ int runValidate(const ValidateOptions& v) {
         }
         return kExitOk;
     } catch (const job::JobError& e) {
-        printErrors(e.problems(), o.jobFile);
+        printBadInput(e, o.jobFile);
     } catch (const job::PluginError& e) {
         printErrors({e.what()}, o.jobFile);
     }
@@ -80,7 +80,7 @@ void printTable(const nlohmann::json& schema, const std::string& prefix) {
 }  // namespace
 
 int runEffects(const std::optional<std::string>& name, Verbosity verbosity) {
-    const auto searchPath = effectSearchPath();
+    const auto searchPath = pipeline::effectSearchPath();
     if (!name) {
         for (const auto& n : job::availableEffects(searchPath)) {
             try {

@@ -1,4 +1,4 @@
-#include "cli/prepare.h"
+#include "pipeline/prepare.h"
 
 #include "core/framespec/framespec.h"
 #include "io/image/image_reader.h"
@@ -6,10 +6,34 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <set>
 
-namespace celwater::cli {
+#ifndef CELWATER_VERSION
+#define CELWATER_VERSION "0.0.0"
+#endif
+
+namespace celwater::pipeline {
+
+const char* version() { return CELWATER_VERSION; }
+
+JobSource JobSource::fromFile(const std::string& path) {
+    JobSource source;
+    source.document = job::readJobFile(path);
+    source.baseDir = std::filesystem::absolute(path).parent_path();
+    source.label = path;
+    return source;
+}
+
+JobSource JobSource::fromDocument(nlohmann::json document, const std::filesystem::path& baseDir,
+                                  std::string label) {
+    JobSource source;
+    source.document = std::move(document);
+    source.baseDir = std::filesystem::absolute(baseDir.empty() ? std::filesystem::current_path() : baseDir);
+    source.label = std::move(label);
+    return source;
+}
 
 std::vector<std::filesystem::path> effectSearchPath() {
     const char* env = std::getenv("CELWATER_PLUGIN_PATH");
@@ -75,13 +99,15 @@ void loadParamImages(const nlohmann::json& schema, const nlohmann::json& params,
 
 }  // namespace
 
-PreparedJob prepareJob(const std::string& jobFile, const std::vector<std::string>& overrides,
+PreparedJob prepareJob(JobSource source, const std::vector<std::string>& overrides,
                        const std::string& ocioConfig) {
-    nlohmann::json doc = job::readJobFile(jobFile);
-    for (const auto& o : overrides) job::applyOverride(doc, o);
+    const auto start = std::chrono::steady_clock::now();
+    for (const auto& o : overrides) job::applyOverride(source.document, o);
 
     PreparedJob prepared;
-    prepared.job = job::parseJob(std::move(doc));
+    prepared.job = job::parseJob(std::move(source.document));
+    prepared.baseDir = std::move(source.baseDir);
+    prepared.label = std::move(source.label);
 
     const auto searchPath = effectSearchPath();
     try {
@@ -116,17 +142,9 @@ PreparedJob prepareJob(const std::string& jobFile, const std::vector<std::string
     }
     if (!problems.empty()) throw job::JobError(problems);
     loadParamImages(prepared.plugin->paramsSchema(), prepared.job.document.at("params"), "params",
-                    fs::absolute(jobFile).parent_path(), *prepared.color, prepared.images);
+                    prepared.baseDir, *prepared.color, prepared.images);
+    prepared.prepareSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return prepared;
-}
-
-std::optional<PreparedJob> prepareOrReport(const CommonOptions& common) {
-    try {
-        return prepareJob(common.jobFile, common.overrides, common.ocioConfig);
-    } catch (const job::JobError& e) {
-        printErrors(e.problems(), common.jobFile);
-        return std::nullopt;
-    }
 }
 
 EffectContext makeContext(const PreparedJob& prepared) {
@@ -135,6 +153,16 @@ EffectContext makeContext(const PreparedJob& prepared) {
                                            [color](const glm::vec3& c) { return color->srgbToWorking(c); });
     ctx.images = prepared.images;
     return ctx;
+}
+
+std::unique_ptr<Effect> createEffect(const PreparedJob& prepared) {
+    try {
+        return prepared.plugin->create(makeContext(prepared));
+    } catch (const job::JobError&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw job::JobError({e.what()});
+    }
 }
 
 std::vector<int> selectFrames(const std::string& spec, const std::vector<int>& jobFrames) {
@@ -146,14 +174,14 @@ std::vector<int> selectFrames(const std::string& spec, const std::vector<int>& j
     try {
         frames = uniqueSorted(parseFrameSpec(grammar));
     } catch (const std::exception& e) {
-        throw job::JobError({fmt::format("--frames: {}", e.what())});
+        throw ArgumentError({fmt::format("--frames: {}", e.what())});
     }
     const std::set<int> inJob(jobFrames.begin(), jobFrames.end());
     for (int f : frames)
         if (!inJob.count(f))
-            throw job::JobError({fmt::format("--frames: expected frames of the job ({}), found {}",
+            throw ArgumentError({fmt::format("--frames: expected frames of the job ({}), found {}",
                                              formatFrameList(jobFrames), f)});
     return frames;
 }
 
-}  // namespace celwater::cli
+}  // namespace celwater::pipeline

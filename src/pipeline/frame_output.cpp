@@ -1,4 +1,4 @@
-#include "cli/frame_output.h"
+#include "pipeline/frame_output.h"
 
 #include "io/exr/exr_writer.h"
 #include "io/preview/preview_writer.h"
@@ -7,29 +7,16 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <csignal>
 #include <stdexcept>
 
-namespace celwater::cli {
-
-namespace {
-std::atomic<bool> gStopRequested{false};
-extern "C" void onStopSignal(int) { gStopRequested.store(true); }
-}  // namespace
-
-void installStopSignals() {
-    std::signal(SIGINT, onStopSignal);
-    std::signal(SIGTERM, onStopSignal);
-}
-
-bool stopRequested() { return gStopRequested.load(); }
+namespace celwater::pipeline {
 
 void StageClock::lap(const char* stage) {
     const auto now = std::chrono::steady_clock::now();
-    mText += fmt::format("{}{} {:.0f} ms", mText.empty() ? "" : ", ", stage,
-                         std::chrono::duration<double, std::milli>(now - mLast).count());
+    const double seconds = std::chrono::duration<double>(now - mLast).count();
+    mText += fmt::format("{}{} {:.0f} ms", mText.empty() ? "" : ", ", stage, seconds * 1e3);
+    mLaps.emplace_back(stage, seconds);
     mLast = now;
 }
 
@@ -156,4 +143,4 @@ FrameFiles writeFrameFiles(FrameData& data, const FrameOutputContext& c, StageCl
     return result;
 }
 
-}  // namespace celwater::cli
+}  // namespace celwater::pipeline

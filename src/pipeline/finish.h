@@ -2,8 +2,8 @@
 // records (io/manifest) into manifest.json and, in clips mode, writes the USD layers that span
 // the frames (root, clip set, camera, lights, props, looks) from the records alone. No frame is
 // evaluated, so its cost is a few small reads per frame.
-#ifndef CELWATER_CLI_FINISH_H
-#define CELWATER_CLI_FINISH_H
+#ifndef CELWATER_PIPELINE_FINISH_H
+#define CELWATER_PIPELINE_FINISH_H
 
 #include "job/job.h"
 
@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-namespace celwater::cli {
+namespace celwater::pipeline {
 
 struct FinishOptions {
     std::filesystem::path outDir;
@@ -37,6 +37,6 @@ struct FinishResult {
 /// missing and no manifest.json exists. Throws std::runtime_error on a write failure.
 FinishResult finishJob(const job::Job& job, const FinishOptions& options);
 
-}  // namespace celwater::cli
+}  // namespace celwater::pipeline
 
 #endif

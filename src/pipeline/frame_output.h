@@ -1,9 +1,9 @@
-// celwater — one evaluated frame's files, as `celwater render` writes them: texture EXRs, the
-// height VDB, the shot render and its preview, the USD clip and small samples. Shared with
-// `celwater validate --estimate`, which renders one frame the same way into a folder of its own
-// to measure what a frame costs on disk.
-#ifndef CELWATER_CLI_FRAME_OUTPUT_H
-#define CELWATER_CLI_FRAME_OUTPUT_H
+// celwater — one evaluated frame's files, as a render writes them: texture EXRs, the height VDB,
+// the shot render and its preview, the USD clip and small samples. Shared with `celwater
+// validate --estimate`, which renders one frame the same way into a folder of its own to measure
+// what a frame costs on disk.
+#ifndef CELWATER_PIPELINE_FRAME_OUTPUT_H
+#define CELWATER_PIPELINE_FRAME_OUTPUT_H
 
 #include "io/color/color.h"
 #include "io/paths.h"
@@ -14,31 +14,26 @@
 
 #include <chrono>
 #include <string>
+#include <utility>
 #include <vector>
 
-namespace celwater::cli {
+namespace celwater::pipeline {
 
-/// SIGINT and SIGTERM set a flag instead of ending the process: the frames in flight stop (the
-/// effect through SignalInterrupter) or finish, and no file is left half written.
-void installStopSignals();
-bool stopRequested();
-
-class SignalInterrupter : public Interrupter {
-public:
-    bool wasInterrupted() const override { return stopRequested(); }
-};
-
-/// Per-frame stage times for -v: where a frame's seconds go (evaluate, textures, vdb, ...).
+/// Per-frame stage times: where a frame's seconds go (evaluate, textures, vdb, ...).
 class StageClock {
 public:
     void lap(const char* stage);
     double total() const { return std::chrono::duration<double>(mLast - mStart).count(); }
+    /// "evaluate 12 ms, textures 30 ms, ..." (the command's -v line).
     const std::string& text() const { return mText; }
+    /// (stage, seconds) in the order lapped.
+    const std::vector<std::pair<std::string, double>>& laps() const { return mLaps; }
 
 private:
     std::chrono::steady_clock::time_point mStart = std::chrono::steady_clock::now();
     std::chrono::steady_clock::time_point mLast = mStart;
     std::string mText;
+    std::vector<std::pair<std::string, double>> mLaps;
 };
 
 /// The stage references only files the job writes: layers kept for the shot render but not
@@ -87,6 +82,6 @@ struct FrameFiles {
 /// redoes them with that frame. Throws std::runtime_error.
 FrameFiles writeFrameFiles(FrameData& data, const FrameOutputContext& c, StageClock& clock);
 
-}  // namespace celwater::cli
+}  // namespace celwater::pipeline
 
 #endif

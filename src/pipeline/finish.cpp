@@ -1,4 +1,5 @@
-#include "cli/finish.h"
+#include "pipeline/finish.h"
+#include "pipeline/prepare.h"
 
 #include "io/manifest/manifest.h"
 #include "io/paths.h"
@@ -8,11 +9,7 @@
 #include <set>
 #include <stdexcept>
 
-#ifndef CELWATER_VERSION
-#define CELWATER_VERSION "0.0.0"
-#endif
-
-namespace celwater::cli {
+namespace celwater::pipeline {
 
 namespace fs = std::filesystem;
 
@@ -20,7 +17,7 @@ FinishResult finishJob(const job::Job& job, const FinishOptions& o) {
     FinishResult result;
     const std::vector<int> jobFrames = job.frameList();
     const io::OutputPaths paths(o.outDir, job.name, job.output.padding);
-    io::Manifest manifest(paths, job.effect, job.hash(), CELWATER_VERSION);
+    io::Manifest manifest(paths, job.effect, job.hash(), version());
 
     // While frames are missing and nothing was merged before, one folder listing says so.
     std::error_code ec;
@@ -95,4 +92,4 @@ FinishResult finishJob(const job::Job& job, const FinishOptions& o) {
     return result;
 }
 
-}  // namespace celwater::cli
+}  // namespace celwater::pipeline
