@@ -20,7 +20,7 @@
 namespace celwater {
 
 /// Bumped whenever a type in this header or in framedata.h / image.h / params.h changes layout.
-constexpr int kEffectApiVersion = 8;
+constexpr int kEffectApiVersion = 9;
 
 /// Polled by long computations; `true` means stop as soon as possible (OpenVDB's interrupter idea).
 class Interrupter {
@@ -63,12 +63,42 @@ struct EffectContext {
     /// (e.g. "params.beach.texture" = Params::path() + "." + key), channels R, G, B in the
     /// working space, top row first.
     std::map<std::string, std::shared_ptr<const Image>> images;
+    /// The prop assets the params name, read by the host before `create`: every non-empty
+    /// string field whose schema has `"x-asset": true` (a USD file), keyed by its path as
+    /// `images` is ("params.ship.asset", "params.props[0].asset"). An asset the host could not
+    /// read is missing (the host warned once, naming it): the stage still references it, the
+    /// shot leaves it out. Effect API 9.
+    std::map<std::string, std::shared_ptr<const AssetMesh>> assets;
+};
+
+/// The AOV groups of the render EXR (RenderSettings::aovs, the job's `output.render_aovs`):
+/// bits, each one or more channels after R, G, B, A (docs/COMPOSITING.md). Effect API 9.
+enum AovGroup : unsigned {
+    kAovDepth = 1u << 0,        ///< Z: distance along the view axis, m (sky +inf), float
+    kAovNormal = 1u << 1,       ///< N.X N.Y N.Z: world-space unit normal, half
+    kAovPosition = 1u << 2,     ///< P.X P.Y P.Z: world position, m, float
+    kAovMotion = 1u << 3,       ///< forward.u/.v, backward.u/.v: pixels to frame +1 / −1, half
+    kAovMattes = 1u << 4,       ///< matte.<element>: the effect's mattes (ShotLook::mattes), half
+    kAovCryptomatte = 1u << 5,  ///< CryptoObject00..02 R G B A: Cryptomatte v1.2, float
+    kAovAll = (1u << 6) - 1u,
+};
+
+/// Where the camera and the props are at a frame: what evaluate(frame) gives in `camera` and
+/// `props[i].xform`, without the rest. Effect API 9.
+struct ScenePose {
+    Camera camera;
+    std::vector<Xform> props;
 };
 
 /// Settings of the shot render (the paper's "Rendering" step).
 struct RenderSettings {
     int width = 1280;
     int height = 720;
+    /// AovGroup bits: the AOVs to add to FrameData::render after R, G, B, A (0 = the beauty
+    /// alone, whose bytes do not depend on the AOVs asked for). Effect API 9.
+    unsigned aovs = 0;
+    /// The job's frames per second: motion vectors reach frame ± 1, i.e. ± 1 / fps seconds.
+    double fps = 24.0;
 };
 
 /// An effect: built once per job from its context, then asked for frames, possibly from many
@@ -92,6 +122,10 @@ public:
     /// displaced, textured surface over a sky (core renderer); effects with their own composite
     /// (e.g. underwater light scattering) override it.
     virtual void render(FrameData& data, const RenderSettings& settings) const;
+    /// The camera and the props' transforms at `frame` (any frame: the renderer's motion
+    /// vectors ask for frame ± 1), exactly as evaluate(frame) gives them. The default calls
+    /// evaluate(); an effect whose poses are cheap in closed form overrides it. Effect API 9.
+    virtual ScenePose pose(double frame) const;
 };
 
 /// What a module exports. Plain data so that the host can read it before creating anything.

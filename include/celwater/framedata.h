@@ -7,6 +7,7 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -116,12 +117,26 @@ struct DistantLight {
     float angle = 0.53f;  ///< degrees, angular diameter
 };
 
+/// A prop's geometry as the host reads it from its asset (EffectContext::assets): the meshes
+/// below the asset's defaultPrim, with their transform ops, fan-triangulated, in the space the
+/// referencing prim sees them in. Effect API 9.
+struct AssetMesh {
+    std::vector<glm::vec3> points;          ///< meters, asset space
+    std::vector<std::uint32_t> triangles;   ///< three indices into `points` per triangle
+    /// Per triangle, the flat colour of its mesh: the mesh's `primvars:displayColor`, else its
+    /// bound UsdPreviewSurface's `diffuseColor`, else mid grey; working space, linear.
+    std::vector<glm::vec3> colors;
+};
+
 /// An asset placed in the scene and moved every frame: a ship, a fish. Written as an Xform at
-/// `/World/<path>` referencing `asset` (celwater never reads it), with sampled transforms.
+/// `/World/<path>` referencing `asset`, with sampled transforms; drawn in the shot from `mesh`.
 struct Prop {
     std::string path;   ///< prim path below /World, e.g. "Ship" or "Props/Fish_1"
     std::string asset;  ///< as the job gives it (relative to the job file, or absolute)
     Xform xform;
+    /// The asset's geometry (EffectContext::assets), drawn by the shot renderer at `xform`;
+    /// null = not drawn (no asset, or one the host could not read). Effect API 9.
+    std::shared_ptr<const AssetMesh> mesh;
 };
 
 /// A mesh of the scene that does not move (e.g. the beach), with its own material fed by the
@@ -170,6 +185,28 @@ struct SkyLook {
     std::string textureLayer;
 };
 
+/// One element the effect draws, as a matte of the render EXR: channel `matte.<name>`, the
+/// pixel's antialiased coverage by the element, from the beauty's own samples (its edges are
+/// the beauty's). The element is the part of `object` where `layer`'s `channel` (a data mask in
+/// 0..1 on that object's surface, looked up as the beauty looks up its layers) covers it:
+/// - `object`: the scene object by its USD path, as the Cryptomatte names it:
+///   "/World/FX/Water" (the water surface), "/World/FX/<mesh>" (a FrameData::meshes entry),
+///   "/World/<prop path>" (a prop: "/World/Ship", "/World/Props/Fish_1"), "/World/Lights/Sky"
+///   (what no surface covers);
+/// - `layer` "" = the whole object; else a TextureLayer of the frame (or one the effect's
+///   renderer makes for the shot) and `channel` its mask channel;
+/// - `invert`: the element is where the mask is 0 (1 − mask).
+/// Declared by the effect (the same every frame); the renderer fills them (kAovMattes).
+/// An effect with its own renderer may fill elements of its own by name (the caustics' lines,
+/// sun, beams) and leaves `object` empty for them. Effect API 9.
+struct MatteElement {
+    std::string name;     ///< letters, digits, '_': the channel is matte.<name>
+    std::string object;   ///< USD path of the object, or "" (filled by the effect's renderer)
+    std::string layer;    ///< mask layer, "" = the whole object
+    std::string channel;  ///< the mask's channel in `layer`
+    bool invert = false;
+};
+
 /// The whole answer of `Effect::evaluate(frame)`.
 struct FrameData {
     double frame = 0.0;                ///< the frame number (USD time code)
@@ -189,7 +226,12 @@ struct FrameData {
     /// The materials' looks (at most one per target; the same every frame) and the sky.
     std::vector<MaterialLook> looks;
     SkyLook sky;
-    Image render;                      ///< the shot through the camera, filled by Effect::render
+    /// The mattes of the render EXR (kAovMattes), in channel order. Effect API 9.
+    std::vector<MatteElement> mattes;
+    /// The shot through the camera, filled by Effect::render: R, G, B, A, then the AOVs that
+    /// RenderSettings::aovs asks for, named as docs/COMPOSITING.md lists them (Z, N.X, ...,
+    /// matte.<element>, CryptoObject00.R, ...).
+    Image render;
     /// Opaque to hosts and writers: what an effect hands from evaluate to render of the same
     /// frame (e.g. a mip pyramid of a layer), and its buffers to the next evaluateInto. Hosts
     /// keep it with the FrameData, never read it, never give one effect's FrameData to another,

@@ -46,6 +46,7 @@ constexpr int kBinPixels = 32;           ///< output pixels per bin side
 constexpr double kMinNear = 1e-3;        ///< meters
 constexpr float kWaterIor = 1.333f;      ///< water's index of refraction (underwater view)
 constexpr float kFoamShadow = 0.8f;      ///< brightness of foam in the darkest band
+constexpr float kPropShadow = 0.45f;     ///< brightness of a prop's colour in the darkest band
 constexpr float kSnellWindow = 0.9f;     ///< sky transmitted through the surface from below
 constexpr float kGlowWidth = 0.08f;      ///< radians, e-folding width of the sun glow
 constexpr float kGlowCutoff = 0.73f;     ///< cos of the angle (0.75 rad) where the glow is < 1e-4
@@ -76,8 +77,13 @@ struct ScreenTri {
     double iw[3];      ///< 1 / view depth
     double bw[2][3];   ///< (1/w) · barycentrics of the source mesh triangle, weights 0 and 1
     std::uint32_t v[3];  ///< the source mesh triangle's vertex indices
+    /// The surface's patch copy (index in the render's visible copies), or kPropSource | the
+    /// prop triangle's index (PropScene). Fits the struct's padding.
+    std::uint32_t source;
     int x0, y0, x1, y1;  ///< inclusive sample bounding box, clamped to the image
 };
+static_assert(sizeof(ScreenTri) == 152, "ScreenTri: a frame holds millions, keep it at 152 bytes");
+constexpr std::uint32_t kPropSource = 0x80000000u;
 
 /// The three barycentric planes of `t`, as set-up computed them.
 inline void barycentricPlanes(const ScreenTri& t, double lam[3][3]) {
@@ -319,16 +325,29 @@ struct Shader {
             const float a = std::min(1.0f, std::max(0.0f, c.w));
             out = mix3(out, glm::vec3(c), a);
         }
+        return distanceFade(out, d, dist);
+    }
+
+    /// The haze (above water) or the fog (underwater) over `dist` meters along d.
+    glm::vec3 distanceFade(const glm::vec3& out, const glm::vec3& d, float dist) const {
+        const ShotLook& L = *look;
         if (!L.underwater) {
             if (L.hazeDistance > 0.0f) {
                 const float h = 1.0f - std::exp(-dist / L.hazeDistance);
-                out = mix3(out, L.skyHorizon, h);
+                return mix3(out, L.skyHorizon, h);
             }
-        } else {
-            const float vis = std::max(1e-6f, L.underwaterVisibility);
-            out = mix3(out, fog(d), 1.0f - std::exp(-dist / vis));
+            return out;
         }
-        return out;
+        const float vis = std::max(1e-6f, L.underwaterVisibility);
+        return mix3(out, fog(d), 1.0f - std::exp(-dist / vis));
+    }
+
+    /// Shades a prop's face (flat normal n, world): its colour under the sun's cel bands, the
+    /// darkest band kPropShadow of it, faded by distance like the water.
+    glm::vec3 prop(const glm::vec3& d, float dist, glm::vec3 n, const glm::vec3& color) const {
+        if (glm::dot(n, d) > 0.0f) n = -n;  // two-sided
+        const float band = quantize(std::max(0.0f, glm::dot(n, sun)), look->celBands);
+        return distanceFade(color * mix3(glm::vec3(kPropShadow), sunTint, band), d, dist);
     }
 };
 
@@ -494,7 +513,7 @@ bool coveredBox(ScreenTri& t) {
 /// Appends one projected triangle (vertices in front of the near plane) with the source
 /// barycentrics of its corners, and the bins it touches.
 void emitTriangle(const ProjVert* v[3], const glm::dvec3* bary[3], const std::uint32_t tri[3],
-                  const Projection& P, int binSide, int binsX, Chunk& out) {
+                  std::uint32_t source, const Projection& P, int binSide, int binsX, Chunk& out) {
     if (!(v[0]->finite && v[1]->finite && v[2]->finite)) return;
     const SampleBox box = sampleBox(v, 3, P);  // samples sit at integer + 0.5
     if (box.empty()) return;  // off screen, or between sample centres
@@ -525,6 +544,7 @@ void emitTriangle(const ProjVert* v[3], const glm::dvec3* bary[3], const std::ui
     st.v[0] = tri[0];
     st.v[1] = tri[1];
     st.v[2] = tri[2];
+    st.source = source;
     const std::uint32_t local = std::uint32_t(out.tris.size());
     out.tris.push_back(st);
     for (int by = st.y0 / binSide; by <= st.y1 / binSide; ++by)
@@ -538,13 +558,13 @@ const glm::dvec3 kCorner[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
 /// camera-space positions
 /// (used only when it crosses the near plane, which is then clipped, never dropped).
 void setupTriangle(const ProjVert pv[3], const glm::dvec3 pc[3], const std::uint32_t tri[3],
-                   const Projection& P, int binSide, int binsX, Chunk& out) {
+                   std::uint32_t source, const Projection& P, int binSide, int binsX, Chunk& out) {
     if (pv[0].far && pv[1].far && pv[2].far) return;
     if (!pv[0].front && !pv[1].front && !pv[2].front) return;
     if (pv[0].front && pv[1].front && pv[2].front) {
         const ProjVert* v[3] = {&pv[0], &pv[1], &pv[2]};
         const glm::dvec3* b[3] = {&kCorner[0], &kCorner[1], &kCorner[2]};
-        emitTriangle(v, b, tri, P, binSide, binsX, out);
+        emitTriangle(v, b, tri, source, P, binSide, binsX, out);
         return;
     }
     // Sutherland–Hodgman against z = -near (inside: z <= -near): a triangle or a quad.
@@ -572,7 +592,7 @@ void setupTriangle(const ProjVert pv[3], const glm::dvec3 pc[3], const std::uint
     for (int fan = 1; fan + 1 < count; ++fan) {
         const ProjVert* v[3] = {&poly[0], &poly[fan], &poly[fan + 1]};
         const glm::dvec3* b[3] = {&bary[0], &bary[fan], &bary[fan + 1]};
-        emitTriangle(v, b, tri, P, binSide, binsX, out);
+        emitTriangle(v, b, tri, source, P, binSide, binsX, out);
     }
 }
 
@@ -736,6 +756,233 @@ Lod levelOfDetail(const SurfaceMesh& mesh, const BlockGrid& blocks,
     return lod;
 }
 
+/// The props' triangles in world space, with what their shading and AOVs need: every prop
+/// with a mesh, in data.props order, each mesh's triangles in its order.
+struct PropScene {
+    std::vector<glm::dvec3> world;   ///< vertices, world
+    std::vector<glm::dvec3> before;  ///< the same vertices at frame − 1 (motion only)
+    std::vector<glm::dvec3> after;   ///< at frame + 1
+    std::vector<std::uint32_t> tris;  ///< 3 per triangle, into `world`
+    std::vector<glm::vec3> normal;    ///< per triangle, world, unit
+    std::vector<glm::vec3> color;     ///< per triangle
+    std::vector<std::uint32_t> prop;  ///< per triangle, its index in data.props
+    bool empty() const { return tris.empty(); }
+};
+
+glm::dvec3 applyXform(const Xform& x, const glm::dmat3& r, const glm::vec3& p) {
+    return x.translate + r * glm::dvec3(p);
+}
+
+PropScene propScene(const FrameData& data, const ShotMotion* motion) {
+    PropScene s;
+    for (std::size_t k = 0; k < data.props.size(); ++k) {
+        const Prop& prop = data.props[k];
+        if (!prop.mesh || prop.mesh->triangles.empty()) continue;
+        const AssetMesh& m = *prop.mesh;
+        const std::uint32_t base = std::uint32_t(s.world.size());
+        const glm::dmat3 r = rotationXYZ(prop.xform.rotateXYZ);
+        for (const glm::vec3& p : m.points) s.world.push_back(applyXform(prop.xform, r, p));
+        if (motion) {
+            auto at = [&](const ScenePose& pose, std::vector<glm::dvec3>& out) {
+                const Xform& x = k < pose.props.size() ? pose.props[k] : prop.xform;
+                const glm::dmat3 rx = rotationXYZ(x.rotateXYZ);
+                for (const glm::vec3& p : m.points) out.push_back(applyXform(x, rx, p));
+            };
+            at(motion->before, s.before);
+            at(motion->after, s.after);
+        }
+        const std::size_t nt = m.triangles.size() / 3;
+        for (std::size_t t = 0; t < nt; ++t) {
+            const std::uint32_t* v = &m.triangles[3 * t];
+            if (v[0] >= m.points.size() || v[1] >= m.points.size() || v[2] >= m.points.size())
+                continue;
+            for (int c = 0; c < 3; ++c) s.tris.push_back(base + v[c]);
+            const glm::dvec3 a = s.world[base + v[0]], b = s.world[base + v[1]],
+                             c = s.world[base + v[2]];
+            const glm::dvec3 n = glm::cross(b - a, c - a);
+            const double len = glm::length(n);
+            s.normal.emplace_back(len > 0.0 ? glm::vec3(n / len) : glm::vec3(0.0f, 1.0f, 0.0f));
+            s.color.push_back(t < m.colors.size() ? m.colors[t] : glm::vec3(0.18f));
+            s.prop.push_back(std::uint32_t(k));
+        }
+    }
+    return s;
+}
+
+/// Sets up the props' triangles into `out` (after every surface chunk: a depth tie keeps the
+/// water).
+void setupProps(const PropScene& props, const glm::dvec3& eye, const glm::dmat3& viewRot,
+                const Projection& P, int binSide, int binsX, Chunk& out) {
+    std::vector<glm::dvec3> cam(props.world.size());
+    std::vector<ProjVert> proj(props.world.size());
+    for (std::size_t i = 0; i < cam.size(); ++i) {
+        cam[i] = viewRot * (props.world[i] - eye);
+        projectTo(proj[i], cam[i], P);
+    }
+    for (std::size_t t = 0; t * 3 < props.tris.size(); ++t) {
+        const std::uint32_t v[3] = {props.tris[3 * t], props.tris[3 * t + 1], props.tris[3 * t + 2]};
+        const ProjVert pv[3] = {proj[v[0]], proj[v[1]], proj[v[2]]};
+        const glm::dvec3 pc[3] = {cam[v[0]], cam[v[1]], cam[v[2]]};
+        setupTriangle(pv, pc, v, kPropSource | std::uint32_t(t), P, binSide, binsX, out);
+    }
+}
+
+/// The mattes of data.mattes as the shot renderer fills them: each element's object (its index
+/// in shotObjects(), or none) and mask sampler.
+struct MatteSpec {
+    std::uint32_t object = 0xffffffffu;
+    Sampler mask;
+    bool masked = false;
+    bool invert = false;
+};
+
+/// A sampler of channel `channel` of the surface layer `name` (none when either is missing).
+Sampler channelSampler(const FrameData& data, const std::string& name, const std::string& channel) {
+    Sampler s = foamSampler(data, name);
+    if (s.image) {
+        const int c = s.image->channelIndex(channel);
+        if (c < 0) return Sampler{};
+        s.ch[0] = c;
+    }
+    return s;
+}
+
+/// The AOV fragments of the shot renderer's surfaces, props and sky (aov.h), from the same
+/// shading points as the beauty.
+class ShotFragments {
+public:
+    ShotFragments(const FrameData& data, const ShotLook& look, const AovLayout& layout,
+                  const ShotMotion* motion, const RenderSettings& settings,
+                  const PropScene& props, const std::vector<glm::dvec3>& copyOffsets,
+                  const Shader& sh)
+        : mData(data), mLayout(layout), mProps(props), mOffsets(copyOffsets), mShader(sh),
+          mNow(data.camera, settings.width, settings.height),
+          mBefore(motion ? motion->before.camera : data.camera, settings.width, settings.height),
+          mAfter(motion ? motion->after.camera : data.camera, settings.width, settings.height),
+          mDt(motion ? motion->dt : 1.0 / (settings.fps > 0.0 ? settings.fps : 24.0)),
+          mSky(skyIndex(data)) {
+        if (!layout.any()) return;
+        const std::vector<std::string> objects = shotObjects(data);
+        auto indexOf = [&](const std::string& name) {
+            for (std::size_t k = 0; k < objects.size(); ++k)
+                if (objects[k] == name) return std::uint32_t(k);
+            return 0xffffffffu;
+        };
+        for (int k = 0; k < layout.mattes; ++k) {
+            const MatteElement& e = data.mattes[std::size_t(k)];
+            MatteSpec m;
+            m.object = e.object.empty() ? 0xffffffffu : indexOf(e.object);
+            m.masked = !e.layer.empty();
+            if (m.masked) m.mask = channelSampler(data, e.layer, e.channel);
+            m.invert = e.invert;
+            mMattes.push_back(m);
+        }
+        if (!look.objectLayer.empty()) {
+            mSplit = channelSampler(data, look.objectLayer, look.objectChannel);
+            mSplitObject = indexOf(look.object);
+        }
+        const SurfaceMesh& mesh = data.surface;
+        mVelocities = mesh.velocities.size() == mesh.points.size() ? mesh.velocities.data() : nullptr;
+        mAccelerations =
+            mesh.accelerations.size() == mesh.points.size() ? mesh.accelerations.data() : nullptr;
+    }
+
+    /// What no surface covers along d.
+    void sky(const glm::vec3& d, AovFragment& f, float* mattes) const {
+        f.object = mSky;
+        glm::dvec2 now, then;
+        const bool ok = mNow.projectDirection(glm::dvec3(d), now);
+        f.forward = pixelMotion(now, then, ok && mAfter.projectDirection(glm::dvec3(d), then));
+        f.backward = pixelMotion(now, then, ok && mBefore.projectDirection(glm::dvec3(d), then));
+        mattesOf(f.object, nullptr, mattes);
+    }
+
+    /// The triangle v (ScreenTri::source `source`) at barycentrics b, seen along d at view
+    /// depth `depth`.
+    void surface(const std::uint32_t v[3], std::uint32_t source, const glm::vec3& b,
+                 const glm::vec3& d, float depth, AovFragment& f, float* mattes) const {
+        f.depth = depth;
+        glm::dvec3 before, after;
+        glm::vec2 uv(0.0f);
+        const glm::vec2* st = nullptr;
+        if (source & kPropSource) {
+            const std::uint32_t t = source & ~kPropSource;
+            f.object = propIndex(mProps.prop[t]);
+            f.normal = mProps.normal[t];
+            f.position = glm::vec3(interpolate(mProps.world, v, b));
+            before = mProps.before.empty() ? glm::dvec3(f.position) : interpolate(mProps.before, v, b);
+            after = mProps.after.empty() ? glm::dvec3(f.position) : interpolate(mProps.after, v, b);
+        } else {
+            const SurfaceMesh& m = mData.surface;
+            const glm::dvec3 off = mOffsets[source];
+            const glm::dvec3 p = glm::dvec3(m.points[v[0]] * b.x + m.points[v[1]] * b.y +
+                                            m.points[v[2]] * b.z) + off;
+            f.position = glm::vec3(p);
+            glm::vec3 n = mShader.normals[v[0]] * b.x + mShader.normals[v[1]] * b.y +
+                          mShader.normals[v[2]] * b.z;
+            const float len2 = glm::dot(n, n);
+            f.normal = len2 > 0.0f ? n * (1.0f / std::sqrt(len2)) : glm::vec3(0.0f, 1.0f, 0.0f);
+            glm::dvec3 vel(0.0), acc(0.0);
+            if (mVelocities)
+                vel = glm::dvec3(mVelocities[v[0]] * b.x + mVelocities[v[1]] * b.y +
+                                 mVelocities[v[2]] * b.z);
+            if (mAccelerations)
+                acc = glm::dvec3(mAccelerations[v[0]] * b.x + mAccelerations[v[1]] * b.y +
+                                 mAccelerations[v[2]] * b.z);
+            const glm::dvec3 bend = 0.5 * acc * mDt * mDt;
+            before = p - vel * mDt + bend;
+            after = p + vel * mDt + bend;
+            f.object = 0;
+            if (mShader.st) {
+                uv = mShader.st[v[0]] * b.x + mShader.st[v[1]] * b.y + mShader.st[v[2]] * b.z;
+                st = &uv;
+                if (mSplit && mSplit.sample(uv, 1).x >= 0.5f) f.object = mSplitObject;
+            }
+        }
+        if (glm::dot(f.normal, d) > 0.0f) f.normal = -f.normal;  // facing the camera, as shaded
+        if (mLayout.wantsMotion()) {
+            glm::dvec2 now, then;
+            const bool ok = mNow.project(glm::dvec3(f.position), now);
+            f.forward = pixelMotion(now, then, ok && mAfter.project(after, then));
+            f.backward = pixelMotion(now, then, ok && mBefore.project(before, then));
+        }
+        mattesOf(f.object, st, mattes);
+    }
+
+private:
+    static glm::dvec3 interpolate(const std::vector<glm::dvec3>& p, const std::uint32_t v[3],
+                                  const glm::vec3& b) {
+        return p[v[0]] * double(b.x) + p[v[1]] * double(b.y) + p[v[2]] * double(b.z);
+    }
+
+    void mattesOf(std::uint32_t object, const glm::vec2* uv, float* out) const {
+        for (std::size_t k = 0; k < mMattes.size(); ++k) {
+            const MatteSpec& m = mMattes[k];
+            float v = m.object == object ? 1.0f : 0.0f;
+            if (v > 0.0f && m.masked) {
+                const float mask =
+                    uv && m.mask ? std::min(1.0f, std::max(0.0f, m.mask.sample(*uv, 1).x)) : 0.0f;
+                v = m.invert ? 1.0f - mask : mask;
+            }
+            out[k] = v;
+        }
+    }
+
+    const FrameData& mData;
+    const AovLayout& mLayout;
+    const PropScene& mProps;
+    const std::vector<glm::dvec3>& mOffsets;
+    const Shader& mShader;
+    PixelProjector mNow, mBefore, mAfter;
+    double mDt;
+    std::uint32_t mSky;
+    std::vector<MatteSpec> mMattes;
+    Sampler mSplit;
+    std::uint32_t mSplitObject = 0;
+    const glm::vec3* mVelocities = nullptr;
+    const glm::vec3* mAccelerations = nullptr;
+};
+
 }  // namespace
 
 glm::vec3 skyColor(const ShotLook& L, const SkySun& sun, const glm::vec3& d, bool withSun) {
@@ -841,7 +1088,8 @@ SkyLook skyDomeLook(const ShotLook& look) {
     return {mix3(look.skyHorizon, look.skyZenith, 2.0f / 3.0f), 1.0f};
 }
 
-Image renderShot(const FrameData& data, const RenderSettings& settings, const ShotLook& look) {
+Image renderShot(const FrameData& data, const RenderSettings& settings, const ShotLook& look,
+                 const ShotMotion* motion) {
     const int W = settings.width, H = settings.height;
     if (W <= 0 || H <= 0) return Image(0, 0, {"R", "G", "B", "A"});
     const Camera& cam = data.camera;
@@ -955,7 +1203,7 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
     const std::size_t nBlocks = std::size_t(blocks.nbu) * std::size_t(blocks.nbv);
     const std::size_t chunksPerCopy = std::size_t(blocks.nbv);
     const std::size_t nChunks = chunksPerCopy * copies.size();
-    PooledChunks pooled(nChunks);
+    PooledChunks pooled(nChunks + 1);  // the last one holds the props
     std::vector<Chunk>& chunks = pooled.chunks;
     std::vector<std::uint8_t> blockVisible(nBlocks * copies.size());
     tbb::parallel_for(std::size_t(0), copies.size(), [&](std::size_t copy) {
@@ -1033,18 +1281,23 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                         const std::uint32_t v[3] = {quad[0], quad[1 + k], quad[2 + k]};
                         const ProjVert pv[3] = {*pq[0], *pq[1 + k], *pq[2 + k]};
                         if (pv[0].front && pv[1].front && pv[2].front) {
-                            setupTriangle(pv, nullptr, v, P, binSide, binsX, chunk);
+                            setupTriangle(pv, nullptr, v, std::uint32_t(copy), P, binSide,
+                                          binsX, chunk);
                         } else {
                             const glm::dvec3 pc[3] = {glm::dvec3(camPts[v[0]]) + off,
                                                       glm::dvec3(camPts[v[1]]) + off,
                                                       glm::dvec3(camPts[v[2]]) + off};
-                            setupTriangle(pv, pc, v, P, binSide, binsX, chunk);
+                            setupTriangle(pv, pc, v, std::uint32_t(copy), P, binSide, binsX,
+                                          chunk);
                         }
                     }
                 }
             }
         }
     });
+
+    const PropScene props = propScene(data, motion);
+    if (!props.empty()) setupProps(props, eye, viewRot, P, binSide, binsX, chunks[nChunks]);
 
     // 3. Per-bin lists in global triangle order: a stable counting sort of the (bin, triangle)
     //    pairs, chunk by chunk (serial: linear in the pairs, a small part of the frame).
@@ -1061,7 +1314,8 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
     }
 
     // 4. Rasterise, shade and filter each bin.
-    Image img(W, H, {"R", "G", "B", "A"}, 1.0f);
+    const AovLayout layout(settings.aovs, data.mattes, shotObjects(data));
+    Image img(W, H, layout.channels, 1.0f);
     const glm::vec3 rayX(camRot * glm::dvec3(1, 0, 0));
     const glm::vec3 rayY(camRot * glm::dvec3(0, 1, 0));
     const glm::vec3 rayZ(camRot * glm::dvec3(0, 0, -1));
@@ -1069,6 +1323,7 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
     const int perPixel = ss * ss;
     const bool perSample = look.shadePerSample;
     const std::size_t n2 = std::size_t(binSide) * std::size_t(binSide);
+    const ShotFragments fragments(data, look, layout, motion, settings, props, copyOffsets, sh);
     // Scratch z-buffers, one per worker thread, cleared for every bin (so results do not depend
     // on which thread ran which bin).
     struct BinBuffers {
@@ -1076,6 +1331,7 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
         std::vector<std::uint32_t> owner;
     };
     tbb::enumerable_thread_specific<BinBuffers> scratch;
+    tbb::enumerable_thread_specific<PixelAovs> pixelAovs(layout);
     tbb::parallel_for(std::size_t(0), nBins, [&](std::size_t bin) {
         const int bx = int(bin % std::size_t(binsX)), by = int(bin / std::size_t(binsX));
         const int ox = bx * binSide, oy = by * binSide;
@@ -1097,22 +1353,54 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
             rasterise(*list[k], k, ox, oy, binSide, nearIw, farIw, depth.data(), owner.data());
         }
 
-        // Shades at sample-space point (fx, fy) for the triangle `id` of the list (or the sky).
-        auto shadeAt = [&](std::uint32_t id, double fx, double fy) -> glm::vec3 {
+        // The view ray at sample-space point (fx, fy): unit direction and length of (u, w, -1).
+        auto rayAt = [&](double fx, double fy, float& rayLen) {
             const float u = float((fx - P.cx) * invF), w = float((P.cy - fy) * invF);
             const glm::vec3 ray = rayZ + rayX * u + rayY * w;  // camera (u, w, -1) in world
-            const float rayLen = glm::length(ray);
-            const glm::vec3 d = ray * (1.0f / rayLen);
-            if (id == kNoOwner) return sh.miss(d);
-            const ScreenTri& t = *list[id];
+            rayLen = glm::length(ray);
+            return ray * (1.0f / rayLen);
+        };
+        // Perspective-correct barycentrics of triangle t at (fx, fy), and 1 / view depth.
+        auto baryAt = [&](const ScreenTri& t, double fx, double fy, double& rcp) {
             const double iw = t.iw[0] * fx + t.iw[1] * fy + t.iw[2];
-            const double rcp = 1.0 / iw;
+            rcp = 1.0 / iw;
             double b0 = (t.bw[0][0] * fx + t.bw[0][1] * fy + t.bw[0][2]) * rcp;
             double b1 = (t.bw[1][0] * fx + t.bw[1][1] * fy + t.bw[1][2]) * rcp;
             b0 = std::min(1.0, std::max(0.0, b0));
             b1 = std::min(1.0 - b0, std::max(0.0, b1));
-            const glm::vec3 bary(float(b0), float(b1), float(1.0 - b0 - b1));
+            return glm::vec3(float(b0), float(b1), float(1.0 - b0 - b1));
+        };
+        // Shades at sample-space point (fx, fy) for the triangle `id` of the list (or the sky).
+        auto shadeAt = [&](std::uint32_t id, double fx, double fy) -> glm::vec3 {
+            float rayLen;
+            const glm::vec3 d = rayAt(fx, fy, rayLen);
+            if (id == kNoOwner) return sh.miss(d);
+            const ScreenTri& t = *list[id];
+            double rcp;
+            const glm::vec3 bary = baryAt(t, fx, fy, rcp);
+            if (t.source & kPropSource) {
+                const std::uint32_t k = t.source & ~kPropSource;
+                return sh.prop(d, float(double(rayLen) * rcp), props.normal[k], props.color[k]);
+            }
             return sh.surface(d, float(double(rayLen) * rcp), t.v, bary);
+        };
+        // The AOV fragment of the samples of `id` (weight `weight`) at (fx, fy).
+        PixelAovs* aovs = layout.any() ? &pixelAovs.local() : nullptr;
+        float matteValues[kMaxMattes];
+        auto addFragment = [&](std::uint32_t id, double fx, double fy, float weight) {
+            float rayLen;
+            const glm::vec3 d = rayAt(fx, fy, rayLen);
+            AovFragment f;
+            if (id == kNoOwner) {
+                fragments.sky(d, f, matteValues);
+            } else {
+                const ScreenTri& t = *list[id];
+                double rcp;
+                const glm::vec3 bary = baryAt(t, fx, fy, rcp);
+                fragments.surface(t.v, t.source, bary, d, float(rcp), f, matteValues);
+            }
+            f.weight = weight;
+            aovs->add(f, matteValues);
         };
 
         const int px0 = ox / ss, py0 = oy / ss;
@@ -1127,18 +1415,20 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                                                   std::size_t(px * ss + sx - ox)];
                 bool uniform = true;
                 for (int k = 1; k < perPixel; ++k) uniform = uniform && ids[k] == ids[0];
+                if (aovs) aovs->clear();
                 glm::vec3 acc(0.0f);
                 if (uniform && !perSample) {
-                    acc = shadeAt(ids[0], double(px * ss) + 0.5 * ss, double(py * ss) + 0.5 * ss);
-                    img.at(px, py, 0) = acc.x;
-                    img.at(px, py, 1) = acc.y;
-                    img.at(px, py, 2) = acc.z;
-                    continue;
-                }
-                if (perSample) {
-                    for (int k = 0; k < perPixel; ++k)
-                        acc += shadeAt(ids[k], double(px * ss + k % ss) + 0.5,
-                                       double(py * ss + k / ss) + 0.5);
+                    const double fx = double(px * ss) + 0.5 * ss, fy = double(py * ss) + 0.5 * ss;
+                    acc = shadeAt(ids[0], fx, fy);
+                    if (aovs) addFragment(ids[0], fx, fy, 1.0f);
+                } else if (perSample) {
+                    for (int k = 0; k < perPixel; ++k) {
+                        const double fx = double(px * ss + k % ss) + 0.5;
+                        const double fy = double(py * ss + k / ss) + 0.5;
+                        acc += shadeAt(ids[k], fx, fy);
+                        if (aovs) addFragment(ids[k], fx, fy, 1.0f / float(perPixel));
+                    }
+                    acc /= float(perPixel);
                 } else {
                     // Once per distinct triangle (or sky) of the pixel, at the centroid of its
                     // samples, weighted by their count.
@@ -1157,12 +1447,15 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                         const double fx = double(px * ss) + 0.5 + cx / count;
                         const double fy = double(py * ss) + 0.5 + cy / count;
                         acc += shadeAt(ids[k], fx, fy) * float(count);
+                        if (aovs) addFragment(ids[k], fx, fy, float(count) / float(perPixel));
                     }
+                    acc /= float(perPixel);
                 }
-                acc /= float(perPixel);
-                img.at(px, py, 0) = acc.x;
-                img.at(px, py, 1) = acc.y;
-                img.at(px, py, 2) = acc.z;
+                float* out = &img.at(px, py, 0);
+                out[0] = acc.x;
+                out[1] = acc.y;
+                out[2] = acc.z;
+                if (aovs) aovs->write(out);
             }
     });
     return img;

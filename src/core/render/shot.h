@@ -49,6 +49,7 @@
 #include <celwater/framedata.h>
 
 #include "core/math/xform.h"  // rotationXYZ: the convention cameras and lights use here
+#include "core/render/aov.h"
 
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
@@ -119,6 +120,11 @@ struct ShotLook {
     /// Off by default: on the ocean example far wave faces still project several samples tall,
     /// so a useful setting (4 and up) visibly changes the horizon's waves.
     float lodPixels = 0.0f;
+    /// Where the surface is another object than the water (the longshore's beach, merged into
+    /// its render mesh): the surface layer `objectLayer`'s channel `objectChannel` >= 0.5 makes
+    /// a fragment `object` (a name of shotObjects()) for the Cryptomatte and the mattes. "" =
+    /// the surface is the water everywhere.
+    std::string objectLayer, objectChannel, object;
 };
 
 /// The water surface's look for a USD material (docs/LOOK.md): what this renderer draws on calm
@@ -171,10 +177,17 @@ SkyLook skyDome(const ShotLook& look, const DistantLight* sun, int resolution,
 /// The unit direction towards the sun used for `data` (lights[0], or the default sun).
 glm::vec3 sunDirection(const FrameData& data);
 
-/// Renders `data.surface` (with its texture layers and `data.lights`) through `data.camera`.
-/// Returns an RGBA image of settings.width × settings.height, A = 1 (the sky is opaque).
-/// Deterministic, thread-safe (uses TBB inside; safe to call from many threads at once).
-Image renderShot(const FrameData& data, const RenderSettings& settings, const ShotLook& look);
+/// Renders `data.surface` (with its texture layers and `data.lights`) and the props that have a
+/// mesh (`data.props[k].mesh` at `xform`, cel-shaded: their flat colour under the sun's bands,
+/// hazed or fogged as the water, in the same z-buffer, so the water cuts them) through
+/// `data.camera`. Returns an image of settings.width × settings.height: R, G, B, A (A = 1, the
+/// sky is opaque), then the AOVs of settings.aovs (AovLayout, from the same samples: see aov.h),
+/// the mattes being `data.mattes`. Motion vectors need `motion` (the poses at frame ± 1; null =
+/// none: the camera and props still, the mesh moving by its velocities). The beauty's bytes do
+/// not depend on the AOVs. Deterministic, thread-safe (uses TBB inside; safe to call from many
+/// threads at once).
+Image renderShot(const FrameData& data, const RenderSettings& settings, const ShotLook& look,
+                 const ShotMotion* motion = nullptr);
 
 }  // namespace celwater
 
