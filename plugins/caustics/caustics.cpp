@@ -155,7 +155,7 @@ public:
             // Without a colour manager the working space is linear sRGB.
             return context.srgbToWorking ? context.srgbToWorking(c) : srgbToLinear(c);
         };
-        mProps = readPropTracks(p, context.frames.start / mFps, context.seed);
+        mProps = readPropTracks(p, context.frames.start / mFps, context.seed, context.assets);
         const double loop = p.get<double>("loop_period");
         // Whole-frame loops are reduced on the frame number, exactly, so that frame f and
         // f + loop·fps give the same bytes.

@@ -79,6 +79,7 @@
  *   side, in the shot and in the USD stage, where a PointInstancer `/World/FX/Water/Tiles`
  *   places the (2k+1)² − 1 copies of the patch around it (docs/USD_TILES.md), so a DCC's render
  *   through ShotCam shows sea to the horizon as the preview does.
+ * - mattes (docs/COMPOSITING.md): water, foam and whitecaps (both the Jacobian foam), sky.
  * - `render`: the core shot renderer over a sky, the patch repeated look.tile_repeat times on
  *   each side, foam from the "foam" layer.
  * - `looks`: the water's USD material (docs/LOOK.md): the colour this renderer gives calm water
@@ -123,6 +124,7 @@
 #include "core/ocean/ocean.h"
 #include "core/ocean/ocean_frame.h"
 #include "core/ocean/ocean_params.h"
+#include "core/render/aov.h"
 #include "core/render/look_params.h"
 #include "core/render/shot.h"
 
@@ -260,11 +262,20 @@ public:
         data.lights.push_back(mSun);
         data.looks.push_back(mWaterLook);
         data.sky = mSky;
+        // The shot's mattes (docs/COMPOSITING.md): the ocean's foam is its whitecaps.
+        data.mattes = {{"water", kWaterObject, "", "", false},
+                       {"foam", kWaterObject, "foam", "foam", false},
+                       {"whitecaps", kWaterObject, "foam", "foam", false},
+                       {"sky", kSkyObject, "", "", false}};
     }
 
     void render(FrameData& data, const RenderSettings& settings) const override {
-        data.render = renderShot(data, settings, mLook);
+        const ShotMotion motion = shotMotion(*this, data, settings);
+        data.render = renderShot(data, settings, mLook, &motion);
     }
+
+    /// The camera stands still.
+    ScenePose pose(double) const override { return {mCamera, {}}; }
 
 private:
     double mFps;

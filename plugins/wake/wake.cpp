@@ -78,7 +78,9 @@
  *   around the ship, voxel = the ocean's sample spacing, aligned to its grid.
  * - props: `/World/Ship` (ship.asset) on the path, heading along it, and every `props` entry.
  * - camera by camera.mode; the sun; render: the core renderer with the ocean's and the wake's
- *   foam, the hull drawn flat.
+ *   foam and the ship drawn from its asset's meshes (cel-shaded, cut by the water), with the
+ *   AOVs; mattes (docs/COMPOSITING.md): water, foam (the wake map's union), trail_foam (its
+ *   holes), hull_forms, ripples, whitecaps (the ocean's foam), ship, one per prop, sky.
  * - `looks`: the water's USD material (docs/LOOK.md): the ocean's emitted colour of calm water,
  *   the wake map's foam laid over it (the renderer's mix, by a per-channel gain); `sky`: the
  *   ocean's dome, with the textures its layer "sky" (the renderer's sky, latitude-longitude).
@@ -91,6 +93,7 @@
 #include "core/ocean/ocean.h"
 #include "core/ocean/ocean_frame.h"
 #include "core/ocean/ocean_params.h"
+#include "core/render/aov.h"
 #include "core/render/look_params.h"
 #include "core/render/shot.h"
 #include "core/scene/path_motion.h"
@@ -206,6 +209,9 @@ public:
         const Params& p = context.params;
         if (!(mFps > 0.0)) throw ParamError("frames.fps: expected a number > 0");
         mShipAsset = p.child("ship").get<std::string>("asset");
+        if (auto found = context.assets.find(p.child("ship").path() + ".asset");
+            found != context.assets.end())
+            mShipMesh = found->second;
         try {
             mModel = std::make_unique<wake::WakeModel>(readWake(context), readShipPath(context));
         } catch (const std::invalid_argument& e) {
@@ -216,7 +222,7 @@ public:
         mOcean = std::make_unique<ocean::Ocean>(waves);
         mOutputs = ocean::kDisplacement | ocean::kFoam;
         if (mNeeds.surface) mOutputs |= ocean::kNormals | ocean::kVelocity;
-        mProps = readPropTracks(p, context.frames.start / mFps, context.seed);
+        mProps = readPropTracks(p, context.frames.start / mFps, context.seed, context.assets);
         readLayout(context);
         mFirstTime = context.frames.start / mFps;
         readCamera(p.child("camera"));
@@ -224,7 +230,7 @@ public:
         readWaterColors(context, p.child("look"), mLook);
         mLook.tileRepeat = 0;  // the mesh already spans the path: no copies of it
         mLook.foamLayers = {"foam", "wake"};
-        mLook.colorLayer = kHullLayer;
+        mMattes = wakeMattes();
         mWaterLook = wakeWaterLook();
         // With the textures, the dome shows the renderer's sky: one image for the job.
         mSky = skyDome(mLook, &mSun, mResolution, mNeeds.layers ? &mSkyLayer : nullptr);
@@ -277,28 +283,54 @@ public:
         data.sky = mSky;
         data.camera = camera(pose, t);
         data.lights.push_back(mSun);
-        Prop ship;
-        ship.path = "Ship";
-        ship.asset = mShipAsset;
-        ship.xform.translate = glm::dvec3(pose.position.x, 0.0, pose.position.y);
-        ship.xform.rotateXYZ = glm::vec3(0.0f, static_cast<float>(pose.headingDegrees()), 0.0f);
-        data.props.push_back(ship);
-        for (const PropTrack& track : mProps) data.props.push_back(track.at(t));
+        data.props = props(pose, t);
+        data.mattes = mMattes;
     }
 
     void render(FrameData& data, const RenderSettings& settings) const override {
-        // The hull, drawn flat from the map's `hull` mask: the shot shows where the ship is
-        // (celwater never reads the ship asset).
-        const TextureLayer* wake = nullptr;
-        for (const TextureLayer& l : data.layers)
-            if (l.name == "wake") wake = &l;
-        if (wake) data.layers.push_back(hullLayer(*wake));
-        data.render = renderShot(data, settings, mLook);
-        if (wake) data.layers.pop_back();
+        const ShotMotion motion = shotMotion(*this, data, settings);
+        data.render = renderShot(data, settings, mLook, &motion);
+    }
+
+    ScenePose pose(double frame) const override {
+        const double t = frame / mFps;
+        const PathPose at = mModel->ship().pose(t);
+        ScenePose out;
+        out.camera = camera(at, t);
+        for (const Prop& p : props(at, t)) out.props.push_back(p.xform);
+        return out;
     }
 
 private:
-    static constexpr const char* kHullLayer = "celwater_render_hull";
+    /// The ship on its path, then every `props` entry.
+    std::vector<Prop> props(const PathPose& pose, double t) const {
+        std::vector<Prop> out;
+        Prop ship;
+        ship.path = "Ship";
+        ship.asset = mShipAsset;
+        ship.mesh = mShipMesh;
+        ship.xform.translate = glm::dvec3(pose.position.x, 0.0, pose.position.y);
+        ship.xform.rotateXYZ = glm::vec3(0.0f, static_cast<float>(pose.headingDegrees()), 0.0f);
+        out.push_back(std::move(ship));
+        for (const PropTrack& track : mProps) out.push_back(track.at(t));
+        return out;
+    }
+
+    /// The shot's mattes (docs/COMPOSITING.md): the wake map's masks on the water, the ocean's
+    /// whitecaps everywhere, the ship, every prop and the sky.
+    std::vector<MatteElement> wakeMattes() const {
+        std::vector<MatteElement> m = {
+            {"water", kWaterObject, "", "", false},
+            {"foam", kWaterObject, "wake", "foam", false},
+            {"trail_foam", kWaterObject, "wake", "holes", false},
+            {"hull_forms", kWaterObject, "wake", "forms", false},
+            {"ripples", kWaterObject, "wake", "ripples", false},
+            {"whitecaps", kWaterObject, "foam", "foam", false},
+            {"ship", "/World/Ship", "", "", false}};
+        for (const PropTrack& track : mProps) m.push_back({track.name, "/World/Props/" + track.name, "", "", false});
+        m.push_back({"sky", kSkyObject, "", "", false});
+        return m;
+    }
 
     void readLayout(const EffectContext& context) {
         const Params& p = context.params;
@@ -485,37 +517,14 @@ private:
         return m;
     }
 
-    /// RGBA at half the map's size: the hull colour where ShipB encloses.
-    TextureLayer hullLayer(const TextureLayer& wake) const {
-        TextureLayer l;
-        l.name = kHullLayer;
-        l.repeat = false;
-        l.placement = wake.placement;
-        const Image& src = wake.image;
-        const int hc = src.channelIndex("hull");
-        const int r = std::max(1, src.width / 2);
-        l.image = Image(r, r, {"R", "G", "B", "A"});
-        if (hc < 0) return l;
-        const glm::vec3 colour = mLook.waterDeep * 0.35f + glm::vec3(0.18f, 0.04f, 0.03f);
-        for (int y = 0; y < r; ++y)
-            for (int x = 0; x < r; ++x) {
-                const float a = src.at(std::min(src.width - 1, x * 2 + 1),
-                                       std::min(src.height - 1, y * 2 + 1), hc);
-                float* o = &l.image.pixels[(std::size_t(y) * r + x) * 4];
-                o[0] = colour.x;
-                o[1] = colour.y;
-                o[2] = colour.z;
-                o[3] = a;
-            }
-        return l;
-    }
-
     enum class CameraMode { Fixed, Follow, UpAndAway };
 
     double mFps;
     int mResolution;
     OutputNeeds mNeeds;
     std::string mShipAsset;
+    std::shared_ptr<const AssetMesh> mShipMesh;  ///< drawn in the shot (null: none, or unreadable)
+    std::vector<MatteElement> mMattes;
     std::unique_ptr<wake::WakeModel> mModel;
     std::unique_ptr<ocean::Ocean> mOcean;
     unsigned mOutputs = 0;

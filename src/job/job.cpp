@@ -377,6 +377,17 @@ Job parseJob(json document) {
     job.output.renderHeight = out["render_resolution"][1].get<int>();
     job.output.compression = out["compression"].get<std::string>();
     job.output.renderCompression = out["render_compression"].get<std::string>();
+    job.output.renderAovs = 0;
+    if (out["render_aovs"].is_string()) {
+        job.output.renderAovs = kAovAll;
+    } else {
+        static const std::pair<const char*, unsigned> kGroups[] = {
+            {"depth", kAovDepth},   {"normal", kAovNormal}, {"position", kAovPosition},
+            {"motion", kAovMotion}, {"matte", kAovMattes},  {"cryptomatte", kAovCryptomatte}};
+        for (const auto& g : out["render_aovs"])
+            for (const auto& [name, bit] : kGroups)
+                if (g == name) job.output.renderAovs |= bit;
+    }
     job.output.colorspace = out["colorspace"].get<std::string>();
     job.output.display = out["display"].get<std::string>();
     job.output.view = out["view"].get<std::string>();

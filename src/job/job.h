@@ -32,6 +32,7 @@ struct OutputSettings {
     int renderHeight = 720;
     std::string compression = "piz";        ///< output.compression: the texture maps
     std::string renderCompression;          ///< output.render_compression: the shot renders
+    unsigned renderAovs = kAovAll;          ///< output.render_aovs as AovGroup bits
     std::string colorspace;  ///< "" = the config's scene_linear role
     std::string display;
     std::string view;

@@ -1,10 +1,12 @@
 #include "pipeline/frame_output.h"
 
+#include "core/render/aov.h"
 #include "io/exr/exr_writer.h"
 #include "io/preview/preview_writer.h"
 #include "io/vdb/vdb_writer.h"
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -79,11 +81,47 @@ void add(FrameFiles& out, std::string file, FileKind kind) {
     out.kinds.push_back(kind);
 }
 
+/// The render EXR's channel types and header (docs/COMPOSITING.md): Z, P and Cryptomatte in
+/// float, the camera (OpenEXR's worldToCamera and worldToNDC, the lens in mm), the sky's depth,
+/// and the Cryptomatte layer's attributes with its manifest (every object of the shot).
+void renderHeader(const FrameData& data, io::ExrOptions& o) {
+    const Image& img = data.render;
+    for (const std::string& c : img.channels)
+        if (aovFloatChannel(c)) o.floatChannels.push_back(c);
+    const Camera& cam = data.camera;
+    o.matrices.emplace_back("worldToCamera", worldToCameraMatrix(cam));
+    o.matrices.emplace_back("worldToNDC", worldToNdcMatrix(cam, img.width, img.height));
+    o.floats.emplace_back("cameraFocalLength", cam.focalLength);
+    o.floats.emplace_back("cameraHorizontalAperture", cam.horizontalAperture);
+    // The film back the render used: the horizontal aperture fits the width (square pixels).
+    o.floats.emplace_back("cameraVerticalAperture",
+                          cam.horizontalAperture * float(img.height) / float(std::max(img.width, 1)));
+    o.floats.emplace_back("cameraNearClip", cam.clippingRange.x);
+    o.floats.emplace_back("cameraFarClip", cam.clippingRange.y);
+    if (img.channelIndex("Z") >= 0) o.strings.emplace_back("celwater/skyDepth", "inf");
+    if (img.channelIndex(std::string(kCryptoLayer) + "00.R") >= 0) {
+        nlohmann::json manifest = nlohmann::json::object();
+        for (const std::string& name : shotObjects(data))
+            manifest[name] = fmt::format("{:08x}", cryptomatteHash(name));
+        const std::string key = "cryptomatte/" + cryptomatteKey(kCryptoLayer) + "/";
+        o.strings.emplace_back(key + "name", kCryptoLayer);
+        o.strings.emplace_back(key + "hash", "MurmurHash3_32");
+        o.strings.emplace_back(key + "conversion", "uint32_to_float32");
+        o.strings.emplace_back(key + "manifest", manifest.dump());
+    }
+}
+
 void writeShot(FrameData& data, const FrameOutputContext& c, int frame, const io::ExrOptions& exr,
                FrameFiles& files, StageClock& clock) {
     const job::OutputSettings& out = c.job.output;
     try {
-        c.effect->render(data, RenderSettings{out.renderWidth, out.renderHeight});
+        RenderSettings settings;
+        settings.width = out.renderWidth;
+        settings.height = out.renderHeight;
+        // The preview alone needs no AOVs.
+        settings.aovs = out.writeRender ? out.renderAovs : 0u;
+        settings.fps = c.job.frames.fps;
+        c.effect->render(data, settings);
     } catch (const std::exception& e) {
         throw std::runtime_error(fmt::format("effect '{}' failed to render frame {}: {}", c.job.effect, frame, e.what()));
     }
@@ -94,6 +132,7 @@ void writeShot(FrameData& data, const FrameOutputContext& c, int frame, const io
         ro.compression = out.renderCompression;
         ro.colorSpace = c.color.workingSpace();
         ro.layerName = "render";
+        renderHeader(data, ro);
         io::writeExr(c.paths.absolute(rel), data.render, ro);
         add(files, rel, FileKind::Render);
         clock.lap("render exr");

@@ -2,11 +2,14 @@
 
 #include "core/framespec/framespec.h"
 #include "io/image/image_reader.h"
+#include "io/usd/usd_asset.h"
 #include "job/schema_check.h"
 
 #include <fmt/format.h>
 
 #include <chrono>
+#include <cmath>
+#include <functional>
 #include <cstdlib>
 #include <set>
 
@@ -75,26 +78,101 @@ std::shared_ptr<const Image> loadImage(const std::string& where, const std::stri
     return std::make_shared<const Image>(std::move(read.image));
 }
 
-/// Every string field of `params` whose schema has "x-image" ({"colorspace": sibling field
-/// naming the file's colour space, "" = automatic}), walking objects through "properties".
-void loadParamImages(const nlohmann::json& schema, const nlohmann::json& params,
-                     const std::string& path, const fs::path& jobDir,
-                     const io::ColorManager& color,
-                     std::map<std::string, std::shared_ptr<const Image>>& out) {
+/// Calls fn(where, value, parent) for every non-empty string field of `params` whose schema has
+/// `marker`, walking objects through "properties" and arrays through "items" (where = its JSON
+/// path, parent = the object holding it).
+using MarkedField = std::function<void(const std::string&, const nlohmann::json& sub,
+                                       const nlohmann::json& value, const nlohmann::json& parent)>;
+void forEachMarked(const nlohmann::json& schema, const nlohmann::json& params,
+                   const std::string& path, const char* marker, const MarkedField& fn) {
+    if (params.is_array() && schema.contains("items")) {
+        for (std::size_t i = 0; i < params.size(); ++i)
+            forEachMarked(schema.at("items"), params[i], fmt::format("{}[{}]", path, i), marker, fn);
+        return;
+    }
     if (!params.is_object() || !schema.contains("properties")) return;
     for (const auto& [key, sub] : schema.at("properties").items()) {
         if (!params.contains(key)) continue;
         const nlohmann::json& value = params.at(key);
         const std::string where = path + "." + key;
-        if (sub.contains("x-image") && value.is_string() && !value.get<std::string>().empty()) {
-            const std::string spaceKey = sub.at("x-image").value("colorspace", "");
-            const std::string space = spaceKey.empty() || !params.contains(spaceKey)
-                                          ? std::string()
-                                          : params.at(spaceKey).get<std::string>();
-            out[where] = loadImage(where, value.get<std::string>(), space, jobDir, color);
-        }
-        loadParamImages(sub, value, where, jobDir, color, out);
+        if (sub.contains(marker) && value.is_string() && !value.get<std::string>().empty())
+            fn(where, sub, value, params);
+        forEachMarked(sub, value, where, marker, fn);
     }
+}
+
+/// Every image field ("x-image": {"colorspace": sibling field naming the file's colour space,
+/// "" = automatic}).
+void loadParamImages(const nlohmann::json& schema, const nlohmann::json& params,
+                     const fs::path& jobDir, const io::ColorManager& color,
+                     std::map<std::string, std::shared_ptr<const Image>>& out) {
+    forEachMarked(schema, params, "params", "x-image",
+                  [&](const std::string& where, const nlohmann::json& sub,
+                      const nlohmann::json& value, const nlohmann::json& parent) {
+                      const std::string spaceKey = sub.at("x-image").value("colorspace", "");
+                      const std::string space = spaceKey.empty() || !parent.contains(spaceKey)
+                                                    ? std::string()
+                                                    : parent.at(spaceKey).get<std::string>();
+                      out[where] = loadImage(where, value.get<std::string>(), space, jobDir, color);
+                  });
+}
+
+float linearToSrgb(float c) {
+    return c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
+}
+
+/// An asset's meshes as the shot draws them: faces fan-triangulated, colours (linear Rec.709,
+/// USD's convention) to the working space through the sRGB texture space (the same primaries).
+std::shared_ptr<const AssetMesh> assetMesh(const io::AssetGeometry& g, const io::ColorManager& color) {
+    auto mesh = std::make_shared<AssetMesh>();
+    for (const glm::dvec3& p : g.mesh.points) mesh->points.emplace_back(p);
+    std::size_t at = 0;
+    for (std::size_t f = 0; f < g.mesh.faceCounts.size(); ++f) {
+        const int n = g.mesh.faceCounts[f];
+        const glm::dvec3 c = g.faceColors[f];
+        const glm::vec3 working = color.srgbToWorking(glm::vec3(
+            linearToSrgb(float(c.x)), linearToSrgb(float(c.y)), linearToSrgb(float(c.z))));
+        for (int k = 1; k + 1 < n; ++k) {
+            const int idx[3] = {g.mesh.faceIndices[at], g.mesh.faceIndices[at + k],
+                                g.mesh.faceIndices[at + k + 1]};
+            bool valid = true;
+            for (int i : idx) valid = valid && i >= 0 && std::size_t(i) < g.mesh.points.size();
+            if (!valid) continue;
+            for (int i : idx) mesh->triangles.push_back(std::uint32_t(i));
+            mesh->colors.push_back(working);
+        }
+        at += std::size_t(std::max(n, 0));
+        if (at > g.mesh.faceIndices.size()) break;
+    }
+    return mesh;
+}
+
+/// Every prop asset field ("x-asset": true): read once, whatever the number of fields naming
+/// it; one that cannot be read is a warning (the stage still references it).
+void loadParamAssets(const nlohmann::json& schema, const nlohmann::json& params,
+                     const fs::path& jobDir, const io::ColorManager& color, PreparedJob& out) {
+    std::map<std::string, std::shared_ptr<const AssetMesh>> byFile;
+    std::set<std::string> failed;
+    forEachMarked(schema, params, "params", "x-asset",
+                  [&](const std::string& where, const nlohmann::json&, const nlohmann::json& value,
+                      const nlohmann::json&) {
+                      const std::string file = value.get<std::string>();
+                      if (failed.count(file)) return;
+                      auto found = byFile.find(file);
+                      if (found == byFile.end()) {
+                          const fs::path path = fs::path(file).is_absolute() ? fs::path(file) : jobDir / file;
+                          try {
+                              found = byFile.emplace(file, assetMesh(io::readAssetGeometry(path.string()), color)).first;
+                          } catch (const std::exception& e) {
+                              failed.insert(file);
+                              out.warnings.push_back(fmt::format(
+                                  "{}: asset '{}' left out of the shot (the stage still references it): {}",
+                                  where, file, e.what()));
+                              return;
+                          }
+                      }
+                      out.assets[where] = found->second;
+                  });
 }
 
 }  // namespace
@@ -141,8 +219,10 @@ PreparedJob prepareJob(JobSource source, const std::vector<std::string>& overrid
         problems.push_back(fmt::format("output.display/view: {}", e.what()));
     }
     if (!problems.empty()) throw job::JobError(problems);
-    loadParamImages(prepared.plugin->paramsSchema(), prepared.job.document.at("params"), "params",
+    loadParamImages(prepared.plugin->paramsSchema(), prepared.job.document.at("params"),
                     prepared.baseDir, *prepared.color, prepared.images);
+    loadParamAssets(prepared.plugin->paramsSchema(), prepared.job.document.at("params"),
+                    prepared.baseDir, *prepared.color, prepared);
     prepared.prepareSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return prepared;
 }
@@ -152,6 +232,7 @@ EffectContext makeContext(const PreparedJob& prepared) {
     EffectContext ctx = job::effectContext(prepared.job, color->workingSpace(),
                                            [color](const glm::vec3& c) { return color->srgbToWorking(c); });
     ctx.images = prepared.images;
+    ctx.assets = prepared.assets;
     return ctx;
 }
 

@@ -40,6 +40,10 @@ struct PreparedJob {
     std::shared_ptr<io::ColorManager> color;
     /// The images the params name (EffectContext::images), read and colour converted.
     std::map<std::string, std::shared_ptr<const Image>> images;
+    /// The prop assets the params name (EffectContext::assets), read once per job.
+    std::map<std::string, std::shared_ptr<const AssetMesh>> assets;
+    /// What the run should report before it starts: one line per asset it could not read.
+    std::vector<std::string> warnings;
     double prepareSeconds = 0.0;  ///< what prepareJob took (job, plugin, colour config, images)
 };
 

@@ -148,6 +148,7 @@ void Run::startFolder() {
     fs::create_directories(mOutDir);
     for (const char* sub : {"", "textures", "vdb", "render", "preview", "layers", "layers/clips", ".frames"})
         io::removeStaleTemporaries(mOutDir / sub);
+    for (const std::string& line : mP.warnings) mObserver.warning(line);
     if (mSingleStage && mFrames != mJobFrames)
         mObserver.warning(fmt::format("single USD mode: the stage holds the {} frames rendered ({}), not the job's {}; "
                                       "use --usd-mode clips to render chunks of one stage",

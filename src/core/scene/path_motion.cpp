@@ -46,13 +46,16 @@ Prop PropTrack::at(double t) const {
     Prop prop;
     prop.path = "Props/" + name;
     prop.asset = asset;
+    prop.mesh = mesh;
     const double y = height + bob * std::sin(2.0 * kPi * t / bobPeriod + bobPhase);
     prop.xform.translate = glm::dvec3(p.position.x, y, p.position.y);
     prop.xform.rotateXYZ = glm::vec3(0.0f, static_cast<float>(p.headingDegrees()), 0.0f);
     return prop;
 }
 
-std::vector<PropTrack> readPropTracks(const Params& params, double t0, std::uint64_t seed) {
+std::vector<PropTrack> readPropTracks(
+    const Params& params, double t0, std::uint64_t seed,
+    const std::map<std::string, std::shared_ptr<const AssetMesh>>& assets) {
     std::vector<PropTrack> out;
     const nlohmann::json& list = params.json().at("props");
     std::set<std::string> names;
@@ -63,6 +66,8 @@ std::vector<PropTrack> readPropTracks(const Params& params, double t0, std::uint
         if (!names.insert(track.name).second)
             throw ParamError(e.path() + ".name: \"" + track.name + "\" is used twice");
         track.asset = e.get<std::string>("asset");
+        if (auto found = assets.find(e.path() + ".asset"); found != assets.end())
+            track.mesh = found->second;
         try {
             track.motion = PathMotion(e.getPoints2("path"), e.get<double>("speed"), e.get<double>("offset"), t0);
         } catch (const std::invalid_argument&) {

@@ -18,6 +18,8 @@
 
 #include <glm/vec2.hpp>
 
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -74,6 +76,7 @@ struct PropTrack {
     double bob = 0.0;         ///< vertical bobbing amplitude, meters
     double bobPeriod = 1.0;   ///< seconds
     double bobPhase = 0.0;    ///< radians, from the seed and the entry's index
+    std::shared_ptr<const AssetMesh> mesh;  ///< the asset's geometry (null: not drawn)
 
     /// The prop at time t: translate (x, height + bob, z), heading about Y.
     Prop at(double t) const;
@@ -81,8 +84,11 @@ struct PropTrack {
 
 /// Reads `props` (an array of objects: name, asset, path, speed, offset, height, bob,
 /// bob_period) of validated params; t0 is the job's first frame's time. Throws ParamError
-/// naming the entry for a path without two distinct points or a repeated name.
-std::vector<PropTrack> readPropTracks(const Params& params, double t0, std::uint64_t seed);
+/// naming the entry for a path without two distinct points or a repeated name. Each track's
+/// mesh is `assets` at its asset field's path (EffectContext::assets), if there.
+std::vector<PropTrack> readPropTracks(
+    const Params& params, double t0, std::uint64_t seed,
+    const std::map<std::string, std::shared_ptr<const AssetMesh>>& assets);
 
 }  // namespace celwater
 

@@ -6,7 +6,9 @@
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfFloatAttribute.h>
 #include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfMatrixAttribute.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfStandardAttributes.h>
 #include <OpenEXR/ImfStringAttribute.h>
@@ -127,6 +129,12 @@ Imf::Header headerFor(const Image& img, const ExrOptions& options) {
                       Imf::StringAttribute(joined(options.dataChannels, ",")));
     // Only a date the caller gives (reproducible, e.g. from SOURCE_DATE_EPOCH): no wall clock.
     if (!options.captureDate.empty()) Imf::addCapDate(header, options.captureDate);
+    for (const auto& [name, value] : options.strings) header.insert(name, Imf::StringAttribute(value));
+    for (const auto& [name, value] : options.floats) header.insert(name, Imf::FloatAttribute(value));
+    for (const auto& [name, m] : options.matrices)
+        header.insert(name, Imf::M44fAttribute(Imath::M44f(m[0], m[1], m[2], m[3], m[4], m[5], m[6],
+                                                           m[7], m[8], m[9], m[10], m[11], m[12],
+                                                           m[13], m[14], m[15])));
     return header;
 }
 

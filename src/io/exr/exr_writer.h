@@ -34,6 +34,11 @@ struct ExrOptions {
     /// `capDate` ("YYYY:MM:DD hh:mm:ss"), omitted if empty (the default): the same Image must
     /// give the same bytes, so give a reproducible date only, never the wall clock.
     std::string captureDate;
+    /// Further header attributes, by name: strings, floats and 4×4 matrices (Imath M44f,
+    /// row-major m[row][col]), e.g. the render's camera and Cryptomatte manifest.
+    std::vector<std::pair<std::string, std::string>> strings;
+    std::vector<std::pair<std::string, float>> floats;
+    std::vector<std::pair<std::string, std::array<float, 16>>> matrices;
 };
 
 /// The compression names writeExr accepts.

@@ -8,6 +8,7 @@
 #include <pxr/sdf/layer.h>
 #include <pxr/sdf/path.h>
 #include <pxr/sdf/primSpec.h>
+#include <pxr/sdf/relationshipSpec.h>
 #include <pxr/vt/array.h>
 #include <pxr/vt/value.h>
 
@@ -68,17 +69,39 @@ Affine localXform(const SdfPrimSpecHandle& prim) {
     return x;
 }
 
-void collect(const SdfPrimSpecHandle& prim, const Affine& parent, PolyMesh& out) {
+/// The mesh's flat colour (see readAssetGeometry).
+glm::dvec3 meshColor(const SdfPrimSpecHandle& mesh) {
+    VtVec3fArray display;
+    if (defaultOf(mesh, "primvars:displayColor", display) && !display.empty())
+        return {display[0][0], display[0][1], display[0][2]};
+    SdfRelationshipSpecHandle binding = mesh->GetRelationships().get(TfToken("material:binding"));
+    if (binding) {
+        for (const SdfPath& target : binding->GetTargetPathList().GetAddedOrExplicitItems()) {
+            SdfPrimSpecHandle material = mesh->GetLayer()->GetPrimAtPath(target);
+            if (!material) continue;
+            for (const SdfPrimSpecHandle& shader : material->GetNameChildren()) {
+                GfVec3f c;
+                if (shader->GetTypeName() == "Shader" && defaultOf(shader, "inputs:diffuseColor", c))
+                    return {c[0], c[1], c[2]};
+            }
+        }
+    }
+    return glm::dvec3(0.18);
+}
+
+void collect(const SdfPrimSpecHandle& prim, const Affine& parent, AssetGeometry& out) {
     const Affine here = parent.then(localXform(prim));
     if (prim->GetTypeName() == "Mesh") {
         VtVec3fArray points;
         VtIntArray counts, indices;
         if (defaultOf(prim, "points", points) && defaultOf(prim, "faceVertexCounts", counts) &&
             defaultOf(prim, "faceVertexIndices", indices)) {
-            const int base = static_cast<int>(out.points.size());
-            for (const GfVec3f& p : points) out.points.push_back(here.apply({p[0], p[1], p[2]}));
-            out.faceCounts.insert(out.faceCounts.end(), counts.begin(), counts.end());
-            for (int i : indices) out.faceIndices.push_back(i + base);
+            PolyMesh& mesh = out.mesh;
+            const int base = static_cast<int>(mesh.points.size());
+            for (const GfVec3f& p : points) mesh.points.push_back(here.apply({p[0], p[1], p[2]}));
+            mesh.faceCounts.insert(mesh.faceCounts.end(), counts.begin(), counts.end());
+            for (int i : indices) mesh.faceIndices.push_back(i + base);
+            out.faceColors.insert(out.faceColors.end(), counts.size(), meshColor(prim));
         }
     }
     for (const SdfPrimSpecHandle& child : prim->GetNameChildren()) collect(child, here, out);
@@ -86,7 +109,7 @@ void collect(const SdfPrimSpecHandle& prim, const Affine& parent, PolyMesh& out)
 
 }  // namespace
 
-PolyMesh readAssetMeshes(const std::string& path) {
+AssetGeometry readAssetGeometry(const std::string& path) {
     initUsdRuntime();
     SdfLayerRefPtr layer = SdfLayer::FindOrOpen(path);
     if (!layer) throw std::runtime_error(path + ": cannot open as a USD layer");
@@ -94,10 +117,12 @@ PolyMesh readAssetMeshes(const std::string& path) {
     if (root.IsEmpty()) throw std::runtime_error(path + ": the layer has no defaultPrim");
     SdfPrimSpecHandle prim = layer->GetPrimAtPath(SdfPath::AbsoluteRootPath().AppendChild(root));
     if (!prim) throw std::runtime_error(path + ": the defaultPrim " + root.GetString() + " is not defined");
-    PolyMesh mesh;
-    collect(prim, Affine{}, mesh);
-    if (mesh.points.empty()) throw std::runtime_error(path + ": no Mesh with points below " + root.GetString());
-    return mesh;
+    AssetGeometry out;
+    collect(prim, Affine{}, out);
+    if (out.mesh.points.empty()) throw std::runtime_error(path + ": no Mesh with points below " + root.GetString());
+    return out;
 }
+
+PolyMesh readAssetMeshes(const std::string& path) { return readAssetGeometry(path).mesh; }
 
 }  // namespace celwater::io

@@ -6,7 +6,10 @@
 
 #include "core/geometry/slice.h"
 
+#include <glm/vec3.hpp>
+
 #include <string>
+#include <vector>
 
 namespace celwater::io {
 
@@ -16,6 +19,16 @@ namespace celwater::io {
 /// when it cannot be read, has no defaultPrim or no mesh. Sublayers and references inside the
 /// asset are not followed.
 PolyMesh readAssetMeshes(const std::string& path);
+
+/// readAssetMeshes() with each face's flat colour, as authored (linear, the asset's Rec.709
+/// primaries by USD's convention): the mesh's `primvars:displayColor` (its first value), else
+/// the `inputs:diffuseColor` of a UsdPreviewSurface in the Material its `material:binding`
+/// targets (inside the same layer), else 0.18 grey. Same errors.
+struct AssetGeometry {
+    PolyMesh mesh;
+    std::vector<glm::dvec3> faceColors;  ///< one per face of `mesh`
+};
+AssetGeometry readAssetGeometry(const std::string& path);
 
 }  // namespace celwater::io
 
