@@ -94,7 +94,11 @@
  *   relies on repeat wrap (t = 0 is the texture's bottom row).
  * - camera: camera.*; lights: DistantLight "Sun" pointing from the sun seen at sky.sun.
  * - render: the underwater composite (own projection, see underwater.h: the background image
- *   surface and the mip-mapped texture are not what the core shot renderer draws).
+ *   surface and the mip-mapped texture are not what the core shot renderer draws), with the
+ *   props (fish) drawn from their assets' meshes by the core renderer (cel bands, the caustic
+ *   lines falling on them, the water's fog) laid over the plane, under ScatI; the AOVs from
+ *   the same per-pixel values; mattes (docs/COMPOSITING.md): lines, sun, beams, water, sky,
+ *   one per prop (its name), each the element's share of the pixel (they sum to 1).
  * - looks: the plane's USD material (docs/LOOK.md): water.color emitted at water.opacity, the
  *   `caustics` layer's lines added (× water.line_opacity / water.opacity); sky: a dome showing
  *   the `sky` layer (without textures, the mean of sky.top_color and sky.bottom_color).
@@ -119,6 +123,8 @@
 #include "core/caustics/underwater.h"
 #include "core/math/srgb.h"
 #include "core/math/xform.h"
+#include "core/render/aov.h"
+#include "core/render/shot.h"
 #include "core/math/random.h"
 #include "core/scene/path_motion.h"
 
@@ -240,6 +246,21 @@ public:
         buildSurface();
         mWaterLook = waterLook(mLook, mLineOpacity);
         mSkyLook = {0.5f * (mSky.top + mSky.bottom), 1.0f, "sky"};
+        mMattes = causticsMattes();
+        // The props under water: the sun's bands, the caustic lines falling on them from the
+        // plane above (its texture at their x, z), fogged towards the background's colours.
+        mPropLook.underwater = true;
+        mPropLook.transparentSky = true;
+        mPropLook.waterDeep = mSky.bottom;
+        mPropLook.waterShallow = mSky.top;
+        mPropLook.underwaterVisibility = static_cast<float>(mLook.fogDistance);
+        mPropLook.foamLayers.clear();
+        mPropLook.propLightLayer = "caustics";
+        mPropLook.propLightChannel = "A";
+        mPropLook.propLightColor = mLineColor * static_cast<float>(mLineOpacity);
+        const float tilesPerMeter = static_cast<float>(mLook.tiles / mLook.size);
+        mPropLook.propLightScale = glm::vec2(tilesPerMeter);
+        mPropLook.propLightOffset = glm::vec2(static_cast<float>(0.5 * mLook.tiles));
     }
 
     FrameData evaluate(double frame, const Interrupter* interrupt) const override {
@@ -271,6 +292,7 @@ public:
         data.lights.assign(1, mSun);
         data.looks.assign(1, mWaterLook);
         data.sky = mSkyLook;
+        data.mattes = mMattes;
         data.layers.resize(3);
 
         // The layers side by side: each thread picks up the other's work while one is in a
@@ -297,12 +319,94 @@ public:
         const ScatterPlan scatter(mScatter, mSky, mSeed, t, settings.width, settings.height);
         const std::shared_ptr<const UnderwaterView> view =
             viewOf(data.camera, mips.width(), mips.height(), background);
+        const ShotMotion motion = shotMotion(*this, data, settings);
+        const Image props = renderProps(data, settings, motion);
+        const Image* fish = props.empty() ? nullptr : &props;
         if (data.render.pixels.empty()) data.render = std::move(state->spareRender);
-        view->renderInto(data.render, mips, &scatter);
+        if (settings.aovs == 0) {
+            view->renderInto(data.render, mips, &scatter, fish);
+        } else {
+            Image beauty;
+            view->renderInto(beauty, mips, &scatter, fish);
+            const AovLayout layout(settings.aovs, data.mattes, shotObjects(data));
+            view->fillAovs(data.render, beauty, mips, &scatter, fish,
+                           underwaterAovs(data, settings, layout, motion));
+        }
         data.effectState = std::move(state);
     }
 
+    ScenePose pose(double frame) const override {
+        ScenePose out;
+        out.camera = mCamera;
+        for (const PropTrack& track : mProps) out.props.push_back(track.at(frame / mFps).xform);
+        return out;
+    }
+
 private:
+    /// The props with a mesh through the shot renderer over nothing (premultiplied RGBA, with
+    /// the geometry AOVs and the Cryptomatte the composite needs): lit by the sun's bands and
+    /// the caustic lines above them, fogged like the water. Empty without such props.
+    Image renderProps(FrameData& data, const RenderSettings& settings,
+                      const ShotMotion& motion) const {
+        bool any = false;
+        for (const Prop& p : data.props) any = any || (p.mesh && !p.mesh->triangles.empty());
+        if (!any) return Image();
+        RenderSettings pass = settings;
+        pass.aovs = settings.aovs ? (settings.aovs & ~unsigned(kAovMattes)) | kAovCryptomatte : 0u;
+        // The props alone: the plane is the view's (its surface would hide them from below).
+        SurfaceMesh surface = std::move(data.surface);
+        data.surface = SurfaceMesh();
+        Image out;
+        try {
+            out = renderShot(data, pass, mPropLook, &motion);
+        } catch (...) {
+            data.surface = std::move(surface);
+            throw;
+        }
+        data.surface = std::move(surface);
+        return out;
+    }
+
+    /// The AOV inputs of the view: the objects, the kinds of the mattes (lines, sun, beams,
+    /// water and sky are the view's own; the rest are props), the sun's disc, the poses.
+    UnderwaterAovs underwaterAovs(const FrameData& data, const RenderSettings& settings,
+                                  const AovLayout& layout, const ShotMotion& motion) const {
+        UnderwaterAovs in;
+        in.layout = &layout;
+        const std::vector<std::string> objects = shotObjects(data);
+        in.water = 0;
+        in.sky = skyIndex(data);
+        in.matteObject = matteObjects(data.mattes, objects);
+        for (const MatteElement& e : data.mattes) {
+            const std::string& n = e.name;
+            in.matteKind.push_back(!e.object.empty() ? UnderwaterMatte::Object
+                                   : n == "lines"    ? UnderwaterMatte::Lines
+                                   : n == "sun"      ? UnderwaterMatte::Sun
+                                   : n == "beams"    ? UnderwaterMatte::Beams
+                                   : n == "water"    ? UnderwaterMatte::Water
+                                                     : UnderwaterMatte::Sky);
+        }
+        for (std::size_t k = 0; k < objects.size(); ++k)
+            in.ids.emplace_back(cryptomatteId(cryptomatteHash(objects[k])), std::uint32_t(k));
+        in.sunCentre = {mSky.sun.x * settings.width, mSky.sun.y * settings.height};
+        in.sunRadius = mSky.sunRadius * settings.height;
+        in.before = settings.aovs & kAovMotion ? motion.before.camera : data.camera;
+        in.after = settings.aovs & kAovMotion ? motion.after.camera : data.camera;
+        return in;
+    }
+
+    /// The shot's mattes (docs/COMPOSITING.md): the view's elements, then each prop.
+    std::vector<MatteElement> causticsMattes() const {
+        std::vector<MatteElement> m = {{"lines", "", "", "", false},
+                                       {"sun", "", "", "", false},
+                                       {"beams", "", "", "", false},
+                                       {"water", "", "", "", false},
+                                       {"sky", "", "", "", false}};
+        for (const PropTrack& track : mProps)
+            m.push_back({track.name, "/World/Props/" + track.name, "", "", false});
+        return m;
+    }
+
     /// What one frame hands from evaluate to render, kept with its FrameData for the next one.
     struct FrameState {
         TextureMips mips;    ///< of the caustics layer's A times the line opacity
@@ -529,6 +633,8 @@ private:
     MaterialLook mWaterLook;
     SkyLook mSkyLook;
     SurfaceMesh mSurface;
+    std::vector<MatteElement> mMattes;
+    ShotLook mPropLook;  ///< the props' pass (renderProps)
     mutable std::mutex mBackgroundMutex;
     mutable std::shared_ptr<const Image> mBackground;
     mutable std::mutex mViewMutex;

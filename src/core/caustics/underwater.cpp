@@ -4,6 +4,7 @@
 #include "core/caustics/scatter.h"
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <glm/geometric.hpp>
@@ -492,13 +493,19 @@ bool UnderwaterView::matches(const Camera& camera, int textureWidth, int texture
 }
 
 void UnderwaterView::compositeRow(const TextureMips& texture, int y, const float* sc, int scc,
-                                  int scBegin, int scEnd, float* px) const {
+                                  int scBegin, int scEnd, const float* pr, float* px) const {
     const bool dense = !texture.mFast.empty() && texture.mFast[0].stride == 1 &&
                        texture.mFast[0].scale == 1.0f;
     if (dense)
-        compositeRowT<true>(texture, y, sc, scc, scBegin, scEnd, px);
+        compositeRowT<true>(texture, y, sc, scc, scBegin, scEnd, pr, px);
     else
-        compositeRowT<false>(texture, y, sc, scc, scBegin, scEnd, px);
+        compositeRowT<false>(texture, y, sc, scc, scBegin, scEnd, pr, px);
+}
+
+float UnderwaterView::lineAlpha(const TextureMips& texture, const float* p, int x) const {
+    const float f = p[slot(3, x)];
+    if (texture.empty() || texture.mFast[0].data == nullptr || !(f > 0.0f)) return 0.0f;
+    return texture.sampleWrapped(p[slot(4, x)], p[slot(5, x)], p[slot(6, x)]) * f;
 }
 
 #if defined(__SSE2__)
@@ -592,7 +599,7 @@ inline __m128 mix4(__m128 a, __m128 b, __m128 u) {
 
 template <bool Dense>
 void UnderwaterView::compositeRowT(const TextureMips& texture, int y, const float* sc, int scc,
-                                   int scBegin, int scEnd, float* px) const {
+                                   int scBegin, int scEnd, const float* pr, float* px) const {
     const int w = mBackground->width;
     const bool lines = !texture.empty() && texture.mFast[0].data != nullptr;
     const TextureMips::FastLevel* levels = texture.mFast.data();
@@ -662,6 +669,18 @@ void UnderwaterView::compositeRowT(const TextureMips& texture, int y, const floa
             r = mix4(r, lr, al);
             g = mix4(g, lg, al);
             b = mix4(b, lb, al);
+            if (pr) {
+                // The props, premultiplied RGBA per pixel, as ScatI below.
+                __m128 q0 = _mm_loadu_ps(pr + static_cast<std::size_t>(x) * 4);
+                __m128 q1 = _mm_loadu_ps(pr + static_cast<std::size_t>(x) * 4 + 4);
+                __m128 q2 = _mm_loadu_ps(pr + static_cast<std::size_t>(x) * 4 + 8);
+                __m128 q3 = _mm_loadu_ps(pr + static_cast<std::size_t>(x) * 4 + 12);
+                _MM_TRANSPOSE4_PS(q0, q1, q2, q3);
+                const __m128 keep = _mm_sub_ps(one, q3);
+                r = _mm_add_ps(_mm_mul_ps(r, keep), q0);
+                g = _mm_add_ps(_mm_mul_ps(g, keep), q1);
+                b = _mm_add_ps(_mm_mul_ps(b, keep), q2);
+            }
             if (sc && x + 4 > scBegin && x < scEnd) {
                 // ScatI is RGBA per pixel: transposed to planes, blended premultiplied.
                 __m128 s0 = _mm_loadu_ps(sc + static_cast<std::size_t>(x) * 4);
@@ -695,6 +714,12 @@ void UnderwaterView::compositeRowT(const TextureMips& texture, int y, const floa
         float r = p[slot(0, x)] * (1.0f - al) + lineColor.r * al;
         float g = p[slot(1, x)] * (1.0f - al) + lineColor.g * al;
         float b = p[slot(2, x)] * (1.0f - al) + lineColor.b * al;
+        if (pr) {
+            const float* q = pr + static_cast<std::size_t>(x) * 4;
+            r = r * (1.0f - q[3]) + q[0];
+            g = g * (1.0f - q[3]) + q[1];
+            b = b * (1.0f - q[3]) + q[2];
+        }
         if (sc && x >= scBegin && x < scEnd) {
             const float* s = sc + static_cast<std::size_t>(x) * scc;
             r = r * (1.0f - s[3]) + s[0];
@@ -723,7 +748,7 @@ Image UnderwaterView::render(const TextureMips& texture, const Image& scatter) c
             compositeRow(texture, y,
                          haveScatter ? &scatter.pixels[static_cast<std::size_t>(y) * w * scc]
                                      : nullptr,
-                         scc, 0, w, &out.pixels[static_cast<std::size_t>(y) * w * 4]);
+                         scc, 0, w, nullptr, &out.pixels[static_cast<std::size_t>(y) * w * 4]);
 #if defined(__SSE2__)
         _mm_sfence();  // the streamed rows are complete before the task ends
 #endif
@@ -739,6 +764,11 @@ Image UnderwaterView::render(const TextureMips& texture, const ScatterPlan* scat
 
 void UnderwaterView::renderInto(Image& out, const TextureMips& texture,
                                 const ScatterPlan* scatter) const {
+    renderInto(out, texture, scatter, nullptr);
+}
+
+void UnderwaterView::renderInto(Image& out, const TextureMips& texture, const ScatterPlan* scatter,
+                                const Image* props) const {
     if (texture.width() != mTextureWidth || texture.height() != mTextureHeight)
         throw std::invalid_argument("UnderwaterView::render: texture size differs");
     const int w = mBackground->width;
@@ -747,6 +777,26 @@ void UnderwaterView::renderInto(Image& out, const TextureMips& texture,
     reuseLargeImage(out, w, h, kRgba, 1.0f);
     if (w <= 0 || h <= 0) return;
     if (!scatter || scatter->width() != w || scatter->height() != h) scatter = nullptr;
+    if (props && (props->width != w || props->height != h || props->channelCount() < 4))
+        throw std::invalid_argument("UnderwaterView::render: the props' image differs in size");
+    // A props image with AOVs is read in its first four channels: packed once.
+    std::vector<float> packed;
+    const float* propPixels = nullptr;
+    if (props) {
+        const std::size_t nc = std::size_t(props->channelCount());
+        if (nc == 4) {
+            propPixels = props->pixels.data();
+        } else {
+            packed.resize(std::size_t(w) * std::size_t(h) * 4);
+            tbb::parallel_for(0, h, [&](int y) {
+                for (int x = 0; x < w; ++x)
+                    for (int c = 0; c < 4; ++c)
+                        packed[(std::size_t(y) * w + x) * 4 + c] =
+                            props->pixels[(std::size_t(y) * w + x) * nc + c];
+            });
+            propPixels = packed.data();
+        }
+    }
     tbb::parallel_for(tbb::blocked_range<int>(0, h, 4), [&](const tbb::blocked_range<int>& r) {
         // ScatI row by row into a transparent row: only its non-transparent span is written,
         // and put back to transparent after the row is blended.
@@ -766,6 +816,7 @@ void UnderwaterView::renderInto(Image& out, const TextureMips& texture,
             if (scatter) scatter->renderRowSpan(y, row, begin, end);
             // Outside ScatI's span its pixels are transparent: c · (1 - 0) + 0 = c, skipped.
             compositeRow(texture, y, row, 4, begin, end,
+                         propPixels ? propPixels + static_cast<std::size_t>(y) * w * 4 : nullptr,
                          &out.pixels[static_cast<std::size_t>(y) * w * 4]);
             for (int x = begin; x < end; ++x)
                 std::copy(clear, clear + 4, row + static_cast<std::size_t>(x) * 4);
@@ -773,6 +824,137 @@ void UnderwaterView::renderInto(Image& out, const TextureMips& texture,
 #if defined(__SSE2__)
         _mm_sfence();  // the streamed rows are complete before the task ends
 #endif
+    });
+}
+
+namespace {
+
+/// A props pass's AOV channels, found by name (-1: absent).
+struct PropChannels {
+    int a, z, n, p, fwd, bwd, crypto;
+    explicit PropChannels(const Image& img)
+        : a(img.channelIndex("A")), z(img.channelIndex("Z")), n(img.channelIndex("N.X")),
+          p(img.channelIndex("P.X")), fwd(img.channelIndex("forward.u")),
+          bwd(img.channelIndex("backward.u")),
+          crypto(img.channelIndex(std::string(kCryptoLayer) + "00.R")) {}
+};
+
+}  // namespace
+
+void UnderwaterView::fillAovs(Image& out, const Image& beauty, const TextureMips& texture,
+                              const ScatterPlan* scatter, const Image* props,
+                              const UnderwaterAovs& in) const {
+    const AovLayout& layout = *in.layout;
+    const int w = mBackground->width, h = mBackground->height;
+    reuseLargeImage(out, w, h, layout.channels, 0.0f);
+    if (w <= 0 || h <= 0) return;
+    if (!scatter || scatter->width() != w || scatter->height() != h) scatter = nullptr;
+    if (props && (props->width != w || props->height != h)) props = nullptr;
+    const PropChannels pc = props ? PropChannels(*props) : PropChannels(Image());
+    const std::size_t nc = std::size_t(layout.channelCount);
+    const std::size_t pnc = props ? std::size_t(props->channelCount()) : 0;
+    const std::size_t nm = in.matteKind.size();
+    const PixelProjector now(mCamera, w, h), before(in.before, w, h), after(in.after, w, h);
+    const glm::dmat3 rot = rotationXYZ(mCamera.xform.rotateXYZ);
+    const glm::dvec3 eye = mCamera.xform.translate;
+    const double hAp = mCamera.horizontalAperture, vAp = hAp * h / w;
+    const double focal = mCamera.focalLength;
+    const double rise = mLook.height - eye.y;
+    auto objectOf = [&](float id) {
+        for (const auto& [value, index] : in.ids)
+            if (value == id) return index;
+        return kNoObject;
+    };
+    tbb::enumerable_thread_specific<PixelAovs> accumulators(layout);
+    tbb::parallel_for(tbb::blocked_range<int>(0, h, 4), [&](const tbb::blocked_range<int>& r) {
+        PixelAovs& acc = accumulators.local();
+        std::vector<float> row(scatter ? std::size_t(w) * 4 : 0);
+        float mattes[kMaxMattes];
+        for (int y = r.begin(); y != r.end(); ++y) {
+            int begin = 0, end = 0;
+            if (scatter) {
+                const float* clear = scatter->transparent();
+                for (int x = 0; x < w; ++x) std::copy(clear, clear + 4, &row[std::size_t(x) * 4]);
+                scatter->renderRowSpan(y, row.data(), begin, end);
+            }
+            const float* const p = rowBlock(y);
+            for (int x = 0; x < w; ++x) {
+                const std::size_t i = std::size_t(y) * w + std::size_t(x);
+                float* o = &out.pixels[i * nc];
+                std::copy(&beauty.pixels[i * 4], &beauty.pixels[i * 4] + 4, o);
+                acc.clear();
+                const float beams = x >= begin && x < end ? row[std::size_t(x) * 4 + 3] : 0.0f;
+                const float under = 1.0f - beams;  // what ScatI lets through
+                // The props' fragments: one per Cryptomatte rank of the pass.
+                float covered = 0.0f;
+                if (props && pc.a >= 0) {
+                    const float* q = &props->pixels[i * pnc];
+                    covered = std::min(1.0f, q[pc.a]);
+                    AovFragment f;
+                    if (pc.z >= 0) f.depth = q[pc.z];
+                    if (pc.n >= 0) f.normal = {q[pc.n], q[pc.n + 1], q[pc.n + 2]};
+                    if (pc.p >= 0) f.position = {q[pc.p], q[pc.p + 1], q[pc.p + 2]};
+                    if (pc.fwd >= 0) f.forward = {q[pc.fwd], q[pc.fwd + 1]};
+                    if (pc.bwd >= 0) f.backward = {q[pc.bwd], q[pc.bwd + 1]};
+                    for (int k = 0; pc.crypto >= 0 && k < kCryptoRanks; ++k) {
+                        f.weight = q[pc.crypto + 2 * k + 1];
+                        if (!(f.weight > 0.0f)) break;
+                        f.object = objectOf(q[pc.crypto + 2 * k]);
+                        for (std::size_t m = 0; m < nm; ++m)
+                            mattes[m] = in.matteKind[m] == UnderwaterMatte::Beams ? beams
+                                        : in.matteKind[m] == UnderwaterMatte::Object &&
+                                                  in.matteObject[m] == f.object
+                                            ? under
+                                            : 0.0f;
+                        acc.add(f, mattes);
+                    }
+                }
+                // What lies behind them: the plane where the ray meets it, else the sky.
+                AovFragment f;
+                f.weight = 1.0f - covered;
+                const float hit = p[slot(3, x)];
+                const float lines = lineAlpha(texture, p, x);
+                const float tint = static_cast<float>(mLook.surfaceOpacity) * hit;
+                const glm::dvec3 d = rot * glm::dvec3(((x + 0.5) / w - 0.5) * hAp,
+                                                      (0.5 - (y + 0.5) / h) * vAp, -focal);
+                glm::dvec2 at, then;
+                float skyShare = 1.0f;
+                if (hit > 0.0f && d.y > 1e-12 && rise > 0.0) {
+                    const double t = rise / d.y;
+                    const glm::dvec3 point = eye + t * d;
+                    f.object = in.water;
+                    f.depth = float(t * focal);
+                    f.position = glm::vec3(point);
+                    f.normal = glm::vec3(0.0f, -1.0f, 0.0f);  // the underside, facing the camera
+                    const bool ok = now.project(point, at);
+                    f.forward = pixelMotion(at, then, ok && after.project(point, then));
+                    f.backward = pixelMotion(at, then, ok && before.project(point, then));
+                    skyShare = (1.0f - tint) * (1.0f - lines);
+                } else {
+                    f.object = in.sky;
+                    const glm::dvec3 dir = glm::normalize(d);
+                    const bool ok = now.projectDirection(dir, at);
+                    f.forward = pixelMotion(at, then, ok && after.projectDirection(dir, then));
+                    f.backward = pixelMotion(at, then, ok && before.projectDirection(dir, then));
+                }
+                const double sunDistance = glm::length(glm::dvec2(x + 0.5, y + 0.5) - in.sunCentre);
+                const float disc = float(std::clamp(in.sunRadius - sunDistance + 0.5, 0.0, 1.0));
+                for (std::size_t m = 0; m < nm; ++m) {
+                    float v = 0.0f;
+                    switch (in.matteKind[m]) {
+                        case UnderwaterMatte::Object: v = in.matteObject[m] == f.object ? under : 0.0f; break;
+                        case UnderwaterMatte::Lines: v = lines * under; break;
+                        case UnderwaterMatte::Sun: v = skyShare * disc * under; break;
+                        case UnderwaterMatte::Beams: v = beams; break;
+                        case UnderwaterMatte::Water: v = tint * (1.0f - lines) * under; break;
+                        case UnderwaterMatte::Sky: v = skyShare * under; break;
+                    }
+                    mattes[m] = v;
+                }
+                acc.add(f, mattes);
+                acc.write(o);
+            }
+        }
     });
 }
 

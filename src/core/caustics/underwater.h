@@ -25,6 +25,7 @@
 #define CELWATER_CORE_CAUSTICS_UNDERWATER_H
 
 #include "core/raster/raster.h"
+#include "core/render/aov.h"
 
 #include <celwater/framedata.h>
 #include <celwater/image.h>
@@ -40,6 +41,30 @@
 namespace celwater {
 
 class ScatterPlan;
+
+/// What an underwater matte element is (FrameData::mattes of the caustics, in order): the
+/// weight of its part in the composite, so that the mattes of a pixel sum to 1.
+enum class UnderwaterMatte {
+    Object,  ///< a prop by its object (MatteElement::object): its coverage under ScatI
+    Lines,   ///< the caustic lines
+    Sun,     ///< the sun's disc, where the sky shows
+    Beams,   ///< ScatI: the beams and the light near the sun (in front of everything)
+    Water,   ///< the plane's tint
+    Sky,     ///< the background image surface (sky and sun)
+};
+
+/// What UnderwaterView::fillAovs needs besides the view: the layout, the objects' indices, the
+/// kind of every matte element, the sun disc (pixels) and the poses at frame ± 1.
+struct UnderwaterAovs {
+    const AovLayout* layout = nullptr;
+    std::uint32_t water = 0, sky = 0;                ///< object indices
+    std::vector<std::uint32_t> matteObject;          ///< per element (Object kind)
+    std::vector<UnderwaterMatte> matteKind;          ///< per element
+    std::vector<std::pair<float, std::uint32_t>> ids;  ///< Cryptomatte id → object index
+    glm::dvec2 sunCentre{0.0};                       ///< pixels
+    double sunRadius = 0.0;                          ///< pixels
+    Camera before, after;                            ///< the camera at frame − 1, + 1
+};
 
 struct UnderwaterLook {
     double height = 0.0;     ///< water plane height, meters
@@ -195,15 +220,30 @@ public:
     /// already is background-sized RGBA its storage is reused (no allocation, no clearing;
     /// every pixel is overwritten, A = 1), else it is resized. The same bytes as render().
     void renderInto(Image& out, const TextureMips& texture, const ScatterPlan* scatter) const;
+    /// The same with `props` (premultiplied RGBA of the background's size, e.g. a
+    /// renderShot pass with ShotLook::transparentSky; null = none) laid over the plane and
+    /// its lines, under ScatI.
+    void renderInto(Image& out, const TextureMips& texture, const ScatterPlan* scatter,
+                    const Image* props) const;
+    /// The render with AOVs: `out` gets aovs.layout's channels, R, G, B, A copied from `beauty`
+    /// (renderInto's), the AOVs from the same per-pixel values (aov.h's accumulation): the
+    /// props' fragments from `props` (its A, Z, N, P, motion and Cryptomatte channels), the
+    /// plane where the ray meets it, else the sky.
+    void fillAovs(Image& out, const Image& beauty, const TextureMips& texture,
+                  const ScatterPlan* scatter, const Image* props, const UnderwaterAovs& aovs) const;
 
 private:
     /// Row y into `out`; ScatI's row (if any) is blended over pixels [scatterBegin,
     /// scatterEnd) only, being transparent elsewhere.
     void compositeRow(const TextureMips& texture, int y, const float* scatterRow,
-                      int scatterChannels, int scatterBegin, int scatterEnd, float* out) const;
+                      int scatterChannels, int scatterBegin, int scatterEnd, const float* propRow,
+                      float* out) const;
     template <bool Dense>
     void compositeRowT(const TextureMips& texture, int y, const float* scatterRow,
-                       int scatterChannels, int scatterBegin, int scatterEnd, float* out) const;
+                       int scatterChannels, int scatterBegin, int scatterEnd,
+                       const float* propRow, float* out) const;
+    /// The lines' opacity at pixel x of row block p (0 without lines or off the plane).
+    float lineAlpha(const TextureMips& texture, const float* p, int x) const;
     /// Row y's block of per-pixel values (see mPixels).
     const float* rowBlock(int y) const {
         return mPixels.data() + static_cast<std::size_t>(y) * kValues * mPitch;

@@ -82,6 +82,18 @@ std::string cryptomatteKey(const std::string& layerName) {
     return std::string(hex, 7);
 }
 
+std::vector<std::uint32_t> matteObjects(const std::vector<MatteElement>& mattes,
+                                        const std::vector<std::string>& objects) {
+    std::vector<std::uint32_t> out;
+    for (const MatteElement& e : mattes) {
+        std::uint32_t index = kNoObject;
+        for (std::size_t k = 0; k < objects.size() && !e.object.empty(); ++k)
+            if (objects[k] == e.object) index = std::uint32_t(k);
+        out.push_back(index);
+    }
+    return out;
+}
+
 bool aovFloatChannel(const std::string& name) {
     return name == "Z" || name.rfind("P.", 0) == 0 || name.rfind(kCryptoLayer, 0) == 0;
 }

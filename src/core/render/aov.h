@@ -88,6 +88,12 @@ public:
     bool wantsMotion() const { return forward >= 0; }
 };
 
+/// Per element of `mattes`, the index of its object in `objects` (kNoObject: none, or an
+/// element the effect's own renderer fills).
+constexpr std::uint32_t kNoObject = 0xffffffffu;
+std::vector<std::uint32_t> matteObjects(const std::vector<MatteElement>& mattes,
+                                        const std::vector<std::string>& objects);
+
 /// The channels written as float32 (Z, P, Cryptomatte); every other one is half.
 bool aovFloatChannel(const std::string& name);
 

@@ -260,6 +260,7 @@ struct Shader {
     float glintCos = 1.0f;
     std::vector<Sampler> foams;
     Sampler color;
+    Sampler propLight;  ///< ShotLook::propLightLayer
     // Mesh attributes.
     const glm::vec3* normals = nullptr;
     const glm::vec2* st = nullptr;
@@ -274,7 +275,10 @@ struct Shader {
         return mix3(look->waterDeep, look->waterShallow, t);
     }
 
-    glm::vec3 miss(const glm::vec3& d) const { return look->underwater ? fog(d) : sky(d, true); }
+    glm::vec3 miss(const glm::vec3& d) const {
+        if (look->transparentSky) return glm::vec3(0.0f);
+        return look->underwater ? fog(d) : sky(d, true);
+    }
 
     /// Shades a surface hit. d: unit view ray (world), dist: meters along it, tri: source
     /// triangle's vertex indices, b: its barycentrics.
@@ -344,10 +348,16 @@ struct Shader {
 
     /// Shades a prop's face (flat normal n, world): its colour under the sun's cel bands, the
     /// darkest band kPropShadow of it, faded by distance like the water.
-    glm::vec3 prop(const glm::vec3& d, float dist, glm::vec3 n, const glm::vec3& color) const {
+    glm::vec3 prop(const glm::vec3& d, float dist, glm::vec3 n, const glm::vec3& color,
+                   const glm::vec3& at) const {
         if (glm::dot(n, d) > 0.0f) n = -n;  // two-sided
         const float band = quantize(std::max(0.0f, glm::dot(n, sun)), look->celBands);
-        return distanceFade(color * mix3(glm::vec3(kPropShadow), sunTint, band), d, dist);
+        glm::vec3 out = color * mix3(glm::vec3(kPropShadow), sunTint, band);
+        if (propLight && n.y > 0.0f) {
+            const glm::vec2 st = glm::vec2(at.x, at.z) * look->propLightScale + look->propLightOffset;
+            out += look->propLightColor * (propLight.sample(st, 1).x * n.y);
+        }
+        return distanceFade(out, d, dist);
     }
 };
 
@@ -809,6 +819,10 @@ PropScene propScene(const FrameData& data, const ShotMotion* motion) {
     return s;
 }
 
+glm::dvec3 interpolateProp(const PropScene& s, const std::uint32_t v[3], const glm::vec3& b) {
+    return s.world[v[0]] * double(b.x) + s.world[v[1]] * double(b.y) + s.world[v[2]] * double(b.z);
+}
+
 /// Sets up the props' triangles into `out` (after every surface chunk: a depth tie keeps the
 /// water).
 void setupProps(const PropScene& props, const glm::dvec3& eye, const glm::dmat3& viewRot,
@@ -830,7 +844,7 @@ void setupProps(const PropScene& props, const glm::dvec3& eye, const glm::dmat3&
 /// The mattes of data.mattes as the shot renderer fills them: each element's object (its index
 /// in shotObjects(), or none) and mask sampler.
 struct MatteSpec {
-    std::uint32_t object = 0xffffffffu;
+    std::uint32_t object = kNoObject;
     Sampler mask;
     bool masked = false;
     bool invert = false;
@@ -863,15 +877,11 @@ public:
           mSky(skyIndex(data)) {
         if (!layout.any()) return;
         const std::vector<std::string> objects = shotObjects(data);
-        auto indexOf = [&](const std::string& name) {
-            for (std::size_t k = 0; k < objects.size(); ++k)
-                if (objects[k] == name) return std::uint32_t(k);
-            return 0xffffffffu;
-        };
+        const std::vector<std::uint32_t> matteObject = matteObjects(data.mattes, objects);
         for (int k = 0; k < layout.mattes; ++k) {
             const MatteElement& e = data.mattes[std::size_t(k)];
             MatteSpec m;
-            m.object = e.object.empty() ? 0xffffffffu : indexOf(e.object);
+            m.object = matteObject[std::size_t(k)];
             m.masked = !e.layer.empty();
             if (m.masked) m.mask = channelSampler(data, e.layer, e.channel);
             m.invert = e.invert;
@@ -879,7 +889,7 @@ public:
         }
         if (!look.objectLayer.empty()) {
             mSplit = channelSampler(data, look.objectLayer, look.objectChannel);
-            mSplitObject = indexOf(look.object);
+            mSplitObject = matteObjects({{"", look.object, "", "", false}}, objects)[0];
         }
         const SurfaceMesh& mesh = data.surface;
         mVelocities = mesh.velocities.size() == mesh.points.size() ? mesh.velocities.data() : nullptr;
@@ -909,7 +919,7 @@ public:
             const std::uint32_t t = source & ~kPropSource;
             f.object = propIndex(mProps.prop[t]);
             f.normal = mProps.normal[t];
-            f.position = glm::vec3(interpolate(mProps.world, v, b));
+            f.position = glm::vec3(interpolateProp(mProps, v, b));
             before = mProps.before.empty() ? glm::dvec3(f.position) : interpolate(mProps.before, v, b);
             after = mProps.after.empty() ? glm::dvec3(f.position) : interpolate(mProps.after, v, b);
         } else {
@@ -1142,6 +1152,8 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
             sh.color = colorSampler(data, look.colorLayer);
         }
     }
+    if (!look.propLightLayer.empty())
+        sh.propLight = channelSampler(data, look.propLightLayer, look.propLightChannel);
 
     // 1. Vertices to camera space (relative to the eye in double, then float).
     const std::size_t nVerts = haveMesh ? mesh.points.size() : 0;
@@ -1380,7 +1392,8 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
             const glm::vec3 bary = baryAt(t, fx, fy, rcp);
             if (t.source & kPropSource) {
                 const std::uint32_t k = t.source & ~kPropSource;
-                return sh.prop(d, float(double(rayLen) * rcp), props.normal[k], props.color[k]);
+                const glm::vec3 at(interpolateProp(props, t.v, bary));
+                return sh.prop(d, float(double(rayLen) * rcp), props.normal[k], props.color[k], at);
             }
             return sh.surface(d, float(double(rayLen) * rcp), t.v, bary);
         };
@@ -1388,6 +1401,7 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
         PixelAovs* aovs = layout.any() ? &pixelAovs.local() : nullptr;
         float matteValues[kMaxMattes];
         auto addFragment = [&](std::uint32_t id, double fx, double fy, float weight) {
+            if (id == kNoOwner && look.transparentSky) return;
             float rayLen;
             const glm::vec3 d = rayAt(fx, fy, rayLen);
             AovFragment f;
@@ -1455,6 +1469,11 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                 out[0] = acc.x;
                 out[1] = acc.y;
                 out[2] = acc.z;
+                if (look.transparentSky) {
+                    int covered = 0;
+                    for (int k = 0; k < perPixel; ++k) covered += ids[k] != kNoOwner ? 1 : 0;
+                    out[3] = float(covered) / float(perPixel);
+                }
                 if (aovs) aovs->write(out);
             }
     });

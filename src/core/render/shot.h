@@ -125,6 +125,16 @@ struct ShotLook {
     /// a fragment `object` (a name of shotObjects()) for the Cryptomatte and the mattes. "" =
     /// the surface is the water everywhere.
     std::string objectLayer, objectChannel, object;
+    /// Props alone over nothing (the caustics' fish, composited into the underwater view): what
+    /// no surface covers is transparent black, A is the props' coverage, and the AOVs get no
+    /// fragment for it.
+    bool transparentSky = false;
+    /// Light falling straight down onto the props (the caustic network): the surface layer
+    /// `propLightLayer`'s channel `propLightChannel` at st = (x, z) · propLightScale +
+    /// propLightOffset of a prop point adds propLightColor × mask × max(0, n · up). "" = none.
+    std::string propLightLayer, propLightChannel;
+    glm::vec3 propLightColor{0.0f};
+    glm::vec2 propLightScale{1.0f}, propLightOffset{0.0f};
 };
 
 /// The water surface's look for a USD material (docs/LOOK.md): what this renderer draws on calm
