@@ -114,6 +114,7 @@
 #include "core/ocean/ocean.h"
 #include "core/ocean/ocean_frame.h"
 #include "core/ocean/ocean_params.h"
+#include "core/render/aov.h"
 #include "core/render/look_params.h"
 #include "core/render/shot.h"
 
@@ -292,9 +293,21 @@ public:
         data.looks = mLooks;
         data.sky = mSky;
         if (data.layers.size() > 3) data.layers[3] = mSkyLayer;  // into the storage it had
+        // The shot's mattes (docs/COMPOSITING.md), from the render's own "shot_masks" layer.
+        data.mattes = {{"water", kWaterObject, "", "", false},
+                       {"foam_bands", "", kMaskLayer, "foam", false},
+                       {"wet_sand", "", kMaskLayer, "wet_sand", false},
+                       {"dry_sand", "", kMaskLayer, "dry_sand", false},
+                       {"sky", kSkyObject, "", "", false}};
     }
 
     void render(FrameData& data, const RenderSettings& settings) const override;
+
+    ScenePose pose(double frame) const override { return {cameraAt(frame), {}}; }
+
+    /// The render mesh's masks (render()): beach (the sand, the object /World/FX/Beach), foam,
+    /// wet_sand (under the swash, foam-free), dry_sand.
+    static constexpr const char* kMaskLayer = "shot_masks";
 
 private:
     static longshore::SwashSettings readSwash(const Params& p) {
@@ -655,6 +668,9 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
     look.hasColor = true;
     const int n = mMapResolution;
     look.image = Image(n, n, {"R", "G", "B", "A"});
+    TextureLayer masks;
+    masks.name = kMaskLayer;
+    if (settings.aovs) masks.image = Image(n, n, {"beach", "foam", "wet_sand", "dry_sand"});
     const longshore::WorldRect swash = mSwashRect;
     tbb::parallel_for(0, n, [&](int y) {
         for (int x = 0; x < n; ++x) {
@@ -691,10 +707,27 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
             px[1] = rgb.g;
             px[2] = rgb.b;
             px[3] = a;
+            if (!masks.image.empty()) {
+                float* m = &masks.image.at(x, y, 0);
+                m[0] = onBeach ? 1.0f : 0.0f;
+                m[1] = onBeach && !wetBySwash ? 0.0f : f;
+                m[2] = wetBySwash ? 1.0f - f : 0.0f;
+                m[3] = onBeach && !wetBySwash ? 1.0f : 0.0f;
+            }
         }
     });
     shot.layers.push_back(std::move(look));
-    data.render = renderShot(shot, settings, mLook);
+    shot.layers.push_back(std::move(masks));
+    // The objects and mattes the AOVs name (the beach by name only: it is merged in the mesh).
+    for (const SceneMesh& mesh : data.meshes) shot.meshes.push_back({mesh.name, {}});
+    shot.props = data.props;
+    shot.mattes = data.mattes;
+    ShotLook look2 = mLook;
+    look2.objectLayer = kMaskLayer;
+    look2.objectChannel = "beach";
+    look2.object = "/World/FX/Beach";
+    const ShotMotion motion = shotMotion(*this, data, settings);
+    data.render = renderShot(shot, settings, look2, &motion);
 }
 
 }  // namespace celwater

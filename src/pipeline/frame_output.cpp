@@ -83,9 +83,11 @@ void add(FrameFiles& out, std::string file, FileKind kind) {
 
 /// The render EXR's channel types and header (docs/COMPOSITING.md): Z, P and Cryptomatte in
 /// float, the camera (OpenEXR's worldToCamera and worldToNDC, the lens in mm), the sky's depth,
-/// and the Cryptomatte layer's attributes with its manifest (every object of the shot).
+/// and the Cryptomatte layer's attributes with its manifest (every object of the shot). Without
+/// AOVs (output.render_aovs []) the file is the beauty as before, header included.
 void renderHeader(const FrameData& data, io::ExrOptions& o) {
     const Image& img = data.render;
+    if (img.channelCount() <= 4) return;  // the beauty alone: the same bytes as ever
     for (const std::string& c : img.channels)
         if (aovFloatChannel(c)) o.floatChannels.push_back(c);
     const Camera& cam = data.camera;

@@ -848,6 +848,7 @@ struct MatteSpec {
     Sampler mask;
     bool masked = false;
     bool invert = false;
+    bool anySurface = false;
 };
 
 /// A sampler of channel `channel` of the surface layer `name` (none when either is missing).
@@ -882,6 +883,9 @@ public:
             const MatteElement& e = data.mattes[std::size_t(k)];
             MatteSpec m;
             m.object = matteObject[std::size_t(k)];
+            // No object, a mask: every fragment of the surface (the water and what an effect
+            // merged into its render mesh, e.g. the longshore's beach).
+            m.anySurface = e.object.empty() && !e.layer.empty();
             m.masked = !e.layer.empty();
             if (m.masked) m.mask = channelSampler(data, e.layer, e.channel);
             m.invert = e.invert;
@@ -968,7 +972,7 @@ private:
     void mattesOf(std::uint32_t object, const glm::vec2* uv, float* out) const {
         for (std::size_t k = 0; k < mMattes.size(); ++k) {
             const MatteSpec& m = mMattes[k];
-            float v = m.object == object ? 1.0f : 0.0f;
+            float v = m.object == object || (m.anySurface && uv) ? 1.0f : 0.0f;
             if (v > 0.0f && m.masked) {
                 const float mask =
                     uv && m.mask ? std::min(1.0f, std::max(0.0f, m.mask.sample(*uv, 1).x)) : 0.0f;
