@@ -195,7 +195,9 @@ struct SkyLook {
 ///   (what no surface covers);
 /// - `layer` "" = the whole object; else a TextureLayer of the frame (or one the effect's
 ///   renderer makes for the shot) and `channel` its mask channel;
-/// - `invert`: the element is where the mask is 0 (1 − mask).
+/// - `invert`: the element is where the mask is 0 (1 − mask);
+/// - `object` "" with a `layer`: the mask on every surface fragment (the water and what an
+///   effect merged into its render mesh, as the longshore's beach).
 /// Declared by the effect (the same every frame); the renderer fills them (kAovMattes).
 /// An effect with its own renderer may fill elements of its own by name (the caustics' lines,
 /// sun, beams) and leaves `object` empty for them. Effect API 9.
