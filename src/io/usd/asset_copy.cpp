@@ -90,11 +90,17 @@ VtValue renamed(const VtValue& value, const std::function<std::string(const std:
 std::string AssetCopier::copy(const fs::path& source) {
     initUsdRuntime();
     std::error_code ec;
-    if (!fs::is_regular_file(source, ec))
-        throw std::runtime_error("cannot find the asset " + source.string());
+    if (!fs::is_regular_file(source, ec)) throw Unreadable("cannot find the asset " + source.string());
+    const fs::path canonical = fs::canonical(source);
+    if (isLayer(canonical)) {
+        TfErrorMark mark;
+        const bool opens = static_cast<bool>(SdfLayer::FindOrOpen(canonical.string())) && mark.IsClean();
+        mark.Clear();
+        if (!opens) throw Unreadable(canonical.string() + ": cannot open as a USD layer");
+    }
     removeStaleTemporaries(mPaths.absolute(mPaths.assetsDir()));  // a killed run's
     std::vector<std::string> chain;
-    return copyFile(fs::canonical(source), chain);
+    return copyFile(canonical, chain);
 }
 
 std::vector<std::string> AssetCopier::files() const {

@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <map>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -28,10 +29,16 @@ class AssetCopier {
 public:
     explicit AssetCopier(OutputPaths paths) : mPaths(std::move(paths)) {}
 
+    /// The asset itself cannot be found or opened as a USD layer (what it composes can).
+    struct Unreadable : std::runtime_error {
+        using std::runtime_error::runtime_error;
+    };
+
     /// Copies the asset at `source` (absolute, or relative to the working folder) and what it
-    /// composes; returns the copy's path relative to the output folder. Throws
-    /// std::runtime_error naming the file that cannot be read, found or written, an asset path
-    /// with a `<UDIM>` token, and assets that compose each other in a cycle.
+    /// composes; returns the copy's path relative to the output folder. Throws Unreadable for
+    /// the asset itself, std::runtime_error naming the file that cannot be found, read or
+    /// written among what it composes, an asset path with a `<UDIM>` token, and assets that
+    /// compose each other in a cycle.
     std::string copy(const std::filesystem::path& source);
 
     /// Every file copied or found in place so far, relative to the output folder, sorted.

@@ -1589,7 +1589,12 @@ std::string UsdStageWriter::Impl::resolveAsset(const std::string& asset) {
     const fs::path absolute = fs::weakly_canonical(given.is_absolute() ? given : fs::absolute(base / given));
     if (info.assets == AssetMode::Reference) return absolute.string();
     if (!copier) copier = std::make_unique<AssetCopier>(info.paths);
-    return fromLayers(copier->copy(absolute));
+    try {
+        return fromLayers(copier->copy(absolute));
+    } catch (const AssetCopier::Unreadable&) {
+        // The host warned already (left out of the shot): the stage references it where it is.
+        return absolute.string();
+    }
 }
 
 void UsdStageWriter::Impl::writeRoot(const std::vector<std::string>& subLayers) const {

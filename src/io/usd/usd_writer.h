@@ -22,7 +22,8 @@ enum class UsdMode { Single, Clips };
 
 /// How the stage refers to the assets the frames' props name (the job's output.assets).
 /// Copy: copies of them and of everything they compose, in OUT/assets/ (io/usd/asset_copy.h),
-/// referenced relative to the layer, so the folder composes whole wherever it is moved.
+/// referenced relative to the layer, so the folder composes whole wherever it is moved (an
+/// asset that cannot be found or opened itself is referenced where it is, as Reference does).
 /// Reference: the asset's own file, by its absolute path (for a studio's asset resolver).
 enum class AssetMode { Copy, Reference };
 
