@@ -293,7 +293,8 @@ def test_outputs_not_asked_for_are_neither_written_nor_referenced(tmp_path):
     from pxr import Usd, UsdValidation
     job = small_ocean(tmp_path)
     out = render(job, tmp_path / "o", "--set", 'output.write=["usd","vdb"]')
-    assert sorted(p.name for p in out.iterdir()) == [".manifest.lock", "layers", "manifest.json", "ocean.usda", "vdb"]
+    assert sorted(p.name for p in out.iterdir()) == [".manifest.lock", "layers", "manifest.json", "ocean.dcc.json",
+                                                     "ocean.usda", "vdb"]
     assert not (out / "layers" / "water_look.usda").exists()
     stage = Usd.Stage.Open(str(out / "ocean.usda"))
     ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())

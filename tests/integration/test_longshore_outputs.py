@@ -79,7 +79,9 @@ def test_sheet_map_is_the_sand_seen_through_the_swash(single):
     swash sheet covers the beach, less under foam, nothing at sea (z < 0: the example's shore is
     the line z = 0, the beach at z > 0)."""
     header, ch = channels(single / "textures" / f"sheet.{FIRST:04d}.exr")
-    assert set(ch) == {"sheet"} and header["celwater/dataChannels"] == "sheet"  # data
+    # Data; the mask also as Y, for readers of R, G, B, A or luminance only (Blender).
+    assert set(ch) == {"sheet", "Y"} and header["celwater/dataChannels"] == "sheet,Y"
+    assert (ch["Y"] == ch["sheet"]).all()
     _, foam = channels(single / "textures" / f"foam.{FIRST:04d}.exr")
     sheet = ch["sheet"]
     assert sheet.shape == foam["A"].shape == (256, 256)

@@ -88,7 +88,7 @@ def test_exrheader_data_layer(samples):
     # The working space's primaries, as the output contract promises; the data is not converted.
     assert "red   (0.713 0.293)" in text
     assert "    mask, 16-bit floating-point" in text
-    assert 'celwater/dataChannels (type string): "mask"' in text
+    assert 'celwater/dataChannels (type string): "mask,Y"' in text
 
 
 def test_exrinfo_verbose(samples):
@@ -134,7 +134,8 @@ def test_openexr_module_channels_header_pixels(samples):
         assert f.header()["colorspace"] == "Raw"
         assert np.allclose(f.header()["chromaticities"],
                            (0.713, 0.293, 0.165, 0.830, 0.128, 0.044, 0.32168, 0.33767))
-        assert list(f.channels()) == ["mask"]
+        assert list(f.channels()) == ["Y", "mask"]  # the mask, and the same as Y (Blender reads it)
+        assert (f.channels()["Y"].pixels == f.channels()["mask"].pixels).all()
 
 
 # ---------------------------------------------------------------------------------------- VDB

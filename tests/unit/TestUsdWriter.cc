@@ -154,7 +154,7 @@ std::string readAll(const fs::path& p) {
 std::vector<std::string> expectedCommon() {
     return {"layers/camera.usda", "layers/lights.usda",     "layers/props.usda",
             "layers/water_height.usda", "layers/water_look.usda", "layers/water_mesh.usda",
-            "shot.usda"};
+            "shot.dcc.json", "shot.usda"};
 }
 
 }  // namespace

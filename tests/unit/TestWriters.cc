@@ -217,7 +217,12 @@ TEST_F(WritersTest, LayerExrTagsColourAndData) {
     const OIIO::ParamValue* dataChroma = data->spec().find_attribute("chromaticities");
     ASSERT_NE(dataChroma, nullptr);
     EXPECT_FLOAT_EQ(static_cast<const float*>(dataChroma->data())[0], 0.713f);
-    EXPECT_EQ(data->spec().get_string_attribute("celwater/dataChannels"), "mask");
+    // A mask alone is also written as Y, which readers of R, G, B, A or luminance take.
+    EXPECT_EQ(data->spec().get_string_attribute("celwater/dataChannels"), "mask,Y");
+    ASSERT_EQ(data->spec().nchannels, 2);
+    std::vector<float> both(static_cast<std::size_t>(data->spec().width) * data->spec().height * 2);
+    ASSERT_TRUE(data->read_image(0, 0, 0, 2, OIIO::TypeDesc::FLOAT, both.data()));
+    for (std::size_t i = 0; i < both.size(); i += 2) ASSERT_EQ(both[i], both[i + 1]);
 }
 
 TEST_F(WritersTest, AutoCompressionPicksPizForContinuousToneAndZipForTheRest) {
