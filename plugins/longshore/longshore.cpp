@@ -108,6 +108,7 @@
  */
 #include <celwater/effect.h>
 
+#include "core/geometry/far_field.h"
 #include "core/longshore/maps.h"
 #include "core/longshore/swash.h"
 #include "core/math/xform.h"
@@ -137,6 +138,8 @@ namespace celwater {
 namespace {
 
 constexpr double kMaxSamples = 16.0 * 1024 * 1024;
+constexpr double kGroundCell = 8.0;   ///< m: the ground grid's lines within the beach's reach
+constexpr double kGroundDrop = 0.01;  ///< m: the ground below the beach where they overlap
 
 double smoothstep(double a, double b, double x) {
     const double t = std::min(1.0, std::max(0.0, (x - a) / (b - a)));
@@ -224,6 +227,7 @@ public:
         checkShoreBends(shore, mBeachW1, s.trigger + s.amplitude * (1.0 + s.amplitudeJitter) + s.widthEnd);
         buildWaterGrid(spacing);
         buildBeachMesh(spacing);
+        buildGroundMesh();
         buildHeightGrid(voxel);
         mBeachGrid = longshore::BeachGrid(shore, mBeachW0, mBeachW1, mResolution, context.seed);
         if (const auto image = context.images.find(beach.path() + ".texture");
@@ -236,7 +240,8 @@ public:
         mBeachLook.residue = static_cast<float>(beach.get<double>("residue"));
         mBeachLook.foam = mLook.foamColor;
         readCamera(p.child("camera"));
-        mLooks = {waterLook(), beachLook()};
+        mDrySand = mBeachGrid.meanDry(mBeachLook.sand);
+        mLooks = {waterLook(), beachLook(), groundLook()};
         // With the textures, the dome shows the renderer's sky: one image for the job.
         mSky = skyDome(mLook, &mSun, mResolution, mNeeds.layers ? &mSkyLayer : nullptr);
     }
@@ -287,7 +292,10 @@ public:
         });
         if (!mNeeds.fields) data.fields.clear();
         data.meshes.clear();
-        if (mNeeds.surface || mNeeds.layers) data.meshes.push_back(mBeach);
+        if (mNeeds.surface || mNeeds.layers) {
+            data.meshes.push_back(mBeach);
+            data.meshes.push_back(mGround);
+        }
         data.camera = cameraAt(frame);
         data.lights.assign(1, mSun);
         data.looks = mLooks;
@@ -409,6 +417,18 @@ private:
         return m;
     }
 
+    /// The ground's USD look: the dry sand's mean colour, flat and unlit, as the shot draws the
+    /// land beyond the beach.
+    MaterialLook groundLook() const {
+        MaterialLook m = beachLook();
+        m.target = "Ground";
+        m.color = mDrySand;
+        m.overlayLayer.clear();
+        m.overlayChannel.clear();
+        m.overlayColor = glm::vec3(0.0f);
+        return m;
+    }
+
     Camera cameraAt(double frame) const {
         double a = 0.0;
         if (mMoving && mFrames.end > mFrames.start)
@@ -424,24 +444,64 @@ private:
 
     // ---- set-up: shore-space coordinates of every fixed sample, computed once ----
 
+    /// The water's grid over mWaterRect, `spacing` apart, and its far field around it
+    /// (core/geometry/far_field.h): the calm sea out to the horizon, under the ground inland.
     void buildWaterGrid(double spacing) {
         const glm::dvec2 size = mWaterRect.hi - mWaterRect.lo;
-        mNu = gridCount(size.x, spacing, "params.water.mesh_spacing");
-        mNv = gridCount(size.y, spacing, "params.water.mesh_spacing");
+        mGridNu = gridCount(size.x, spacing, "params.water.mesh_spacing");
+        mGridNv = gridCount(size.y, spacing, "params.water.mesh_spacing");
+        mXs = farFieldAxis(mWaterRect.lo.x, mWaterRect.hi.x, mGridNu);
+        mZs = farFieldAxis(mWaterRect.lo.y, mWaterRect.hi.y, mGridNv);
+        mNu = static_cast<int>(mXs.size());
+        mNv = static_cast<int>(mZs.size());
         if (double(mNu) * mNv > kMaxSamples)
             throw ParamError("params.water.mesh_spacing: the water mesh would have more than 16M vertices");
         const std::size_t n = static_cast<std::size_t>(mNu) * mNv;
         mVertexShore.resize(n);
         mVertexFade.resize(n);
-        const glm::dvec2 step(size.x / (mNu - 1), 0.0);
         tbb::parallel_for(0, mNv, [&](int j) {
             const std::size_t row = static_cast<std::size_t>(j) * mNu;
-            mSwash->shore().shoreSpaceRow(mWaterRect.lo + glm::dvec2(0.0, size.y * j / (mNv - 1)),
-                                          step, mNu, &mVertexShore[row]);
+            shoreSpaceOfRow(mXs, mZs[std::size_t(j)], &mVertexShore[row]);
             for (int i = 0; i < mNu; ++i)
                 mVertexFade[row + i] =
                     static_cast<float>(smoothstep(0.0, mOceanFade, -mVertexShore[row + i].y));
         });
+    }
+
+    /// Shore space of the points (xs[i], z) (one search, then warm starts along the row).
+    void shoreSpaceOfRow(const std::vector<double>& xs, double z, glm::dvec2* out) const {
+        const longshore::Shore& shore = mSwash->shore();
+        for (std::size_t i = 0; i < xs.size(); ++i) {
+            const glm::dvec2 p(xs[i], z);
+            out[i] = i == 0 ? shore.shoreSpace(p) : shore.shoreSpaceFrom(p, out[i - 1].x);
+        }
+    }
+
+    /// The land around the beach: the ground the sand runs on into, flat from the beach's top
+    /// (w1) to the horizon and on past both ends of the shore (straight on along its ends'
+    /// tangents), kGroundDrop below the beach where the two overlap (so the beach mesh shows),
+    /// a coarse grid in shore space: lines every few metres within the beach's reach, the far
+    /// field's beyond it.
+    void buildGroundMesh() {
+        const longshore::Shore& shore = mSwash->shore();
+        const double length = shore.length();
+        const int ns = std::max(2, static_cast<int>(std::ceil(length / kGroundCell)) + 1);
+        const int nw = std::max(2, static_cast<int>(std::ceil((mBeachW1 - mBeachW0) / kGroundCell)) + 1);
+        const std::vector<double> ss = farFieldAxis(0.0, length, ns);
+        std::vector<double> ws = farFieldAxis(mBeachW0, mBeachW1, nw);
+        ws.erase(ws.begin(), ws.begin() + static_cast<std::ptrdiff_t>(ws.size() - nw) / 2);  // none seaward
+        SurfaceMesh& m = mGround.mesh;
+        mGround.name = "Ground";
+        m.nu = static_cast<int>(ss.size());
+        m.nv = static_cast<int>(ws.size());
+        const double slope = mSwash->settings().slope;
+        for (double w : ws)
+            for (double sv : ss) {
+                const glm::dvec2 p = shore.world(sv, w);
+                m.points.emplace_back(float(p.x), float(slope * std::min(w, mBeachW1) - kGroundDrop), float(p.y));
+                m.st.emplace_back(float(sv / length), float((w - mBeachW0) / (mBeachW1 - mBeachW0)));
+            }
+        gridNormals(m);
     }
 
     void buildBeachMesh(double spacing) {
@@ -479,17 +539,26 @@ private:
         });
     }
 
+    /// The render-only colour map's texels: it spans the water mesh's grid in index space (its
+    /// st is the vertex's (i, j) over the grid), map_resolution texels across the water
+    /// rectangle and as many per line in the far field; each texel's world point and shore space.
     void buildLookTable() {
-        const int n = mMapResolution;
-        mLookShore.resize(static_cast<std::size_t>(n) * n);
-        const glm::dvec2 size = mWaterRect.hi - mWaterRect.lo;
-        tbb::parallel_for(0, n, [&](int y) {
-            std::vector<glm::dvec2> row(static_cast<std::size_t>(n));
-            mSwash->shore().shoreSpaceRow(
-                mWaterRect.lo + glm::dvec2(0.5 / n, 1.0 - (y + 0.5) / n) * size,
-                glm::dvec2(size.x / n, 0.0), n, row.data());
-            for (int x = 0; x < n; ++x)
-                mLookShore[static_cast<std::size_t>(y) * n + x] = glm::vec2(row[x]);
+        mLookW = std::max(2, int(std::lround(double(mMapResolution) * (mNu - 1) / (mGridNu - 1))));
+        mLookH = std::max(2, int(std::lround(double(mMapResolution) * (mNv - 1) / (mGridNv - 1))));
+        const std::size_t n = static_cast<std::size_t>(mLookW) * mLookH;
+        mLookWorld.resize(n);
+        mLookShore.resize(n);
+        std::vector<double> xs(static_cast<std::size_t>(mLookW));
+        for (int x = 0; x < mLookW; ++x) xs[std::size_t(x)] = axisAt(mXs, (x + 0.5) / mLookW * (mNu - 1));
+        tbb::parallel_for(0, mLookH, [&](int y) {
+            const double z = axisAt(mZs, (1.0 - (y + 0.5) / mLookH) * (mNv - 1));
+            std::vector<glm::dvec2> row(xs.size());
+            shoreSpaceOfRow(xs, z, row.data());
+            for (int x = 0; x < mLookW; ++x) {
+                const std::size_t k = static_cast<std::size_t>(y) * mLookW + x;
+                mLookWorld[k] = glm::dvec2(xs[std::size_t(x)], z);
+                mLookShore[k] = glm::vec2(row[std::size_t(x)]);
+            }
         });
     }
 
@@ -497,17 +566,18 @@ private:
 
     void buildSurface(const ocean::OceanFrame& f, double t,
                       const std::vector<longshore::WaveState>& waves, SurfaceMesh& m) const {
-        m = ocean::buildRegionMesh(f, mWaterRect.lo, mWaterRect.hi, mNu, mNv);
+        // The waves calm over the water grid's outer metres, into the far field's calm sea.
+        const glm::dvec2 rect = mWaterRect.hi - mWaterRect.lo;
+        const double calm = std::min(kFarFieldFade, 0.25 * std::min(rect.x, rect.y));
+        ocean::buildLinesMeshInto(f, mXs, mZs, mWaterRect.lo + calm, mWaterRect.hi - calm, calm, m);
         const double h = 1e-3;  // s: the vertical rate of the closed-form heights
         const std::vector<longshore::WaveState> before = mSwash->wavesInFlight(t - h);
         const std::vector<longshore::WaveState> after = mSwash->wavesInFlight(t + h);
-        const glm::dvec2 size = mWaterRect.hi - mWaterRect.lo;
         const bool vel = m.velocities.size() == m.points.size();
         tbb::parallel_for(0, mNv, [&](int j) {
             for (int i = 0; i < mNu; ++i) {
                 const std::size_t k = static_cast<std::size_t>(j) * mNu + i;
-                const glm::dvec2 rest = mWaterRect.lo + glm::dvec2(double(i) / (mNu - 1),
-                                                                   double(j) / (mNv - 1)) * size;
+                const glm::dvec2 rest(mXs[std::size_t(i)], mZs[std::size_t(j)]);
                 const float fade = mVertexFade[k];
                 glm::vec3& p = m.points[k];
                 const glm::vec3 r(float(rest.x), 0.0f, float(rest.y));
@@ -606,13 +676,17 @@ private:
     double mOceanFade = 1.0;
     longshore::WorldRect mWaterRect, mSwashRect;
     double mBeachW0 = 0.0, mBeachW1 = 1.0;
-    int mNu = 2, mNv = 2;
+    int mGridNu = 2, mGridNv = 2;  ///< the water grid's own lines over mWaterRect
+    std::vector<double> mXs, mZs;   ///< the water mesh's lines: the grid's, with the far field
+    int mNu = 2, mNv = 2;           ///< their counts: the water mesh's vertices a side
     std::vector<glm::dvec2> mVertexShore;
     std::vector<float> mVertexFade;
     int mFieldNx = 2, mFieldNz = 2;
     double mVoxel = 1.0;
     std::vector<glm::dvec2> mFieldShore;
     SceneMesh mBeach;
+    SceneMesh mGround;   ///< the land beyond the beach, to the horizon
+    glm::vec3 mDrySand{0.0f};  ///< the dry sand's mean colour: the ground's
     longshore::BeachGrid mBeachGrid;
     longshore::BeachLook mBeachLook;
     bool mMoving = false;
@@ -624,7 +698,9 @@ private:
     SkyLook mSky;
     TextureLayer mSkyLayer;  ///< the dome's environment (with the textures)
     int mMapResolution = 1024;
-    std::vector<glm::vec2> mLookShore;
+    int mLookW = 2, mLookH = 2;          ///< the render-only colour map's size
+    std::vector<glm::dvec2> mLookWorld;  ///< its texels' world (x, z)
+    std::vector<glm::vec2> mLookShore;   ///< and shore space
     mutable tbb::enumerable_thread_specific<ocean::OceanFrame> mScratch;
 };
 
@@ -644,7 +720,8 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
         for (int j = 0; j < m.nv; ++j)
             for (int i = 0; i < m.nu; ++i) {
                 const std::size_t k = static_cast<std::size_t>(j) * m.nu + i;
-                const float beach = float(slope * mVertexShore[k].y);
+                // The sand up to the beach's top, then the flat ground (buildGroundMesh).
+                const float beach = float(slope * std::min(mVertexShore[k].y, mBeachW1));
                 if (beach > m.points[k].y) {
                     m.points[k].y = beach;
                     m.normals[k] = glm::vec3(0.0f, 1.0f, 0.0f);  // refined below
@@ -672,31 +749,33 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
     TextureLayer look;
     look.name = "look";
     look.hasColor = true;
-    const int n = mMapResolution;
-    look.image = Image(n, n, {"R", "G", "B", "A"});
+    const int nx = mLookW, ny = mLookH;
+    look.image = Image(nx, ny, {"R", "G", "B", "A"});
     TextureLayer masks;
     masks.name = kMaskLayer;
-    if (settings.aovs) masks.image = Image(n, n, {"beach", "foam", "wet_sand", "dry_sand"});
+    if (settings.aovs) masks.image = Image(nx, ny, {"beach", "foam", "wet_sand", "dry_sand"});
     const longshore::WorldRect swash = mSwashRect;
-    tbb::parallel_for(0, n, [&](int y) {
-        for (int x = 0; x < n; ++x) {
-            const glm::vec2 sw = mLookShore[static_cast<std::size_t>(y) * n + x];
-            const glm::dvec2 world = mWaterRect.lo + glm::dvec2((x + 0.5) / n, 1.0 - (y + 0.5) / n) *
-                                                         (mWaterRect.hi - mWaterRect.lo);
-            glm::vec3 sand(0.0f);
-            if (beach && sw.y > mBeachW0) {
+    tbb::parallel_for(0, ny, [&](int y) {
+        for (int x = 0; x < nx; ++x) {
+            const std::size_t k = static_cast<std::size_t>(y) * nx + x;
+            const glm::vec2 sw = mLookShore[k];
+            const glm::dvec2 world = mLookWorld[k];
+            // Beyond the beach's and the swash's maps: the ground's dry sand, calm water.
+            const bool alongShore = sw.x >= 0.0f && sw.x <= float(length);
+            glm::vec3 sand = mDrySand;
+            if (beach && sw.y > mBeachW0 && sw.y <= mBeachW1 && alongShore) {
                 const double bx = sw.x / length * beach->width;
                 const double by = (mBeachW1 - sw.y) / (mBeachW1 - mBeachW0) * beach->height;
                 for (int c = 0; c < 3; ++c) sand[c] = longshore::sampleClamped(*beach, c, bx, by);
             }
             float f = 0.0f;
-            if (foam) {
+            if (foam && swash.contains(world)) {
                 const glm::dvec2 px = swash.toPixel(world, foam->width);
                 f = std::min(1.0f, longshore::sampleClamped(*foam, 3, px.x, px.y));
             }
             const int b = std::clamp(int(sw.x / length * bins), 0, bins - 1);
             const bool onBeach = sw.y > 0.0f;
-            const bool wetBySwash = onBeach && sw.y <= reach[b];
+            const bool wetBySwash = onBeach && alongShore && sw.y <= reach[b];
             float* px = &look.image.at(x, y, 0);
             glm::vec3 rgb;
             float a;

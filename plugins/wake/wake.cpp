@@ -69,7 +69,10 @@
  * - surface: the ocean tiled over the ship's whole path (a grid of `mesh.spacing` over the
  *   bounding box of the ship's positions over the job, plus `mesh.margin`), raised by the wake
  *   and ShipB (and Kelvin) terms near the ship only: elsewhere it is the ocean's surface, sample
- *   for sample. st = rest / patch_size + ½ (the ocean's maps repeat).
+ *   for sample, calming over the grid's outer 40 m (kFarFieldFade). Around the grid its far
+ *   field (core/geometry/far_field.h) takes the calm sea to the horizon: lines farther and
+ *   farther apart, out to 9 km, so no shot sees the sea end. st = rest / patch_size + ½ (the
+ *   ocean's maps repeat).
  * - layers: `wake` (placed, not repeating: follows the ship; channels R, G, B = foam colour ×
  *   foam, A = foam, and data masks `foam` (union), `holes` (wake cells), `forms`, `ripples`,
  *   `whitecaps` (the ocean's foam under the map), `hull` (inside ShipB: a holdout)); the ocean's
@@ -89,6 +92,7 @@
  */
 #include <celwater/effect.h>
 
+#include "core/geometry/far_field.h"
 #include "core/math/xform.h"
 #include "core/ocean/ocean.h"
 #include "core/ocean/ocean_frame.h"
@@ -351,6 +355,9 @@ private:
         const double margin = mesh.get<double>("margin") + mModel->settings().shipLength;
         mMesh = alignedGrid(lo - margin, hi + margin, spacing, mPatch,
                             mesh.get<int>("max_vertices"));
+        mXs = farFieldAxis(mMesh.lo.x, mMesh.hi().x, mMesh.nu);
+        mZs = farFieldAxis(mMesh.lo.y, mMesh.hi().y, mMesh.nv);
+        mFar = static_cast<int>(farFieldOffsets(mMesh.spacing).size());
         const double vdbSize = p.child("vdb").get<double>("size") > 0.0
                                    ? p.child("vdb").get<double>("size")
                                    : 8.0 * mModel->settings().shipLength;
@@ -414,7 +421,10 @@ private:
     /// The ocean over the path, raised near the ship (normals and velocities of the raise by
     /// central differences of its closed form), into `m` (its arrays reused).
     void surface(const ocean::OceanFrame& f, const PathPose& pose, double t, SurfaceMesh& m) const {
-        ocean::buildRegionMeshInto(f, mMesh.lo, mMesh.hi(), mMesh.nu, mMesh.nv, m);
+        // The waves calm over the grid's outer kFarFieldFade metres (at most a quarter of it).
+        const glm::dvec2 size = mMesh.hi() - mMesh.lo;
+        const double fade = std::min(kFarFieldFade, 0.25 * std::min(size.x, size.y));
+        ocean::buildLinesMeshInto(f, mXs, mZs, mMesh.lo + fade, mMesh.hi() - fade, fade, m);
         glm::dvec2 lo, hi;
         raiseBox(pose, lo, hi);
         const int i0 = std::max(0, int(std::floor((lo.x - mMesh.lo.x) / mMesh.spacing)));
@@ -431,7 +441,7 @@ private:
                     const glm::dvec2 w = mMesh.lo + mMesh.spacing * glm::dvec2(i, j);
                     const double z = mModel->raise(pose, w, t);
                     if (z == 0.0) continue;
-                    const std::size_t q = std::size_t(j) * mMesh.nu + i;
+                    const std::size_t q = std::size_t(j + mFar) * mXs.size() + std::size_t(i + mFar);
                     m.points[q].y += static_cast<float>(z);
                     const double gx = (mModel->raise(pose, w + glm::dvec2(h, 0), t) -
                                        mModel->raise(pose, w - glm::dvec2(h, 0), t)) / (2 * h);
@@ -533,6 +543,8 @@ private:
     double mPatch = 200.0;
     std::vector<PropTrack> mProps;
     Grid mMesh;
+    std::vector<double> mXs, mZs;  ///< the mesh's lines: mMesh's, with the far field around
+    int mFar = 0;                  ///< far field lines before mMesh's first, each way
     glm::dvec2 mRaiseLo{0.0}, mRaiseHi{0.0};
     double mVoxel = 1.0;
     int mVdbCount = 2;

@@ -223,6 +223,16 @@ BeachGrid::BeachGrid(const Shore& shore, double w0, double w1, int size, std::ui
     });
 }
 
+glm::vec3 BeachGrid::meanDry(const glm::vec3& sand) const {
+    glm::dvec3 sum(0.0);
+    if (textured())
+        for (const glm::vec3& c : mTexture) sum += glm::dvec3(c);
+    else
+        for (float g : mGrain) sum += glm::dvec3(sand) * double(g);
+    const std::size_t n = textured() ? mTexture.size() : mGrain.size();
+    return n ? glm::vec3(sum / double(n)) : sand;
+}
+
 void BeachGrid::setTexture(const Image& texture, double tileSize) {
     if (texture.empty() || texture.channelIndex("B") != 2 || !(tileSize > 0.0))
         throw std::invalid_argument("longshore: a beach texture needs R, G, B and a tile size > 0");

@@ -34,6 +34,7 @@ struct WorldRect {
     glm::dvec2 toPixel(glm::dvec2 p, int size) const {
         return {(p.x - lo.x) / (hi.x - lo.x) * size, (hi.y - p.y) / (hi.y - lo.y) * size};
     }
+    bool contains(glm::dvec2 p) const { return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y; }
 };
 
 /// The world rectangle around shore-space [0, L] × [w0, w1] (every sample of the band's
@@ -87,6 +88,8 @@ public:
     /// (image +x) and up the beach (image up), bilinear with wrap-around; made once per job.
     void setTexture(const Image& texture, double tileSize);
     bool textured() const { return !mTexture.empty(); }
+    /// The dry sand's mean over the grid: the texture's, or `sand` times the grain's mean.
+    glm::vec3 meanDry(const glm::vec3& sand) const;
     glm::vec3 texture(int x, int y) const {
         return mTexture[static_cast<std::size_t>(y) * mSize + x];
     }

@@ -9,6 +9,7 @@
 #include <glm/geometric.hpp>
 #include <glm/vector_relational.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -207,6 +208,13 @@ void fillTextureRows(Image& img, int py0, int py1, int n, const std::vector<cons
 
 // A layer into `layer`, its image's storage reused when the size is the same (a 2048² layer is
 // 16 MB a channel: fresh pages cost more than filling them).
+/// Smoothstep from 0 (t <= 0) to 1 (t >= 1; also for t = inf or NaN, a fade of 0 metres).
+double fadeStep(double t) {
+    if (!(t < 1.0)) return 1.0;
+    if (t <= 0.0) return 0.0;
+    return t * t * (3.0 - 2.0 * t);
+}
+
 void textureLayerInto(const OceanFrame& frame, int resolution, const char* name,
                       const char* input, std::vector<std::string> channels,
                       std::vector<const Field*> fields, TextureLayer& layer) {
@@ -438,6 +446,17 @@ void buildRegionMeshInto(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 hi, 
                          SurfaceMesh& mesh) {
     if (nu < 2 || nv < 2 || !(hi.x > lo.x) || !(hi.y > lo.y))
         throw std::invalid_argument("ocean: a region mesh needs nu, nv >= 2 and hi > lo");
+    std::vector<double> xs(static_cast<std::size_t>(nu)), zs(static_cast<std::size_t>(nv));
+    for (int i = 0; i < nu; ++i) xs[std::size_t(i)] = lo.x + (hi.x - lo.x) * i / (nu - 1);
+    for (int j = 0; j < nv; ++j) zs[std::size_t(j)] = lo.y + (hi.y - lo.y) * j / (nv - 1);
+    buildLinesMeshInto(frame, xs, zs, lo, hi, 0.0, mesh);
+}
+
+void buildLinesMeshInto(const OceanFrame& frame, const std::vector<double>& xs,
+                        const std::vector<double>& zs, glm::dvec2 lo, glm::dvec2 hi, double fade,
+                        SurfaceMesh& mesh) {
+    const int nu = static_cast<int>(xs.size()), nv = static_cast<int>(zs.size());
+    if (nu < 2 || nv < 2) throw std::invalid_argument("ocean: a grid mesh needs two lines each way");
     const int n = frame.n;
     const double lp = frame.patchSize;
     const double toSamples = n / lp;
@@ -471,17 +490,23 @@ void buildRegionMeshInto(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 hi, 
     }
     tbb::parallel_for(tbb::blocked_range<int>(0, nv, 8), [&](const tbb::blocked_range<int>& r) {
         for (int j = r.begin(); j != r.end(); ++j) {
-            const double z = lo.y + (hi.y - lo.y) * j / (nv - 1);
+            const double z = zs[std::size_t(j)];
             for (int i = 0; i < nu; ++i) {
-                const double x = lo.x + (hi.x - lo.x) * i / (nu - 1);
+                const double x = xs[std::size_t(i)];
                 // Sample coordinates of the rest point: sample (0, 0) sits at (−L/2, −L/2).
                 const double u = (x + 0.5 * lp) * toSamples, v = (z + 0.5 * lp) * toSamples;
                 const Taps taps = powerOfTwo ? tapsAt(n, u, v) : Taps{};
                 const bool onSample = powerOfTwo && taps.au == 0.0 && taps.av == 0.0;
                 const std::size_t s = taps.r0 + taps.c0;
+                // Beyond [lo, hi] the waves fade out (w: 1 inside, 0 from `fade` metres out).
+                const double dx = std::max({lo.x - x, 0.0, x - hi.x}), dz = std::max({lo.y - z, 0.0, z - hi.y});
+                const float w = dx == 0.0 && dz == 0.0
+                                    ? 1.0f
+                                    : static_cast<float>(1.0 - fadeStep(std::sqrt(dx * dx + dz * dz) / fade));
                 auto at = [&](const Field& f) {
-                    if (onSample) return f[s];
-                    return powerOfTwo ? lerpTaps(f.data(), taps) : samplePeriodic(f, n, u, v);
+                    const float value = onSample ? f[s]
+                                        : powerOfTwo ? lerpTaps(f.data(), taps) : samplePeriodic(f, n, u, v);
+                    return w == 1.0f ? value : value * w;
                 };
                 const std::size_t q = static_cast<std::size_t>(j) * nu + i;
                 mesh.points[q] = hasDisp ? glm::vec3(static_cast<float>(x + at(frame.dispX)),
@@ -489,7 +514,7 @@ void buildRegionMeshInto(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 hi, 
                                                      static_cast<float>(z + at(frame.dispZ)))
                                          : glm::vec3(static_cast<float>(x), 0.0f,
                                                      static_cast<float>(z));
-                if (onSample && !sampleNormals.empty())
+                if (onSample && !sampleNormals.empty() && w == 1.0f)
                     mesh.normals[q] = sampleNormals[s];
                 else
                     mesh.normals[q] = hasNormals ? surfaceNormal(at(frame.slopeX), at(frame.slopeZ),

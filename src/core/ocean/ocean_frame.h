@@ -64,6 +64,15 @@ SurfaceMesh buildRegionMesh(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 h
 void buildRegionMeshInto(const OceanFrame& frame, glm::dvec2 lo, glm::dvec2 hi, int nu, int nv,
                          SurfaceMesh& mesh);
 
+/// A grid mesh on the lines xs × zs of rest positions (ascending; vertex (i, j) at rest
+/// (xs[i], zs[j])), sampled as buildRegionMesh samples: the waves at full strength inside the
+/// rectangle [lo, hi] and fading out beyond it (smoothstep of the distance from it, over `fade`
+/// metres: displacement, normals' tilt and motion), calm flat water farther out. With the far
+/// field's lines (core/geometry/far_field.h) it is the region's water reaching the horizon.
+void buildLinesMeshInto(const OceanFrame& frame, const std::vector<double>& xs,
+                        const std::vector<double>& zs, glm::dvec2 lo, glm::dvec2 hi, double fade,
+                        SurfaceMesh& mesh);
+
 /// worldHeightFields over any world grid: nx × nz samples, sample (i, k) at world
 /// origin + (i, k) · voxelSize, the patch repeating periodically.
 std::vector<HeightField> regionHeightFields(const OceanFrame& frame, glm::dvec2 origin,

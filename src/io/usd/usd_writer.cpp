@@ -1402,8 +1402,8 @@ void defineSceneRoot(const SdfLayerHandle& layer, const SceneMeshPaths& sp) {
 }  // namespace
 
 bool UsdStageWriter::Impl::sceneMeshHasLook(const std::string& name) const {
-    return std::any_of(textures.begin(), textures.end(),
-                       [&](const TextureInfo& t) { return t.target == name; });
+    return lookOf(name) || std::any_of(textures.begin(), textures.end(),
+                                       [&](const TextureInfo& t) { return t.target == name; });
 }
 
 // The material of a static scene mesh (text; its placements are sampled per frame).
