@@ -121,7 +121,7 @@ def measure(stages, effect, tmp_path, engine="CYCLES", samples=8, look="cel"):
 @pytest.mark.parametrize("effect", STAGES)
 def test_cycles_renders_the_cel_look_of_the_preview(stages, effect, tmp_path):
     got, chroma = measure(stages, effect, tmp_path)
-    assert got["cel"] and all(c["material"].startswith(("WaterMat", "BeachMat")) for c in got["cel"]), got["cel"]
+    assert got["cel"] and all(c["material"].startswith(("WaterMat", "BeachMat", "GroundMat")) for c in got["cel"]), got["cel"]
     assert got["water"] > 2000, got  # the shot sees the water
     assert got["within"] >= 0.6 and chroma <= 0.05, (effect, got["within"], chroma)
 

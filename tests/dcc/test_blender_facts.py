@@ -112,7 +112,7 @@ def test_every_stage_imports_whole_without_pxr(stages, imported, effect, mode):
     assert got["sun"] != pytest.approx(list(sun), abs=1e-3)
     assert any(space == "ACEScg" for _, space in got["spaces"]), got["spaces"]
     # The cel look is every celwater material's active output.
-    models = {"ocean": ["water"], "wake": ["water"], "longshore": ["flat", "water"], "caustics": ["underwater"]}
+    models = {"ocean": ["water"], "wake": ["water"], "longshore": ["flat", "flat", "water"], "caustics": ["underwater"]}
     assert sorted(c["model"] for c in r["cel"]) == models[effect], r["cel"]
     for c in r["cel"]:
         assert got["active"][c["material"]] == ["celwater cel look"], got["active"]

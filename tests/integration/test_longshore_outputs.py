@@ -124,19 +124,23 @@ def stage_of(out):
     return stage
 
 
-def test_stage_has_water_and_beach_with_their_materials(out):
+def test_stage_has_water_beach_and_ground_with_their_materials(out):
     stage = stage_of(out)
     meshes = {p.GetName(): UsdGeom.Mesh(p) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)}
-    assert len(meshes) == 2, list(meshes)
-    beach = [m for name, m in meshes.items() if "Beach" in name]
-    assert beach, "the beach is a mesh of its own"
-    water = [m for name, m in meshes.items() if "Beach" not in name][0]
+    assert sorted(meshes) == ["BeachSurface", "GroundSurface", "WaterSurface"], list(meshes)
+    water = meshes["WaterSurface"]
     materials = set()
-    for m in (beach[0], water):
+    for m in meshes.values():
         material, _ = UsdShade.MaterialBindingAPI(m.GetPrim()).ComputeBoundMaterial()
         assert material, m.GetPath()
         materials.add(str(material.GetPath()))
-    assert len(materials) == 2, "each with its own material"
+    assert len(materials) == 3, "each with its own material"
+    # The ground and the sea reach the horizon (9 km), the ground just under the beach.
+    ground = np.array(meshes["GroundSurface"].GetPointsAttr().Get())
+    beach = np.array(meshes["BeachSurface"].GetPointsAttr().Get())
+    sea = np.array(water.GetPointsAttr().Get(FIRST))
+    assert np.abs(ground[:, [0, 2]]).max() > 8000 and np.abs(sea[:, [0, 2]]).max() > 8000
+    assert ground[:, 1].max() == pytest.approx(beach[:, 1].max() - 0.01, abs=1e-4)
     pts = water.GetPointsAttr()
     assert pts.Get(FIRST) != pts.Get(LAST), "the water moves"
 

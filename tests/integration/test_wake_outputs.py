@@ -87,8 +87,20 @@ def test_water_raised_behind_the_ship_and_untouched_far_away(wake, flat):
     assert np.array_equal(raised[far], bare[far]), "6 ship lengths away the mesh is the ocean's"
 
 
+def uniform_span(values):
+    """The lowest and highest of the evenly spaced lines among `values` (a grid's own, not its
+    far field's, whose gaps grow)."""
+    lines = np.unique(values)
+    gaps = np.diff(lines)
+    even = np.isclose(gaps, np.median(gaps), rtol=1e-3)
+    first = np.argmax(even)
+    last = len(even) - np.argmax(even[::-1])
+    return lines[first], lines[last]
+
+
 def test_far_water_is_the_ocean_effects_own_surface(wake, tmp_path):
-    """The same waves as the ocean effect, sample for sample, where the ship is far."""
+    """The same waves as the ocean effect, sample for sample, where the ship is far (within the
+    water grid: over its outer 40 m the waves calm into its far field)."""
     job = json.loads((EXAMPLES / "wake.json").read_text())
     ocean = {"name": "ocean", "effect": "ocean", "frames": {"start": 1001, "end": 1006, "fps": 24},
              "output": {"resolution": 64, "write": ["usd"]}, "seed": job["seed"],
@@ -108,6 +120,10 @@ def test_far_water_is_the_ocean_effects_own_surface(wake, tmp_path):
     pos = ship.ExtractTranslation()
     rest = (st - 0.5) * size
     far = np.hypot(rest[:, 0] - pos[0], rest[:, 1] - pos[2]) > 180
+    for axis in (0, 1):
+        lo, hi = uniform_span(rest[:, axis])
+        # (the far field's first line is one spacing out: as even as the grid's)
+        far &= (rest[:, axis] > lo + 42) & (rest[:, axis] < hi - 42)
     assert far.sum() > 1000
     idx = np.round((rest[far] + size / 2) / (size / n)).astype(int) % n
     assert np.array_equal(raised[far][:, 1], grid[idx[:, 1], idx[:, 0], 1]), "heights bit for bit"

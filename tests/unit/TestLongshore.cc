@@ -241,8 +241,25 @@ TEST(TestLongshore, EffectFrameAloneEqualsTheFrameInAFullRunWithOneOrTwoThreads)
     for (int f = 150; f <= 200; f += 5) effect->evaluateInto(f, data);
     effect->render(data, l.settings);
     expectSameFrame(alone, data);
-    ASSERT_EQ(data.meshes.size(), 1u);
+    ASSERT_EQ(data.meshes.size(), 2u);
     EXPECT_EQ(data.meshes[0].name, "Beach");
+    // The land beyond the beach, to the horizon (core/geometry/far_field.h) and past both ends
+    // of the shore, just under the beach where the two overlap.
+    const SurfaceMesh& ground = data.meshes[1].mesh;
+    EXPECT_EQ(data.meshes[1].name, "Ground");
+    float reach = 0.0f, highest = -1e9f;
+    for (const glm::vec3& p : ground.points) {
+        reach = std::max({reach, std::abs(p.x), std::abs(p.z)});
+        highest = std::max(highest, p.y);
+    }
+    EXPECT_GT(reach, 8000.0f);
+    float beachTop = -1e9f;
+    for (const glm::vec3& p : data.meshes[0].mesh.points) beachTop = std::max(beachTop, p.y);
+    EXPECT_NEAR(highest, beachTop - 0.01f, 1e-3f);
+    // So does the sea: the water mesh's far field.
+    float sea = 0.0f;
+    for (const glm::vec3& p : data.surface.points) sea = std::max({sea, std::abs(p.x), std::abs(p.z)});
+    EXPECT_GT(sea, 8000.0f);
     ASSERT_EQ(data.layers.size(), 4u);
     EXPECT_EQ(data.layers[1].target, "Beach");
     EXPECT_FALSE(data.layers[0].repeat);
