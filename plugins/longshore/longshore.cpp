@@ -77,12 +77,17 @@
  * Outputs per frame
  * - `surface`: the water mesh over the world rectangle around shore space
  *   [0, L] × [−(trigger + sea_extent), limit + beach.width], vertices mesh_spacing apart: the
- *   FFT ocean (faded out towards the shore line), the ridges of the incoming waves and the swash
- *   sheet on the beach; normals from the displaced grid; velocities the ocean's (faded) plus the
- *   vertical rate of the longshore heights (a central difference of the closed form).
- *   st = rest / patch_size + ½ (the ocean's).
+ *   FFT ocean (faded out towards the shore line, and calming over the rectangle's outer 40 m),
+ *   the ridges of the incoming waves and the swash sheet on the beach; around it the far field
+ *   (core/geometry/far_field.h: lines farther and farther apart, out to 9 km) takes the calm sea
+ *   to the horizon and past the shore's ends (inland it lies under the ground); normals from the
+ *   displaced grid; velocities the ocean's (faded) plus the vertical rate of the longshore
+ *   heights (a central difference of the closed form). st = rest / patch_size + ½ (the ocean's).
  * - `meshes`: "Beach", the sand over shore space [0, L] × [−limit, limit + beach.width] at
- *   y = slope · w, st = (s / L, (w + limit) / (2 limit + beach.width)); static.
+ *   y = slope · w, st = (s / L, (w + limit) / (2 limit + beach.width)); static. "Ground", the
+ *   land it runs on into so that no shot sees the world end: flat from the beach's top to the
+ *   horizon and on past both ends of the shore (straight on along its end tangents), 1 cm under
+ *   the beach where they overlap, the dry sand's mean colour; static.
  * - `layers`: "foam" (water; R, G, B = look.foam premultiplied, A, and data masks `incoming`,
  *   `backwash`, `foam`) over the swash zone, placed on the water's st by `placement`, repeat off;
  *   "beach" (target "Beach"; R, G, B, A = 1 sand with wetness and backwash foam blended in, data
@@ -92,12 +97,15 @@
  * - `fields`: "height" (water surface y, m) and "mask" (foam on the water) over the swash zone,
  *   voxel_size apart.
  * - `camera` (fixed or moving), one distant light "Sun".
- * - `render`: the core shot renderer on a render-only mesh y = max(water, beach) with a colour
- *   map of sand, swash and foam.
+ * - `render`: the core shot renderer on a render-only mesh y = max(water, beach or ground) over
+ *   the water mesh's grid, far field included, with a colour map of sand, swash and foam over
+ *   the grid's index space (beyond the beach's and the foam's maps: the ground's dry sand, calm
+ *   water).
  * - `looks` (docs/LOOK.md): the water emits the calm water's cel colour with the foam layer
  *   mixed over it (its premultiplied rgb by a per-channel gain) and is see-through by the sheet
  *   layer (the beach mesh under the swash sheet shows as in the shot); the beach emits its layer as
- *   it is; `sky`: a dome of the mean sky colour, with the textures the layer "sky" (as the
+ *   it is, the ground its colour; each with the shot's own shading for DCC helpers
+ *   (MaterialLook::cel: water, flat in the haze); `sky`: a dome of the mean sky colour, with the textures the layer "sky" (as the
  *   ocean's: the renderer's sky, latitude-longitude).
  *
  * Checks before any work: a shore with two distinct points, foam.hole_min ≤ foam.hole_max,

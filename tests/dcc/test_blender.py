@@ -107,9 +107,11 @@ def test_no_shader_displacement_on_the_displaced_mesh(ocean_small):
 
 
 # Imports the stage (argv 1) and renders frame argv 3 with Cycles to argv 2 (a PNG), 160×90,
-# 8 samples, the Standard view: what every Cycles-against-preview test starts with.
+# 8 samples, the Standard view: what every Cycles-against-preview test starts with. The stage's
+# own look, its UsdPreviewSurface (for every renderer, docs/LOOK.md §2-4); the helper's cel look
+# is test_blender_cel.py's.
 CYCLES_SHOT = """
-r = celwater_blender.import_stage(sys.argv[1])
+r = celwater_blender.import_stage(sys.argv[1], look="preview_surface")
 scene = bpy.context.scene
 scene.frame_set(int(sys.argv[3]))
 scene.render.engine = "CYCLES"

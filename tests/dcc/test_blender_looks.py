@@ -73,13 +73,14 @@ emit({name: {"blender": mean(mine, box), "preview": mean(ref, box),
 # on it lower right (before the sheet layer: brightness 0.95, chromaticity 0.044, the water's
 # colour there instead of the sand's).
 # Caustics: the plane's far part with the sun and the near-sun light (upper half), the deep
-# background with the beams (lower third). Ocean and longshore "sky": the sky above the horizon,
+# background with the beams (lower third). Ocean and longshore "sky": the sky above the horizon
+# (the longshore's top 9 %: its ground now reaches the horizon, near 0.12 of the frame),
 # the renderer's gradient as the dome's texture (before, the dome's one colour: ocean 0.92, 0.025;
 # longshore 0.87, 0.040), held to SKY_BOUNDS.
 LOOKS = {
     "longshore": ("longshore_small", "longshore.usda", 126, "longshore.0126.png",
                   {"water": (0.55, 1.0, 0.0, 0.45), "beach": (0.3, 0.5, 0.55, 0.95),
-                   "swash": (0.8, 1.0, 0.75, 0.95), "sky": (0.0, 0.15, 0.0, 1.0)}),
+                   "swash": (0.8, 1.0, 0.75, 0.95), "sky": (0.0, 0.09, 0.0, 1.0)}),
     "caustics": ("caustics_small", "caustics.usda", 2, "caustics.0002.png",
                  {"plane": (0.0, 0.5, 0.0, 1.0), "beams": (0.66, 1.0, 0.0, 1.0)}),
     "ocean": ("ocean_small", "ocean.usda", 1002, "ocean.1002.png", {"sky": (0.0, 0.25, 0.0, 1.0)}),
