@@ -485,8 +485,13 @@ def _over(nodes, out, cel, textures, fade):
 
 
 def _flat(nodes, mat, facts, cel, scale):
-    """The material's own emitted colour (the imported look) in the haze."""
+    """The material's own emitted colour (the imported look) in the haze. Its map covers its
+    mesh exactly (the beach's): clamped at its edges rather than black beyond them, so that
+    EEVEE's mip-maps do not blend the black into the mesh's border (a dark outline)."""
     bsdf = next((n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED"), None)
+    for node in mat.node_tree.nodes:
+        if node.type == "TEX_IMAGE" and node.extension == "CLIP":
+            node.extension = "EXTEND"
     emission = bsdf.inputs["Emission Color"] if bsdf else None
     colour = emission.links[0].from_socket if emission is not None and emission.is_linked else \
         (list(emission.default_value) if emission is not None else facts.rec709(cel["color"]))
