@@ -466,22 +466,23 @@ def _water(nodes, facts, cel, textures, lights, scale):
         lit = nodes.mix(band, c([f * shadow for f in cel["foam"]]),
                         c([f * t for f, t in zip(cel["foam"], tint)]))
         out = nodes.mix(nodes.math("MINIMUM", foam, 1.0), out, lit)
-    out = _over(nodes, out, cel, textures, 1.0)
+    out, _ = _over(nodes, out, cel, textures, 1.0)
     return _haze(nodes, out, cel, c(cel["sky_horizon"]), scale)
 
 
 def _over(nodes, out, cel, textures, fade):
     """The colour layers over `out`, premultiplied: out · (1 − A · o) + rgb · o, o their opacity
-    × fade. Returns the colour (and keeps the layers' coverage in `nodes.cover`)."""
-    nodes.cover = None
+    × fade. Returns the colour and what the layers leave of what lies under them (None: no
+    layer)."""
+    keeps = None
     for prim in cel["over"]:
         rgb, alpha = textures(prim)
         o = nodes.math("MULTIPLY", fade, cel["over_opacity"]) if isinstance(fade, bpy.types.NodeSocket) \
             else cel["over_opacity"] * fade
         keep = nodes.math("SUBTRACT", 1.0, nodes.math("MULTIPLY", alpha, o))
         out = nodes.vec("ADD", nodes.scaled(out, keep), nodes.scaled(rgb, o))
-        nodes.cover = keep if nodes.cover is None else nodes.math("MULTIPLY", nodes.cover, keep)
-    return out
+        keeps = keep if keeps is None else nodes.math("MULTIPLY", keeps, keep)
+    return out, keeps
 
 
 def _flat(nodes, mat, facts, cel, scale):
@@ -511,10 +512,10 @@ def _underwater(nodes, facts, cel, textures, scale):
     edge = nodes.math("DIVIDE", nodes.math("SUBTRACT", half, reach), 0.25 * half, clamp=True)
     fade = nodes.math("MULTIPLY", fog, edge)
     opacity = nodes.math("MULTIPLY", fade, cel["opacity"])
-    out = _over(nodes, nodes.scaled(facts.rec709(cel["color"]), opacity), cel, textures, fade)
+    out, keeps = _over(nodes, nodes.scaled(facts.rec709(cel["color"]), opacity), cel, textures, fade)
     behind = nodes.math("SUBTRACT", 1.0, opacity)
-    if nodes.cover is not None:
-        behind = nodes.math("MULTIPLY", behind, nodes.cover)
+    if keeps is not None:
+        behind = nodes.math("MULTIPLY", behind, keeps)
     return out, behind
 
 
