@@ -2,6 +2,7 @@
 
 #include "core/framespec/framespec.h"
 #include "io/image/image_reader.h"
+#include "io/usd/asset_copy.h"
 #include "io/usd/usd_asset.h"
 #include "job/schema_check.h"
 
@@ -148,11 +149,14 @@ std::shared_ptr<const AssetMesh> assetMesh(const io::AssetGeometry& g, const io:
 }
 
 /// Every prop asset field ("x-asset": true): read once, whatever the number of fields naming
-/// it; one that cannot be read is a warning (the stage still references it).
+/// it; one that cannot be read is a warning (the stage still references it). With
+/// output.assets "copy", one whose copy could not be whole (a file it composes is missing) is
+/// bad input, before anything is written.
 void loadParamAssets(const nlohmann::json& schema, const nlohmann::json& params,
                      const fs::path& jobDir, const io::ColorManager& color, PreparedJob& out) {
     std::map<std::string, std::shared_ptr<const AssetMesh>> byFile;
     std::set<std::string> failed;
+    std::vector<std::string> problems;
     forEachMarked(schema, params, "params", "x-asset",
                   [&](const std::string& where, const nlohmann::json&, const nlohmann::json& value,
                       const nlohmann::json&) {
@@ -161,6 +165,20 @@ void loadParamAssets(const nlohmann::json& schema, const nlohmann::json& params,
                       auto found = byFile.find(file);
                       if (found == byFile.end()) {
                           const fs::path path = fs::path(file).is_absolute() ? fs::path(file) : jobDir / file;
+                          if (out.job.output.copyAssets) {
+                              try {
+                                  io::AssetCopier::check(path);
+                              } catch (const io::AssetCopier::Unreadable&) {
+                                  // The warning below says it; the stage references it where it is.
+                              } catch (const std::exception& e) {
+                                  failed.insert(file);
+                                  problems.push_back(fmt::format(
+                                      "{}: '{}' cannot be copied whole into the output folder "
+                                      "(output.assets \"copy\"): {}; fix the asset, or set "
+                                      "output.assets to \"reference\"", where, file, e.what()));
+                                  return;
+                              }
+                          }
                           try {
                               found = byFile.emplace(file, assetMesh(io::readAssetGeometry(path.string()), color)).first;
                           } catch (const std::exception& e) {
@@ -173,6 +191,7 @@ void loadParamAssets(const nlohmann::json& schema, const nlohmann::json& params,
                       }
                       out.assets[where] = found->second;
                   });
+    if (!problems.empty()) throw job::JobError(problems);
 }
 
 }  // namespace

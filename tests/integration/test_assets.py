@@ -159,10 +159,16 @@ def test_a_bad_assets_value_is_refused_naming_the_field(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
-def test_an_asset_that_cannot_be_copied_whole_fails_naming_it(tmp_path):
-    """A file the asset composes that is not there: the copy would not be whole, so the render
-    fails and says which file and which layer (output.assets = "reference" keeps such an asset)."""
+def test_an_asset_that_cannot_be_copied_whole_is_bad_input(tmp_path):
+    """A file the asset composes that is not there: the copy would not be whole, so the job is
+    refused before anything is written, naming the field, the file and the layer that names it
+    (output.assets = "reference" keeps such an asset, as the shot does: one warning)."""
     job, asset = wake_job(tmp_path)
     (asset.parent / "parts" / "cabin.usda").unlink()
     r = run(["render", job, "--out", tmp_path / "out", *WAKE_SMALL, *STAGE_ONLY, "-q"])
-    assert r.returncode == 1 and "cannot find the asset 'parts/cabin.usda'" in r.stderr and "ship.usda" in r.stderr, r.stderr
+    assert r.returncode == 2, r.stderr
+    assert "params.ship.asset" in r.stderr and "cannot find the asset 'parts/cabin.usda'" in r.stderr, r.stderr
+    assert "ship.usda" in r.stderr and 'output.assets to "reference"' in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()
+    r = run(["render", job, "--out", tmp_path / "ref", *WAKE_SMALL, *STAGE_ONLY, "-q", "--set", "output.assets=reference"])
+    assert r.returncode == 0, r.stderr

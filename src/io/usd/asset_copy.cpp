@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <cctype>
 #include <functional>
+#include <set>
 #include <stdexcept>
 #include <system_error>
 
@@ -87,17 +88,69 @@ VtValue renamed(const VtValue& value, const std::function<std::string(const std:
 
 }  // namespace
 
-std::string AssetCopier::copy(const fs::path& source) {
-    initUsdRuntime();
+namespace {
+
+/// The asset itself, canonical, checked: a file, and a layer Sdf opens (Unreadable otherwise).
+fs::path readableAsset(const fs::path& source) {
     std::error_code ec;
-    if (!fs::is_regular_file(source, ec)) throw Unreadable("cannot find the asset " + source.string());
+    if (!fs::is_regular_file(source, ec)) throw AssetCopier::Unreadable("cannot find the asset " + source.string());
     const fs::path canonical = fs::canonical(source);
     if (isLayer(canonical)) {
         TfErrorMark mark;
         const bool opens = static_cast<bool>(SdfLayer::FindOrOpen(canonical.string())) && mark.IsClean();
         mark.Clear();
-        if (!opens) throw Unreadable(canonical.string() + ": cannot open as a USD layer");
+        if (!opens) throw AssetCopier::Unreadable(canonical.string() + ": cannot open as a USD layer");
     }
+    return canonical;
+}
+
+/// Every asset path `layer` authors that copyLayer rewrites: its composition dependencies and
+/// its attributes' asset values (defaults and samples), each once.
+std::vector<std::string> authoredAssets(const SdfLayerHandle& layer) {
+    std::set<std::string> found = layer->GetCompositionAssetDependencies();
+    for (const SdfPath& path : assetAttributes(layer)) {
+        const SdfAttributeSpecHandle a = layer->GetAttributeAtPath(path);
+        std::vector<VtValue> values;
+        if (a->HasDefaultValue()) values.push_back(a->GetDefaultValue());
+        for (double t : layer->ListTimeSamplesForPath(path)) {
+            VtValue v;
+            layer->QueryTimeSample(path, t, &v);
+            values.push_back(v);
+        }
+        for (const VtValue& v : values)
+            renamed(v, [&](const std::string& p) { found.insert(p); return p; });
+    }
+    return {found.begin(), found.end()};
+}
+
+void checkFile(const fs::path& source, std::vector<std::string>& chain, std::set<std::string>& seen) {
+    const std::string key = source.string();
+    if (std::find(chain.begin(), chain.end(), key) != chain.end())
+        throw std::runtime_error("the assets compose each other in a cycle: " + chainText(chain) + " -> " + key);
+    if (!isLayer(source) || !seen.insert(key).second) return;
+    TfErrorMark mark;
+    const SdfLayerRefPtr layer = SdfLayer::FindOrOpen(key);
+    if (!layer || !mark.IsClean()) {
+        mark.Clear();
+        throw std::runtime_error(key + ": cannot open as a USD layer");
+    }
+    chain.push_back(key);
+    for (const std::string& authored : authoredAssets(layer)) checkFile(resolveIn(layer, authored), chain, seen);
+    chain.pop_back();
+}
+
+}  // namespace
+
+void AssetCopier::check(const fs::path& source) {
+    initUsdRuntime();
+    std::vector<std::string> chain;
+    std::set<std::string> seen;
+    checkFile(readableAsset(source), chain, seen);
+}
+
+std::string AssetCopier::copy(const fs::path& source) {
+    initUsdRuntime();
+    const fs::path canonical = readableAsset(source);
     removeStaleTemporaries(mPaths.absolute(mPaths.assetsDir()));  // a killed run's
     std::vector<std::string> chain;
     return copyFile(canonical, chain);

@@ -44,6 +44,10 @@ public:
     /// Every file copied or found in place so far, relative to the output folder, sorted.
     std::vector<std::string> files() const;
 
+    /// Throws as copy() would for the asset at `source` and what it composes, writing nothing:
+    /// for the host to refuse a job whose assets cannot be copied whole before anything starts.
+    static void check(const std::filesystem::path& source);
+
 private:
     std::string copyFile(const std::filesystem::path& source, std::vector<std::string>& chain);
     std::string copyLayer(const std::filesystem::path& source, std::vector<std::string>& chain);
