@@ -7,7 +7,8 @@ if(NOT TARGET celwater_job)
 endif()
 
 add_executable(celwater_bench bench_effects.cpp)
-target_link_libraries(celwater_bench PRIVATE celwater_job celwater_io celwater::core benchmark::benchmark TBB::tbb)
+target_link_libraries(celwater_bench PRIVATE celwater_job celwater_io celwater::core celwater::usd_runtime
+                      benchmark::benchmark TBB::tbb)
 # The example jobs are found here unless --jobs-dir says otherwise.
 target_compile_definitions(celwater_bench PRIVATE
   CELWATER_BENCH_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")

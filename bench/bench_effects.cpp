@@ -24,6 +24,7 @@
 #include "core/math/srgb.h"
 #include "core/ocean/ocean.h"
 #include "io/color/color.h"
+#include "io/install/install_dirs.h"
 #include "io/preview/preview_writer.h"
 #include "job/job.h"
 #include "job/plugin_loader.h"
@@ -84,7 +85,7 @@ Prepared prepare(const Case& c, const Options& options) {
     job::Job parsed = job::parseJob(std::move(doc));
 
     Prepared p;
-    p.plugin = job::loadEffect(parsed.effect, job::pluginSearchPath(""));
+    p.plugin = job::loadEffect(parsed.effect, job::pluginSearchPath("", celwater::io::installedPluginDir()));
     job::checkParams(parsed, p.plugin->paramsSchema());
 
     p.context = job::effectContext(parsed, "Linear Rec.709 (sRGB)",
@@ -261,7 +262,7 @@ std::shared_ptr<DisplayInput> displayInput(const std::string& jobFile, const Opt
     nlohmann::json doc = job::readJobFile(options.jobsDir / jobFile);
     job::applyOverride(doc, "output.render_resolution=[1920,1080]");
     job::Job parsed = job::parseJob(std::move(doc));
-    auto plugin = job::loadEffect(parsed.effect, job::pluginSearchPath(""));
+    auto plugin = job::loadEffect(parsed.effect, job::pluginSearchPath("", celwater::io::installedPluginDir()));
     job::checkParams(parsed, plugin->paramsSchema());
     auto in = std::make_shared<DisplayInput>();
     const celwater::io::ColorManager& cm = in->color;

@@ -34,12 +34,18 @@ endforeach()
 file(GLOB _pxr_libdirs LIST_DIRECTORIES true "${_site}/pxr-*/lib")
 set(CELWATER_USD_RPATH "${CELWATER_TBB_SHIM_DIR};${_pxr_libdirs};${_site}/TBB/lib")
 
+# celwater::usd: Sdf and what it needs, for the code that writes USD (io). celwater::usd_runtime
+# adds libpython, which an executable must link; the Python module must not (its Py* symbols are
+# the interpreter's: a second libpython in the process would be a second interpreter).
+add_library(celwater_usd INTERFACE)
+add_library(celwater::usd ALIAS celwater_usd)
+target_link_libraries(celwater_usd INTERFACE pxr::sdf pxr::plug pxr::tf TBB::tbb)
+target_link_options(celwater_usd INTERFACE -Wl,--disable-new-dtags)
+# pxr/tf includes <ext/hash_set>, which warns on every TU.
+target_compile_options(celwater_usd INTERFACE -Wno-deprecated)
 add_library(celwater_usd_runtime INTERFACE)
 add_library(celwater::usd_runtime ALIAS celwater_usd_runtime)
-target_link_libraries(celwater_usd_runtime INTERFACE pxr::sdf pxr::plug pxr::tf Python::Python TBB::tbb)
-target_link_options(celwater_usd_runtime INTERFACE -Wl,--disable-new-dtags)
-# pxr/tf includes <ext/hash_set>, which warns on every TU.
-target_compile_options(celwater_usd_runtime INTERFACE -Wno-deprecated)
+target_link_libraries(celwater_usd_runtime INTERFACE celwater::usd Python::Python)
 
 # celwater_use_usd_rpath(target): the build and install RPATH of an executable that loads Sdf.
 function(celwater_use_usd_rpath target)

@@ -17,8 +17,6 @@
 
 namespace celwater::cli {
 
-namespace fs = std::filesystem;
-
 int runFarm(const FarmOptions& o) {
     std::optional<pipeline::PreparedJob> prepared = prepareOrReport(o.common);
     if (!prepared) return kExitBadInput;
@@ -76,38 +74,26 @@ int runFarm(const FarmOptions& o) {
         return kExitFailure;
     }
 
-    if (o.chunk < 1) {
-        printErrors({fmt::format("--chunk: expected frames per task, at least 1, found {}", o.chunk)});
-        return kExitBadInput;
-    }
-    std::vector<int> frames;
+    pipeline::FarmTemplateOptions fo;
+    fo.celwater = o.celwater;
+    fo.jobFile = o.common.jobFile;
+    fo.outDir = o.outDir;
+    fo.frames = o.frames;
+    fo.chunk = o.chunk;
+    fo.overrides = o.common.overrides;
+    pipeline::FarmTemplate farm;
     try {
-        frames = pipeline::selectFrames(o.frames, jobFrames);
+        farm = pipeline::makeFarmTemplate(job, fo);
     } catch (const job::JobError& e) {
         printErrors(e.problems());
         return kExitBadInput;
     }
-    for (const std::string& s : o.common.overrides)
-        if (s.find("{{") != std::string::npos) {
-            printErrors({fmt::format("--set {}: expected no '{{{{' (OpenJD reads it as a format string)", s)});
-            return kExitBadInput;
-        }
-    std::string celwater = o.celwater;
-    if (celwater.empty()) {
-        std::error_code ec;
-        celwater = fs::read_symlink("/proc/self/exe", ec).string();
-        if (ec || celwater.empty()) celwater = "celwater";
-    }
-    const std::string text = pipeline::farmTemplate(job.name, celwater, fs::absolute(o.common.jobFile).lexically_normal().string(),
-                                          fs::absolute(o.outDir).lexically_normal().string(), pipeline::openJdRange(frames),
-                                          o.chunk, o.common.overrides);
+    const std::string text = pipeline::toYaml(farm);
     std::fwrite(text.data(), 1, text.size(), stdout);
-    if (o.common.verbosity != Verbosity::Quiet) {
-        const std::size_t tasks = pipeline::openJdTaskCount(frames, o.chunk);
+    if (o.common.verbosity != Verbosity::Quiet)
         std::fprintf(stderr, "celwater: %s: %zu frames in %zu tasks of up to %d frames, then Finish; "
                              "`celwater validate --estimate` says the bytes\n",
-                     job.name.c_str(), frames.size(), tasks, o.chunk);
-    }
+                     job.name.c_str(), farm.frames.size(), farm.tasks, o.chunk);
     return kExitOk;
 }
 

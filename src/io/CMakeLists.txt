@@ -9,10 +9,17 @@ add_library(celwater_io STATIC ${_io_sources})
 target_include_directories(celwater_io PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(celwater_io PUBLIC celwater::core fmt::fmt
   PRIVATE OpenEXR::OpenEXR Imath::Imath PNG::PNG OpenColorIO::OpenColorIO
-          OpenVDB::openvdb celwater::usd_runtime PkgConfig::XXHASH ${CMAKE_DL_LIBS})
+          OpenVDB::openvdb celwater::usd PkgConfig::XXHASH ${CMAKE_DL_LIBS})
+# The installation's folders, relative to the library folder that holds libcelwater_core.so
+# (io/install): the same below the build tree, an installed prefix and the Python package.
+file(RELATIVE_PATH _lib_to_plugins /${CMAKE_INSTALL_LIBDIR} /${CELWATER_PLUGIN_SUBDIR})
+file(RELATIVE_PATH _lib_to_modules /${CMAKE_INSTALL_LIBDIR} /${CELWATER_MODULE_SUBDIR})
+file(RELATIVE_PATH _lib_to_pluginfo /${CMAKE_INSTALL_LIBDIR} /${CMAKE_INSTALL_DATADIR}/celwater/usd-plugins)
+file(RELATIVE_PATH _lib_to_bin /${CMAKE_INSTALL_LIBDIR} /${CMAKE_INSTALL_BINDIR})
 target_compile_definitions(celwater_io PRIVATE
-  CELWATER_PLUGINFO_SUBDIR="${CMAKE_INSTALL_DATADIR}/celwater/usd-plugins"
-  CELWATER_MODULE_SUBDIR="${CELWATER_MODULE_SUBDIR}")
+  CELWATER_CORE_SONAME="$<TARGET_SONAME_FILE_NAME:celwater_core>"
+  CELWATER_LIB_TO_PLUGINS="${_lib_to_plugins}" CELWATER_LIB_TO_MODULES="${_lib_to_modules}"
+  CELWATER_LIB_TO_PLUGINFO="${_lib_to_pluginfo}" CELWATER_LIB_TO_BIN="${_lib_to_bin}")
 
 add_library(celwater_image_input MODULE image/oiio_module/read_image_oiio.cpp)
 target_include_directories(celwater_image_input PRIVATE ${PROJECT_SOURCE_DIR}/src)

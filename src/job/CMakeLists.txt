@@ -5,7 +5,6 @@ file(GLOB _job_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(celwater_job STATIC ${_job_sources} ${_job_schema_cpp})
 target_include_directories(celwater_job PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(celwater_job PUBLIC celwater::core fmt::fmt ${CMAKE_DL_LIBS} PRIVATE valijson PkgConfig::XXHASH)
-target_compile_definitions(celwater_job PRIVATE CELWATER_PLUGIN_SUBDIR="${CELWATER_PLUGIN_SUBDIR}")
 # Schema patterns are matched with RE2 (linear time, no recursion), not std::regex.
 pkg_check_modules(RE2 REQUIRED IMPORTED_TARGET re2)
 target_link_libraries(celwater_job PRIVATE PkgConfig::RE2)

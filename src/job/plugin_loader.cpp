@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <map>
+#include <mutex>
 #include <set>
 
 #include <cerrno>
@@ -84,7 +86,7 @@ std::unique_ptr<Effect> EffectPlugin::create(const EffectContext& context) const
     }
 }
 
-std::vector<fs::path> pluginSearchPath(const std::string& envPluginPath) {
+std::vector<fs::path> pluginSearchPath(const std::string& envPluginPath, const fs::path& installedDir) {
     std::vector<fs::path> dirs;
     std::size_t start = 0;
     while (start <= envPluginPath.size()) {
@@ -94,9 +96,7 @@ std::vector<fs::path> pluginSearchPath(const std::string& envPluginPath) {
         if (colon == std::string::npos) break;
         start = colon + 1;
     }
-    std::error_code ec;
-    fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-    if (!ec) dirs.push_back(exe.parent_path().parent_path() / CELWATER_PLUGIN_SUBDIR);
+    if (!installedDir.empty()) dirs.push_back(installedDir);
     return dirs;
 }
 
@@ -180,9 +180,14 @@ std::shared_ptr<EffectPlugin> loadEffect(const std::string& name, const std::vec
         fs::path candidate = dir / (name + ".so");
         std::error_code ec;
         if (fs::exists(candidate, ec)) {
+            static std::mutex mutex;
+            static std::map<fs::path, std::shared_ptr<EffectPlugin>> loaded;
+            std::lock_guard<std::mutex> lock(mutex);
+            const fs::path key = fs::weakly_canonical(candidate, ec);
+            if (auto it = loaded.find(key); it != loaded.end()) return it->second;
             const std::string why = probeModule(candidate);
             if (!why.empty()) throw PluginError(why);
-            return EffectPlugin::load(candidate);
+            return loaded[key] = EffectPlugin::load(candidate);
         }
     }
     std::string dirs;

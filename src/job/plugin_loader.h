@@ -1,6 +1,6 @@
 // celwater — finds and loads effect plugins: `<dir>/<effect>.so` in each folder of
 // $CELWATER_PLUGIN_PATH (colon-separated, searched first), then the installation's plugin folder
-// (<prefix>/lib/celwater/plugins, found relative to the executable). A module that is missing,
+// (<prefix>/lib/celwater/plugins, io/install). A module that is missing,
 // lacks the entry point, was built for another interface version, or throws, gives a clear error.
 #ifndef CELWATER_JOB_PLUGIN_LOADER_H
 #define CELWATER_JOB_PLUGIN_LOADER_H
@@ -51,8 +51,9 @@ private:
 };
 
 /// The folders searched, in order: $CELWATER_PLUGIN_PATH's entries (given here), then the
-/// installation's plugin folder.
-std::vector<std::filesystem::path> pluginSearchPath(const std::string& envPluginPath);
+/// installation's plugin folder (given here too; "" = none).
+std::vector<std::filesystem::path> pluginSearchPath(const std::string& envPluginPath,
+                                                    const std::filesystem::path& installedDir);
 
 /// Loads `file` in a child process first (fork, then EffectPlugin::load there): a module that
 /// crashes, aborts or hangs (more than `timeoutSeconds`) while loading takes only the child down.
@@ -61,7 +62,8 @@ std::vector<std::filesystem::path> pluginSearchPath(const std::string& envPlugin
 std::string probeModule(const std::filesystem::path& file, int timeoutSeconds = 10);
 
 /// Loads the effect `name` from the first folder that has `<name>.so`, after probeModule() said
-/// it loads. Throws PluginError listing the folders searched and the effects found there, or
+/// it loads; a module file loaded before in this process is answered from memory (a long-lived
+/// host renders many jobs: no probe and no second load each time). Throws PluginError listing the folders searched and the effects found there, or
 /// naming the module that cannot load.
 std::shared_ptr<EffectPlugin> loadEffect(const std::string& name,
                                          const std::vector<std::filesystem::path>& searchPath);

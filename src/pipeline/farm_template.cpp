@@ -1,6 +1,13 @@
 #include "pipeline/farm_template.h"
 
+#include "pipeline/prepare.h"
+
+#include "io/install/install_dirs.h"
+
 #include <fmt/format.h>
+
+#include <algorithm>
+#include <filesystem>
 
 namespace celwater::pipeline {
 
@@ -56,11 +63,168 @@ std::size_t openJdTaskCount(const std::vector<int>& frames, int chunk) {
     return tasks;
 }
 
-std::string farmTemplate(const std::string& jobName, const std::string& celwater, const std::string& jobFile,
-                         const std::string& outDir, const std::string& frames, int chunk,
-                         const std::vector<std::string>& overrides) {
-    std::string sets;
-    for (const std::string& o : overrides) sets += ", '--set', " + quoted(o);
+namespace {
+
+using Kind = TemplateNode::Kind;
+
+TemplateNode plain(std::string text) { return {Kind::Plain, std::move(text)}; }
+TemplateNode quotedText(std::string text) { return {Kind::Quoted, std::move(text)}; }
+TemplateNode integer(long long n) {
+    TemplateNode node{Kind::Integer};
+    node.number = n;
+    return node;
+}
+TemplateNode map(std::vector<std::pair<std::string, TemplateNode>> entries) {
+    TemplateNode node{Kind::Map};
+    node.entries = std::move(entries);
+    return node;
+}
+TemplateNode list(std::vector<TemplateNode> items) {
+    TemplateNode node{Kind::List};
+    node.items = std::move(items);
+    return node;
+}
+/// Single-quoted items, on two lines from `breakAt` on (0 = one line).
+TemplateNode quotedFlow(const std::vector<std::string>& texts, std::size_t breakAt = 0) {
+    TemplateNode node{Kind::FlowList};
+    for (const std::string& t : texts) node.items.push_back(quotedText(t));
+    if (breakAt > 0) node.breaks.push_back(breakAt);
+    return node;
+}
+
+/// One of the template's parameters: its name, type, default and what it is.
+TemplateNode parameter(const char* name, const char* type, TemplateNode value, const char* description) {
+    std::vector<std::pair<std::string, TemplateNode>> entries{
+        {"name", plain(name)}, {"type", plain(type)}, {"default", std::move(value)}};
+    if (std::string(type) == "INT") entries.emplace_back("minValue", integer(1));
+    entries.emplace_back("description", plain(description));
+    return map(std::move(entries));
+}
+
+TemplateNode runAction(std::vector<std::string> args, const std::vector<std::string>& overrides,
+                       std::size_t breakAt) {
+    for (const std::string& o : overrides) {
+        args.emplace_back("--set");
+        args.push_back(o);
+    }
+    return map({{"actions",
+                 map({{"onRun", map({{"command", quotedText("{{Param.Celwater}}")},
+                                     {"args", quotedFlow(args, breakAt)}})}})}});
+}
+
+// ---- YAML: the layout `celwater farm` has always printed ----
+
+std::string scalarText(const TemplateNode& node) {
+    if (node.kind == Kind::Integer) return std::to_string(node.number);
+    if (node.kind == Kind::Plain) return node.text;
+    return quoted(node.text);
+}
+
+std::string flowText(const TemplateNode& node, std::size_t column) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < node.items.size(); ++i) {
+        const bool wrap = std::find(node.breaks.begin(), node.breaks.end(), i) != node.breaks.end();
+        if (i > 0) out += wrap ? ",\n" + std::string(column + 1, ' ') : ", ";
+        out += scalarText(node.items[i]);
+    }
+    return out + "]";
+}
+
+void emitMap(const TemplateNode& node, std::size_t indent, std::string& out, bool firstInline = false);
+
+/// The value of `key`, whose line (at `indent`) has been started: scalars and flow lists on the
+/// same line, blocks below it, two columns in.
+void emitValue(const std::string& key, const TemplateNode& value, std::size_t indent, std::string& out) {
+    switch (value.kind) {
+        case Kind::Map:
+            out += "\n";
+            emitMap(value, indent + 2, out);
+            return;
+        case Kind::List:
+            out += "\n";
+            for (const TemplateNode& item : value.items) {
+                out += std::string(indent + 2, ' ') + "- ";
+                emitMap(item, indent + 4, out, true);
+            }
+            return;
+        case Kind::FlowList:
+            out += " " + flowText(value, indent + key.size() + 2) + "\n";
+            return;
+        default:
+            out += " " + scalarText(value) + "\n";
+    }
+}
+
+void emitMap(const TemplateNode& node, std::size_t indent, std::string& out, bool firstInline) {
+    for (std::size_t i = 0; i < node.entries.size(); ++i) {
+        const auto& [key, value] = node.entries[i];
+        if (!(firstInline && i == 0)) out += std::string(indent, ' ');
+        out += key + ":";
+        emitValue(key, value, indent, out);
+    }
+}
+
+}  // namespace
+
+FarmTemplate makeFarmTemplate(const job::Job& job, const FarmTemplateOptions& o) {
+    namespace fs = std::filesystem;
+    if (o.chunk < 1)
+        throw ArgumentError({fmt::format("--chunk: expected frames per task, at least 1, found {}", o.chunk)});
+    FarmTemplate farm;
+    farm.frames = selectFrames(o.frames, job.frameList());
+    for (const std::string& s : o.overrides)
+        if (s.find("{{") != std::string::npos)
+            throw ArgumentError({fmt::format("--set {}: expected no '{{{{' (OpenJD reads it as a format string)", s)});
+    farm.tasks = openJdTaskCount(farm.frames, o.chunk);
+    std::string celwater = o.celwater;
+    if (celwater.empty()) celwater = io::installedCommand().string();
+    if (celwater.empty()) celwater = "celwater";
+    const std::string jobFile = fs::absolute(o.jobFile).lexically_normal().string();
+    const std::string outDir = fs::absolute(o.outDir).lexically_normal().string();
+
+    // STRING, not PATH: OpenJD takes a PATH default relative to the template's folder, and this
+    // template is made before anyone knows where it will be saved.
+    TemplateNode parameters = list({
+        parameter("Celwater", "STRING", quotedText(celwater),
+                  "The celwater binary (a command on PATH, or an absolute path)."),
+        parameter("JobFile", "STRING", quotedText(jobFile), "The celwater job (JSON), an absolute path."),
+        parameter("OutDir", "STRING", quotedText(outDir),
+                  "The output folder every task writes into, an absolute path."),
+        parameter("Frames", "STRING", quotedText(openJdRange(farm.frames)),
+                  "Frames to render, of the job's (an OpenJD range expression, e.g. 1001-1100)."),
+        parameter("ChunkSize", "INT", integer(o.chunk), "Frames per task."),
+    });
+    TemplateNode frames = map({
+        {"name", plain("Frames")},
+        {"parameterSpace",
+         map({{"taskParameterDefinitions",
+               list({map({{"name", plain("Frames")},
+                          {"type", plain("CHUNK[INT]")},
+                          {"range", quotedText("{{Param.Frames}}")},
+                          {"chunks", map({{"defaultTaskCount", quotedText("{{Param.ChunkSize}}")},
+                                          {"rangeConstraint", plain("CONTIGUOUS")}})}})})}})},
+        {"script", runAction({"render", "{{Param.JobFile}}", "--out", "{{Param.OutDir}}", "--usd-mode", "clips",
+                              "--frames", "{{Task.Param.Frames}}", "--resume"},
+                             o.overrides, 6)},
+    });
+    TemplateNode finish = map({
+        {"name", plain("Finish")},
+        {"dependencies", list({map({{"dependsOn", plain("Frames")}})})},
+        {"script", runAction({"farm", "{{Param.JobFile}}", "--out", "{{Param.OutDir}}", "--finish"}, o.overrides, 0)},
+    });
+    TemplateNode extensions{Kind::FlowList};
+    extensions.items.push_back(plain("TASK_CHUNKING"));
+    farm.tree = map({
+        {"specificationVersion", quotedText("jobtemplate-2023-09")},
+        {"extensions", std::move(extensions)},
+        {"name", quotedText("celwater " + job.name)},
+        {"parameterDefinitions", std::move(parameters)},
+        {"steps", list({std::move(frames), std::move(finish)})},
+    });
+    return farm;
+}
+
+std::string toYaml(const FarmTemplate& farm) {
     std::string t;
     t += "# An Open Job Description template (the format AWS Deadline Cloud runs; openjd-cli runs it\n";
     t += "# locally), printed by `celwater farm`. Step Frames: one task per chunk of ChunkSize frames, each\n";
@@ -68,53 +232,28 @@ std::string farmTemplate(const std::string& jobName, const std::string& celwater
     t += "# a killed task run again redoes only its unfinished frames). Step Finish: every frame present and\n";
     t += "# whole by its hash (else it fails naming the frames), then the stage and manifest.json, written\n";
     t += "# from the records without evaluating a frame. The same bytes as one `celwater render --usd-mode clips`.\n";
-    t += "specificationVersion: 'jobtemplate-2023-09'\n";
-    t += "extensions: [TASK_CHUNKING]\n";
-    t += "name: " + quoted("celwater " + jobName) + "\n";
-    t += "parameterDefinitions:\n";
-    // STRING, not PATH: OpenJD takes a PATH default relative to the template's folder, and this
-    // template is printed before anyone knows where it will be saved.
-    t += "  - name: Celwater\n    type: STRING\n";
-    t += "    default: " + quoted(celwater) + "\n";
-    t += "    description: The celwater binary (a command on PATH, or an absolute path).\n";
-    t += "  - name: JobFile\n    type: STRING\n";
-    t += "    default: " + quoted(jobFile) + "\n";
-    t += "    description: The celwater job (JSON), an absolute path.\n";
-    t += "  - name: OutDir\n    type: STRING\n";
-    t += "    default: " + quoted(outDir) + "\n";
-    t += "    description: The output folder every task writes into, an absolute path.\n";
-    t += "  - name: Frames\n    type: STRING\n";
-    t += "    default: " + quoted(frames) + "\n";
-    t += "    description: Frames to render, of the job's (an OpenJD range expression, e.g. 1001-1100).\n";
-    t += "  - name: ChunkSize\n    type: INT\n";
-    t += "    default: " + std::to_string(chunk) + "\n";
-    t += "    minValue: 1\n";
-    t += "    description: Frames per task.\n";
-    t += "steps:\n";
-    t += "  - name: Frames\n";
-    t += "    parameterSpace:\n";
-    t += "      taskParameterDefinitions:\n";
-    t += "        - name: Frames\n";
-    t += "          type: CHUNK[INT]\n";
-    t += "          range: '{{Param.Frames}}'\n";
-    t += "          chunks:\n";
-    t += "            defaultTaskCount: '{{Param.ChunkSize}}'\n";
-    t += "            rangeConstraint: CONTIGUOUS\n";
-    t += "    script:\n";
-    t += "      actions:\n";
-    t += "        onRun:\n";
-    t += "          command: '{{Param.Celwater}}'\n";
-    t += "          args: ['render', '{{Param.JobFile}}', '--out', '{{Param.OutDir}}', '--usd-mode', 'clips',\n";
-    t += "                 '--frames', '{{Task.Param.Frames}}', '--resume'" + sets + "]\n";
-    t += "  - name: Finish\n";
-    t += "    dependencies:\n";
-    t += "      - dependsOn: Frames\n";
-    t += "    script:\n";
-    t += "      actions:\n";
-    t += "        onRun:\n";
-    t += "          command: '{{Param.Celwater}}'\n";
-    t += "          args: ['farm', '{{Param.JobFile}}', '--out', '{{Param.OutDir}}', '--finish'" + sets + "]\n";
+    emitMap(farm.tree, 0, t);
     return t;
+}
+
+nlohmann::ordered_json toJson(const TemplateNode& node) {
+    switch (node.kind) {
+        case Kind::Map: {
+            nlohmann::ordered_json out = nlohmann::ordered_json::object();
+            for (const auto& [key, value] : node.entries) out[key] = toJson(value);
+            return out;
+        }
+        case Kind::List:
+        case Kind::FlowList: {
+            nlohmann::ordered_json out = nlohmann::ordered_json::array();
+            for (const TemplateNode& item : node.items) out.push_back(toJson(item));
+            return out;
+        }
+        case Kind::Integer:
+            return node.number;
+        default:
+            return node.text;
+    }
 }
 
 }  // namespace celwater::pipeline

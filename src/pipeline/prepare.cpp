@@ -2,6 +2,7 @@
 
 #include "core/framespec/framespec.h"
 #include "io/image/image_reader.h"
+#include "io/install/install_dirs.h"
 #include "job/schema_check.h"
 
 #include <fmt/format.h>
@@ -37,7 +38,7 @@ JobSource JobSource::fromDocument(nlohmann::json document, const std::filesystem
 
 std::vector<std::filesystem::path> effectSearchPath() {
     const char* env = std::getenv("CELWATER_PLUGIN_PATH");
-    return job::pluginSearchPath(env ? env : "");
+    return job::pluginSearchPath(env ? env : "", io::installedPluginDir());
 }
 
 namespace {

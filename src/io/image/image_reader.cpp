@@ -1,5 +1,7 @@
 #include "io/image/image_reader.h"
 
+#include "io/install/install_dirs.h"
+
 #include <fmt/format.h>
 
 #include <dlfcn.h>
@@ -16,17 +18,13 @@ namespace {
 
 using ReadFn = bool (*)(const char*, ReadImage*, std::string*);
 
-/// The module beside the binary (<prefix>/bin/celwater → <prefix>/CELWATER_MODULE_SUBDIR),
-/// loaded on first use and kept for the process.
+/// The installation's module (io/install), loaded on first use and kept for the process.
 ReadFn readerModule() {
     static std::once_flag once;
     static ReadFn fn = nullptr;
     static std::string problem;
     std::call_once(once, [] {
-        std::error_code ec;
-        const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-        const fs::path module = exe.parent_path().parent_path() / CELWATER_MODULE_SUBDIR /
-                                "celwater_image_input.so";
+        const fs::path module = installedImageModule();
         void* handle = ::dlopen(module.c_str(), RTLD_NOW | RTLD_LOCAL);
         if (!handle) {
             const char* why = ::dlerror();

@@ -6,9 +6,9 @@
 
 namespace celwater::io {
 
-/// Registers the Sdf/Ar plugInfo resources shipped beside the binary (share/celwater/usd-plugins,
-/// found relative to the executable) and turns off Plug's standard search so that whatever else is
-/// installed (usd-core in the same environment) cannot change the binary's behaviour.
+/// Registers the Sdf/Ar plugInfo resources of the installation (share/celwater/usd-plugins,
+/// io/install) and turns off Plug's standard search so that whatever else is installed (usd-core
+/// in the same environment) cannot change what celwater writes.
 /// Idempotent and thread-safe. Throws std::runtime_error if the resources are missing.
 void initUsdRuntime();
 
