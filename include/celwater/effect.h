@@ -20,7 +20,8 @@
 namespace celwater {
 
 /// Bumped whenever a type in this header or in framedata.h / image.h / params.h changes layout.
-constexpr int kEffectApiVersion = 8;
+/// 9: EffectModule::version.
+constexpr int kEffectApiVersion = 9;
 
 /// Polled by long computations; `true` means stop as soon as possible (OpenVDB's interrupter idea).
 class Interrupter {
@@ -101,6 +102,9 @@ struct EffectModule {
     const char* summary;          ///< one line for `celwater effects`
     const char* paramsSchema;     ///< JSON Schema (draft 7) of `params`, with defaults
     std::unique_ptr<Effect> (*create)(const EffectContext& context);
+    /// The effect's own version ("1.2.0"; null or "" = unversioned), for a pipeline's records of
+    /// what made a cache. celwater_add_effect sets it from its VERSION (default: the project's).
+    const char* version;
 };
 
 }  // namespace celwater
@@ -111,6 +115,11 @@ struct EffectModule {
 #define CELWATER_EFFECT_API extern "C" __attribute__((visibility("default")))
 #endif
 
+/// The version an exported effect reports: celwater_add_effect defines it (its VERSION).
+#ifndef CELWATER_EFFECT_VERSION
+#define CELWATER_EFFECT_VERSION ""
+#endif
+
 /// Exports an effect: CELWATER_EXPORT_EFFECT(ocean, "FFT ocean", kSchemaText, OceanEffect)
 /// where OceanEffect has a constructor taking `const celwater::EffectContext&`.
 #define CELWATER_EXPORT_EFFECT(NAME, SUMMARY, SCHEMA, CLASS)                                  \
@@ -119,7 +128,8 @@ struct EffectModule {
             celwater::kEffectApiVersion, #NAME, SUMMARY, SCHEMA,                              \
             [](const celwater::EffectContext& c) -> std::unique_ptr<celwater::Effect> {       \
                 return std::make_unique<CLASS>(c);                                            \
-            }};                                                                               \
+            },                                                                                \
+            CELWATER_EFFECT_VERSION};                                                         \
         return &module;                                                                       \
     }
 

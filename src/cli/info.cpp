@@ -2,6 +2,8 @@
 #include "cli/commands.h"
 #include "cli/estimate.h"
 
+#include "pipeline/effects.h"
+
 #include "core/framespec/framespec.h"
 
 #include <fmt/format.h>
@@ -38,59 +40,15 @@ int runValidate(const ValidateOptions& v) {
     return kExitBadInput;
 }
 
-namespace {
-
-std::string typeOf(const nlohmann::json& s) {
-    if (s.contains("enum")) {
-        std::string e;
-        for (const auto& v : s["enum"]) e += (e.empty() ? "" : "|") + (v.is_string() ? v.get<std::string>() : v.dump());
-        return e;
-    }
-    if (!s.contains("type")) return "any";
-    if (s["type"] == "array" && s.contains("items") && s["items"].contains("type"))
-        return s["items"]["type"].get<std::string>() + "[" +
-               (s.contains("minItems") ? s["minItems"].dump() : std::string()) + "]";
-    return s["type"].is_string() ? s["type"].get<std::string>() : s["type"].dump();
-}
-
-std::string rangeOf(const nlohmann::json& s) {
-    const nlohmann::json& b = (s.contains("items") && s["items"].is_object()) ? s["items"] : s;
-    std::string lo = b.contains("minimum") ? b["minimum"].dump() : b.contains("exclusiveMinimum") ? "(" + b["exclusiveMinimum"].dump() : "";
-    std::string hi = b.contains("maximum") ? b["maximum"].dump() : b.contains("exclusiveMaximum") ? b["exclusiveMaximum"].dump() + ")" : "";
-    if (lo.empty() && hi.empty()) return "";
-    return lo + ".." + hi;
-}
-
-void printTable(const nlohmann::json& schema, const std::string& prefix) {
-    if (!schema.contains("properties")) return;
-    for (auto it = schema["properties"].begin(); it != schema["properties"].end(); ++it) {
-        const auto& s = it.value();
-        const std::string name = prefix + it.key();
-        if (s.value("type", "") == "object" && s.contains("properties")) {
-            printTable(s, name + ".");
-            continue;
-        }
-        std::string def = s.contains("default") ? s["default"].dump() : "(required)";
-        std::string units = s.value("x-units", "");
-        std::printf("  %-34s %-18s %-10s %-22s %-12s %s\n", name.c_str(), typeOf(s).c_str(), units.c_str(),
-                    def.c_str(), rangeOf(s).c_str(), s.value("description", "").c_str());
-    }
-}
-
-}  // namespace
-
 int runEffects(const std::optional<std::string>& name, Verbosity verbosity) {
-    const auto searchPath = pipeline::effectSearchPath();
     if (!name) {
-        for (const auto& n : job::availableEffects(searchPath)) {
-            try {
-                auto plugin = job::loadEffect(n, searchPath);
-                std::printf("%-12s %s\n", n.c_str(), plugin->summary().c_str());
-                if (verbosity == Verbosity::Verbose) std::printf("%-12s   %s\n", "", plugin->file().c_str());
-            } catch (const std::exception& e) {
-                // A broken module elsewhere on the path must not stop the listing: warn, name it.
-                std::fprintf(stderr, "celwater: warning: effect module '%s' skipped: %s\n", n.c_str(), e.what());
-            }
+        const pipeline::EffectList list = pipeline::listEffects();
+        // A broken module elsewhere on the path must not stop the listing: warn, name it.
+        for (const auto& [skipped, why] : list.skipped)
+            std::fprintf(stderr, "celwater: warning: effect module '%s' skipped: %s\n", skipped.c_str(), why.c_str());
+        for (const pipeline::EffectInfo& e : list.effects) {
+            std::printf("%-12s %s\n", e.name.c_str(), e.summary.c_str());
+            if (verbosity == Verbosity::Verbose) std::printf("%-12s   %s\n", "", e.file.c_str());
         }
         return kExitOk;
     }
@@ -105,12 +63,15 @@ int runEffects(const std::optional<std::string>& name, Verbosity verbosity) {
         return kExitBadInput;
     }
     try {
-        auto plugin = job::loadEffect(*name, searchPath);
-        std::printf("%s - %s\n", plugin->name().c_str(), plugin->summary().c_str());
-        if (verbosity == Verbosity::Verbose) std::printf("module: %s\n", plugin->file().c_str());
+        const pipeline::EffectInfo e = pipeline::describeEffect(*job::loadEffect(*name, pipeline::effectSearchPath()));
+        std::printf("%s - %s\n", e.name.c_str(), e.summary.c_str());
+        if (verbosity == Verbosity::Verbose) std::printf("module: %s\n", e.file.c_str());
         std::printf("\n  %-34s %-18s %-10s %-22s %-12s %s\n", "parameter", "type", "units", "default", "range",
                     "description");
-        printTable(plugin->paramsSchema(), "params.");
+        for (const pipeline::EffectParameter& p : e.parameters)
+            std::printf("  %-34s %-18s %-10s %-22s %-12s %s\n", p.path.c_str(), p.type.c_str(), p.units.c_str(),
+                        p.required ? "(required)" : p.defaultValue.dump().c_str(), p.range.c_str(),
+                        p.description.c_str());
         return kExitOk;
     } catch (const job::PluginError& e) {
         printErrors({e.what()});

@@ -31,9 +31,7 @@ void printErrors(const std::vector<std::string>& lines, const std::string& conte
 }
 
 void printBadInput(const job::JobError& e, const std::string& jobFile) {
-    // A problem in the arguments is not the job file's.
-    const bool arguments = dynamic_cast<const pipeline::ArgumentError*>(&e) != nullptr;
-    printErrors(e.problems(), arguments ? std::string() : jobFile);
+    printErrors(pipeline::badInputLines(e, jobFile));
 }
 
 std::optional<pipeline::PreparedJob> prepareOrReport(const CommonOptions& common) {
@@ -41,7 +39,7 @@ std::optional<pipeline::PreparedJob> prepareOrReport(const CommonOptions& common
         return pipeline::prepareJob(pipeline::JobSource::fromFile(common.jobFile), common.overrides,
                                     common.ocioConfig);
     } catch (const job::JobError& e) {
-        printErrors(e.problems(), common.jobFile);
+        printBadInput(e, common.jobFile);
         return std::nullopt;
     }
 }

@@ -21,8 +21,50 @@ namespace celwater::job {
 
 using nlohmann::json;
 
-JobError::JobError(std::vector<std::string> problems)
-    : std::runtime_error(problems.empty() ? "bad job" : problems.front()), mProblems(std::move(problems)) {}
+Problem problem(std::string path, std::string expected, std::string found, const std::string& note) {
+    std::string line = path + ": expected " + expected + ", found " + found + note;
+    return {std::move(path), std::move(expected), std::move(found), std::move(line)};
+}
+
+Problem problemFromLine(std::string line) {
+    Problem p;
+    const std::size_t colon = line.find(": ");
+    std::size_t rest = std::string::npos;  // where "expected ..." starts
+    if (line.rfind("expected ", 0) == 0) rest = 0;
+    else if (colon != std::string::npos && line.compare(colon, 11, ": expected ") == 0) rest = colon + 2;
+    if (rest != std::string::npos) {
+        p.path = rest == 0 ? "" : line.substr(0, colon);
+        const std::size_t found = line.find(", found ", rest);
+        p.expected = line.substr(rest + 9, found == std::string::npos ? std::string::npos : found - rest - 9);
+        if (found != std::string::npos) p.found = line.substr(found + 8);
+    } else if (colon != std::string::npos) {
+        p.path = line.substr(0, colon);
+        p.found = line.substr(colon + 2);
+    } else {
+        p.found = line;
+    }
+    p.line = std::move(line);
+    return p;
+}
+
+namespace {
+std::vector<std::string> linesOf(const std::vector<Problem>& problems) {
+    std::vector<std::string> lines;
+    for (const Problem& p : problems) lines.push_back(p.line);
+    return lines;
+}
+std::vector<Problem> problemsOf(const std::vector<std::string>& lines) {
+    std::vector<Problem> problems;
+    for (const std::string& line : lines) problems.push_back(problemFromLine(line));
+    return problems;
+}
+}  // namespace
+
+JobError::JobError(std::vector<Problem> problems)
+    : std::runtime_error(problems.empty() ? "bad job" : problems.front().line),
+      mProblems(std::move(problems)), mLines(linesOf(mProblems)) {}
+
+JobError::JobError(const std::vector<std::string>& lines) : JobError(problemsOf(lines)) {}
 
 const json& jobSchema() {
     static const json schema = json::parse(celwater_schema_job);
@@ -51,7 +93,8 @@ public:
         Frame& f = mStack.back();
         f.key = k;
         if (!f.keys.insert(k).second)
-            problems.push_back(fmt::format("{}: duplicate key (a key may appear once in an object)", path()));
+            problems.push_back({path(), "each key once in an object", "a duplicate key",
+                                fmt::format("{}: duplicate key (a key may appear once in an object)", path())});
         return problems.size() < kMaxProblems;
     }
     bool end_object() override { return pop(); }
@@ -60,8 +103,8 @@ public:
     bool parse_error(std::size_t position, const std::string& token,
                      const nlohmann::detail::exception& ex) override {
         if (ex.id == 406) {  // out_of_range: number overflow
-            problems.push_back(fmt::format("{}: expected a number within the range of a double, found {}",
-                                           path().empty() ? "(value)" : path(), shorten(token)));
+            problems.push_back(problem(path().empty() ? "(value)" : path(),
+                                       "a number within the range of a double", shorten(token)));
         } else {
             syntaxError = true;
             errorByte = position;
@@ -70,7 +113,7 @@ public:
         return false;
     }
 
-    std::vector<std::string> problems;
+    std::vector<Problem> problems;
     bool syntaxError = false;
     std::size_t errorByte = 0;
     std::string errorText;
@@ -99,8 +142,9 @@ private:
     }
     bool push(bool array) {
         if (mStack.size() >= kMaxJsonDepth) {
-            problems.push_back(fmt::format("{}: expected at most {} levels of nested objects and arrays, found more",
-                                           path().empty() ? "(value)" : path(), kMaxJsonDepth));
+            problems.push_back(problem(path().empty() ? "(value)" : path(),
+                                       fmt::format("at most {} levels of nested objects and arrays", kMaxJsonDepth),
+                                       "more"));
             return false;
         }
         mStack.push_back(Frame{array, 0, {}, {}});
@@ -213,11 +257,7 @@ json parseJsonText(const std::string& text, const std::string& where, const std:
     if (sax.syntaxError)
         throw JobError({fmt::format("{}:{}: invalid JSON: {}", where, lineColumn(text, sax.errorByte),
                                     printableText(cutParseError(sax.errorText)))});
-    if (!sax.problems.empty()) {
-        std::vector<std::string> problems;
-        for (const auto& p : sax.problems) problems.push_back(p);
-        throw JobError(problems);
-    }
+    if (!sax.problems.empty()) throw JobError(sax.problems);
     if (!ok) throw JobError({fmt::format("{}: invalid JSON", where)});
     return json::parse(text);  // cannot fail: the same text passed the checking pass
 }
@@ -356,7 +396,7 @@ std::size_t longestFileName(const std::string& jobName, int padding, int firstFr
 }
 
 Job parseJob(json document) {
-    std::vector<std::string> problems = checkAgainstSchema(document, jobSchema(), "");
+    std::vector<Problem> problems = checkAgainstSchema(document, jobSchema(), "");
     if (!problems.empty()) throw JobError(problems);
     applyDefaults(document, jobSchema());
 
@@ -369,8 +409,8 @@ Job parseJob(json document) {
     job.frames.step = fr["step"].get<int>();
     job.frames.fps = fr["fps"].get<double>();
     if (job.frames.end < job.frames.start)
-        problems.push_back(fmt::format("frames.end: expected an integer >= frames.start ({}), found {}",
-                                       job.frames.start, job.frames.end));
+        problems.push_back(problem("frames.end", fmt::format("an integer >= frames.start ({})", job.frames.start),
+                                   std::to_string(job.frames.end)));
     const json& out = document["output"];
     job.output.resolution = out["resolution"].get<int>();
     job.output.renderWidth = out["render_resolution"][0].get<int>();
@@ -389,13 +429,16 @@ Job parseJob(json document) {
                                                     job.frames.end, &example);
         if (longest > kMaxFileNameBytes) {
             const std::size_t allowed = job.name.size() - (longest - kMaxFileNameBytes);
-            problems.push_back(fmt::format(
-                "name: expected at most {} bytes with output.padding {} and these frames, so that every "
-                "file name a render writes fits {} bytes (the longest is the temporary {}, {} bytes), "
-                "found {} bytes",
-                longest - job.name.size() > kMaxFileNameBytes ? 0 : allowed, job.output.padding,
-                kMaxFileNameBytes, example.size() > 80 ? example.substr(0, 20) + "..." + example.substr(example.size() - 50) : example,
-                longest, job.name.size()));
+            problems.push_back(problem(
+                "name",
+                fmt::format("at most {} bytes with output.padding {} and these frames, so that every "
+                            "file name a render writes fits {} bytes (the longest is the temporary {}, {} bytes)",
+                            longest - job.name.size() > kMaxFileNameBytes ? 0 : allowed, job.output.padding,
+                            kMaxFileNameBytes,
+                            example.size() > 80 ? example.substr(0, 20) + "..." + example.substr(example.size() - 50)
+                                                : example,
+                            longest),
+                fmt::format("{} bytes", job.name.size())));
         }
     }
     auto writes = [&](const char* what) {
@@ -435,7 +478,7 @@ EffectContext effectContext(const Job& job, std::string workingSpace,
 
 void checkParams(Job& job, const json& paramsSchema) {
     json& params = job.document["params"];
-    std::vector<std::string> problems = checkAgainstSchema(params, paramsSchema, "params");
+    std::vector<Problem> problems = checkAgainstSchema(params, paramsSchema, "params");
     if (!problems.empty()) throw JobError(problems);
     applyDefaults(params, paramsSchema);
 }

@@ -16,14 +16,36 @@
 
 namespace celwater::job {
 
-/// Bad input: one line per problem (JSON path, expected, found). The CLI prints them and exits 2.
+/// One problem with the input: where it is (a JSON path such as `params.ocean.grid`, or an
+/// argument such as `--frames`), what was expected and what was found, and the line that says so
+/// — most often "<path>: expected <expected>, found <found>", the form every front-end prints.
+struct Problem {
+    std::string path;
+    std::string expected;
+    std::string found;
+    std::string line;
+};
+
+/// The usual problem: its line is "<path>: expected <expected>, found <found><note>".
+Problem problem(std::string path, std::string expected, std::string found, const std::string& note = "");
+/// A problem from a line made elsewhere (an effect's own message): the three parts read off the
+/// usual form; else the path is what precedes the first ": " and the rest is what was found.
+Problem problemFromLine(std::string line);
+
+/// Bad input: one problem per line. The CLI prints the lines and exits 2; the Python module
+/// raises them (celwater.JobError, its .problems the triples).
 class JobError : public std::runtime_error {
 public:
-    explicit JobError(std::vector<std::string> problems);
-    const std::vector<std::string>& problems() const { return mProblems; }
+    explicit JobError(std::vector<Problem> problems);
+    /// Lines made elsewhere, each read by problemFromLine().
+    explicit JobError(const std::vector<std::string>& lines);
+    /// The lines, in order.
+    const std::vector<std::string>& problems() const { return mLines; }
+    const std::vector<Problem>& details() const { return mProblems; }
 
 private:
-    std::vector<std::string> mProblems;
+    std::vector<Problem> mProblems;
+    std::vector<std::string> mLines;
 };
 
 struct OutputSettings {

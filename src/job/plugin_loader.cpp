@@ -60,6 +60,7 @@ std::shared_ptr<EffectPlugin> EffectPlugin::load(const fs::path& file) {
     plugin->mModule = module;
     plugin->mName = module->name ? module->name : file.stem().string();
     plugin->mSummary = module->summary ? module->summary : "";
+    plugin->mVersion = module->version ? module->version : "";
     plugin->mFile = file;
     try {
         plugin->mSchema = nlohmann::json::parse(module->paramsSchema ? module->paramsSchema : "{}");

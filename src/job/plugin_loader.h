@@ -31,6 +31,7 @@ public:
 
     const std::string& name() const { return mName; }
     const std::string& summary() const { return mSummary; }
+    const std::string& version() const { return mVersion; }  ///< "" = unversioned
     const std::filesystem::path& file() const { return mFile; }
     const nlohmann::json& paramsSchema() const { return mSchema; }
 
@@ -46,6 +47,7 @@ private:
     const EffectModule* mModule = nullptr;
     std::string mName;
     std::string mSummary;
+    std::string mVersion;
     std::filesystem::path mFile;
     nlohmann::json mSchema;
 };

@@ -117,7 +117,7 @@ Located locate(const std::vector<std::string>& context, const json& schema, cons
 
 /// Unknown keys (objects with additionalProperties false), with a suggestion.
 void findUnknownKeys(const json& instance, const json& schema, const std::string& path,
-                     std::vector<std::string>& problems) {
+                     std::vector<Problem>& problems) {
     if (instance.is_object() && schema.contains("properties")) {
         const json& props = schema["properties"];
         std::vector<std::string> known;
@@ -129,13 +129,17 @@ void findUnknownKeys(const json& instance, const json& schema, const std::string
                 findUnknownKeys(it.value(), props[it.key()], p, problems);
             } else if (closed) {
                 std::string msg = p + ": unknown key";
+                std::string expected;
                 std::string guess = closestMatch(it.key(), known);
-                if (!guess.empty()) msg += " (did you mean '" + guess + "'?)";
-                else {
-                    msg += "; expected one of ";
-                    for (std::size_t i = 0; i < known.size(); ++i) msg += (i ? ", " : "") + known[i];
+                if (!guess.empty()) {
+                    msg += " (did you mean '" + guess + "'?)";
+                    expected = "a known key (did you mean '" + guess + "'?)";
+                } else {
+                    expected = "one of ";
+                    for (std::size_t i = 0; i < known.size(); ++i) expected += (i ? ", " : "") + known[i];
+                    msg += "; expected " + expected;
                 }
-                problems.push_back(msg);
+                problems.push_back({p, expected, "an unknown key", msg});
             }
         }
     } else if (instance.is_array() && schema.contains("items") && schema["items"].is_object()) {
@@ -188,11 +192,11 @@ bool boundExceeded(const json& schema, const char* keyword, std::size_t size) {
 std::string foundText(const json& value) { return describeValue(value) + " (" + typeName(value) + ")"; }
 
 struct OwnChecks {
-    std::vector<std::string>& problems;
+    std::vector<Problem>& problems;
     bool oversized = false;  ///< a value beyond a size bound: skip valijson
 
-    void add(std::string line) {
-        if (problems.size() < kMaxProblems) problems.push_back(std::move(line));
+    void add(Problem p) {
+        if (problems.size() < kMaxProblems) problems.push_back(std::move(p));
     }
 
     void walk(const json& value, const json& schema, const std::string& path, std::size_t depth) {
@@ -202,29 +206,30 @@ struct OwnChecks {
             for (const json& sub : schema["allOf"]) walk(value, sub, path, depth + 1);
         if (value.is_number_unsigned() &&
             value.get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
-            add(where + ": expected " + describeSchema(schema) + " (and within 64-bit range), found " + foundText(value));
+            add(problem(where, describeSchema(schema) + " (and within 64-bit range)", foundText(value)));
             oversized = true;
             return;
         }
         if (value.is_string()) {
             const std::string& text = value.get_ref<const std::string&>();
             if (boundExceeded(schema, "maxLength", codePoints(text))) {
-                add(where + ": expected " + describeSchema(schema) + ", found a string of " +
-                    std::to_string(codePoints(text)) + " characters");
+                add(problem(where, describeSchema(schema),
+                            "a string of " + std::to_string(codePoints(text)) + " characters"));
                 oversized = true;
                 return;
             }
             if (schema.contains("pattern") && schema["pattern"].is_string()) {
                 std::string error;
                 const RE2* re = compiledPattern(schema["pattern"].get<std::string>(), error);
-                if (!re) add(where + ": the schema's pattern " + schema["pattern"].dump() + " is not supported: " + error);
+                if (!re)
+                    add({where, "a pattern RE2 supports", schema["pattern"].dump() + ": " + error,
+                         where + ": the schema's pattern " + schema["pattern"].dump() + " is not supported: " + error});
                 else if (!RE2::PartialMatch(text, *re))
-                    add(where + ": expected " + describeSchema(schema) + ", found " + foundText(value));
+                    add(problem(where, describeSchema(schema), foundText(value)));
             }
         } else if (value.is_array()) {
             if (boundExceeded(schema, "maxItems", value.size())) {
-                add(where + ": expected " + describeSchema(schema) + ", found an array of " +
-                    std::to_string(value.size()) + " items");
+                add(problem(where, describeSchema(schema), "an array of " + std::to_string(value.size()) + " items"));
                 oversized = true;
                 return;
             }
@@ -233,8 +238,9 @@ struct OwnChecks {
                 for (std::size_t i = 0; i < value.size(); ++i) {
                     auto [it, fresh] = seen.emplace(value[i].dump(), i);
                     if (!fresh) {
-                        add(where + ": expected " + describeSchema(schema) + ", found " + describeValue(value[i]) +
-                            " at [" + std::to_string(it->second) + "] and [" + std::to_string(i) + "]");
+                        add(problem(where, describeSchema(schema),
+                                    describeValue(value[i]) + " at [" + std::to_string(it->second) + "] and [" +
+                                        std::to_string(i) + "]"));
                         break;
                     }
                 }
@@ -254,8 +260,8 @@ struct OwnChecks {
             }
         } else if (value.is_object()) {
             if (boundExceeded(schema, "maxProperties", value.size())) {
-                add(where + ": expected an object of at most " + schema["maxProperties"].dump() +
-                    " keys, found " + std::to_string(value.size()));
+                add(problem(where, "an object of at most " + schema["maxProperties"].dump() + " keys",
+                            std::to_string(value.size())));
                 oversized = true;
                 return;
             }
@@ -275,14 +281,15 @@ struct OwnChecks {
 /// additionalProperties/Items and allOf) are checked by OwnChecks; anywhere else (anyOf, oneOf,
 /// not, if/then/else, definitions, dependencies) OwnChecks cannot decide, so a pattern or
 /// uniqueItems there is reported as unsupported instead of reaching std::regex.
-void stripKeywords(json& schema, bool plain, const std::string& at, std::vector<std::string>& unsupported) {
+void stripKeywords(json& schema, bool plain, const std::string& at, std::vector<Problem>& unsupported) {
     if (!schema.is_object()) return;
     for (const char* keyword : {"pattern", "uniqueItems", "patternProperties", "format", "propertyNames"}) {
         if (!schema.contains(keyword)) continue;
         const std::string k = keyword;
         const bool ownCheck = k == "pattern" || k == "uniqueItems";
         if (k == "patternProperties" || k == "propertyNames" || (ownCheck && !plain))
-            unsupported.push_back(at + ": the schema keyword '" + k + "' is not supported here");
+            unsupported.push_back({at, "a schema keyword celwater supports here", "'" + k + "'",
+                                   "schema of " + at + ": the schema keyword '" + k + "' is not supported here"});
         schema.erase(keyword);  // "format" is an annotation in draft 7: not checked
     }
     for (auto it = schema.begin(); it != schema.end(); ++it) {
@@ -306,6 +313,15 @@ void stripKeywords(json& schema, bool plain, const std::string& at, std::vector<
             for (auto d = v.begin(); d != v.end(); ++d) stripKeywords(d.value(), false, at, unsupported);
         }
     }
+}
+
+/// Sorted by line, each line once: the order the problems are printed in.
+std::vector<Problem> sortedUnique(std::vector<Problem> problems) {
+    std::sort(problems.begin(), problems.end(), [](const Problem& a, const Problem& b) { return a.line < b.line; });
+    problems.erase(std::unique(problems.begin(), problems.end(),
+                               [](const Problem& a, const Problem& b) { return a.line == b.line; }),
+                   problems.end());
+    return problems;
 }
 
 }  // namespace
@@ -353,26 +369,22 @@ std::string closestMatch(const std::string& word, const std::vector<std::string>
     return (!best.empty() && bestDistance <= limit) ? best : std::string();
 }
 
-std::vector<std::string> checkAgainstSchema(const json& instance, const json& schemaJson,
-                                            const std::string& rootPath) {
-    std::vector<std::string> problems;
+std::vector<Problem> checkAgainstSchema(const json& instance, const json& schemaJson,
+                                        const std::string& rootPath) {
+    std::vector<Problem> problems;
     findUnknownKeys(instance, schemaJson, rootPath, problems);
     if (problems.size() > kMaxProblems) problems.resize(kMaxProblems);
 
     json stripped = schemaJson;
-    std::vector<std::string> unsupported;
+    std::vector<Problem> unsupported;
     stripKeywords(stripped, true, rootPath.empty() ? "(job)" : rootPath, unsupported);
     if (!unsupported.empty()) {
-        for (auto& u : unsupported) problems.push_back("schema of " + u);
+        for (auto& u : unsupported) problems.push_back(u);
         return problems;
     }
     OwnChecks own{problems};
     own.walk(instance, schemaJson, rootPath, 0);
-    if (own.oversized || problems.size() >= kMaxProblems) {
-        std::sort(problems.begin(), problems.end());
-        problems.erase(std::unique(problems.begin(), problems.end()), problems.end());
-        return problems;
-    }
+    if (own.oversized || problems.size() >= kMaxProblems) return sortedUnique(std::move(problems));
 
     valijson::Schema schema;
     valijson::SchemaParser parser;
@@ -380,7 +392,8 @@ std::vector<std::string> checkAgainstSchema(const json& instance, const json& sc
     try {
         parser.populateSchema(schemaAdapter, schema);
     } catch (const std::exception& e) {
-        problems.push_back(fmt::format("{}: the schema is not valid: {}", rootPath.empty() ? "(job)" : rootPath, e.what()));
+        const std::string where = rootPath.empty() ? "(job)" : rootPath;
+        problems.push_back({where, "a valid schema", e.what(), fmt::format("{}: the schema is not valid: {}", where, e.what())});
         return problems;
     }
     valijson::Validator validator;
@@ -405,24 +418,22 @@ std::vector<std::string> checkAgainstSchema(const json& instance, const json& sc
             std::string expect = "required";
             if (at.schema && at.schema->contains("properties") && (*at.schema)["properties"].contains(key))
                 expect = describeSchema((*at.schema)["properties"][key]);
-            problems.push_back(p + ": expected " + expect + ", found nothing (required)");
+            problems.push_back(problem(p, expect, "nothing (required)"));
             continue;
         }
         std::string expected = at.schema ? describeSchema(*at.schema) : d;
         std::string found = at.value ? describeValue(*at.value) + " (" + typeName(*at.value) + ")" : "nothing";
-        std::string line = where + ": expected " + expected + ", found " + found;
+        std::string note;
         if (at.schema && at.schema->contains("enum") && at.value && at.value->is_string()) {
             std::vector<std::string> options;
             for (const auto& e : (*at.schema)["enum"])
                 if (e.is_string()) options.push_back(e.get<std::string>());
             std::string guess = closestMatch(at.value->get<std::string>(), options);
-            if (!guess.empty()) line += " (did you mean '" + guess + "'?)";
+            if (!guess.empty()) note = " (did you mean '" + guess + "'?)";
         }
-        problems.push_back(line);
+        problems.push_back(problem(where, expected, found, note));
     }
-    std::sort(problems.begin(), problems.end());
-    problems.erase(std::unique(problems.begin(), problems.end()), problems.end());
-    return problems;
+    return sortedUnique(std::move(problems));
 }
 
 void applyDefaults(json& instance, const json& schema) {

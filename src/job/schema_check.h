@@ -4,6 +4,8 @@
 #ifndef CELWATER_JOB_SCHEMA_CHECK_H
 #define CELWATER_JOB_SCHEMA_CHECK_H
 
+#include "job/job.h"
+
 #include <nlohmann/json.hpp>
 
 #include <string>
@@ -12,9 +14,9 @@
 namespace celwater::job {
 
 /// Checks `instance` against `schema`. `rootPath` prefixes every path ("" for the job itself,
-/// "params" for an effect's parameters). Returns the problems, sorted, one line each:
+/// "params" for an effect's parameters). Returns the problems, sorted by line:
 /// `frames.step: expected an integer >= 1, found 0`.
-std::vector<std::string> checkAgainstSchema(const nlohmann::json& instance,
+std::vector<Problem> checkAgainstSchema(const nlohmann::json& instance,
                                             const nlohmann::json& schema,
                                             const std::string& rootPath);
 

@@ -65,7 +65,9 @@ std::shared_ptr<const Image> loadImage(const std::string& where, const std::stri
     try {
         read = io::readImageRgb(path);
     } catch (const std::exception& e) {
-        throw job::JobError({fmt::format("{}: '{}': {}", where, file, e.what())});
+        const job::Problem why = job::problemFromLine(e.what());
+        throw job::JobError({job::Problem{where, why.expected, fmt::format("'{}': {}", file, why.found),
+                                          fmt::format("{}: '{}': {}", where, file, e.what())}});
     }
     const std::string from = imageColorSpace(space, read, color);
     try {
@@ -164,6 +166,13 @@ std::unique_ptr<Effect> createEffect(const PreparedJob& prepared) {
     } catch (const std::exception& e) {
         throw job::JobError({e.what()});
     }
+}
+
+std::vector<std::string> badInputLines(const job::JobError& error, const std::string& label) {
+    const bool arguments = dynamic_cast<const ArgumentError*>(&error) != nullptr;
+    std::vector<std::string> lines;
+    for (const std::string& line : error.problems()) lines.push_back(arguments ? line : label + ": " + line);
+    return lines;
 }
 
 std::vector<int> selectFrames(const std::string& spec, const std::vector<int>& jobFrames) {

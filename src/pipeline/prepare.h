@@ -62,6 +62,12 @@ public:
     using job::JobError::JobError;
 };
 
+/// The lines a front-end shows for bad input, one per problem: after the job's label
+/// ("shot.json: frames.step: expected ...") unless the problem lies in the arguments (an
+/// ArgumentError: "--frames: ..."). `celwater` prints each after "celwater: error: "; the
+/// Python module's JobError says them.
+std::vector<std::string> badInputLines(const job::JobError& error, const std::string& label);
+
 /// The frames a --frames SPEC selects of the job's, sorted, each once ("" = all of them);
 /// OpenJD's stepped chunks ("1001-1009:2") are taken too. Throws ArgumentError naming --frames
 /// for a spec that does not parse or names a frame outside the job.
