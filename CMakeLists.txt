@@ -8,6 +8,13 @@ option(CELWATER_BUILD_PLUGINS "Build the effect plugins in plugins/" ON)
 option(CELWATER_BUILD_TESTS "Build the unit tests" ON)
 option(CELWATER_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(CELWATER_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang; scripts/fuzz.sh)" OFF)
+# `pip install .` (scikit-build-core, which defines SKBUILD): the install is the Python package's
+# folder site-packages/celwater, found relative to the pxr-sdf-dev it depends on (README, "Python").
+if(SKBUILD)
+  set(CELWATER_WHEEL ON)
+endif()
+option(CELWATER_WHEEL "Lay the install out as the Python package (pip install . sets it)" OFF)
+option(CELWATER_BUILD_PYTHON "Build the Python module celwater._celwater (needs pybind11)" ${CELWATER_WHEEL})
 
 set(CMAKE_CXX_STANDARD 17)  # OpenVDB 10 needs 17
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -37,6 +44,9 @@ if(CELWATER_BUILD_CLI)
   add_subdirectory(src/job)
   add_subdirectory(src/pipeline)
   add_subdirectory(src/cli)
+  if(CELWATER_BUILD_PYTHON)
+    add_subdirectory(src/python)
+  endif()
 endif()
 if(CELWATER_BUILD_PLUGINS)
   # Globbed: a new effect touches only its own folder.

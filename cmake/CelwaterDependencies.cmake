@@ -4,6 +4,16 @@ set(CMAKE_FIND_PACKAGE_PREFER_CONFIG ON)  # OpenVDB's find modules would shadow 
 # The project's virtual environment holds OpenUSD's Sdf (pxr-sdf-dev) and its TBB (pxr-tbb-dev).
 set(CELWATER_VENV "${PROJECT_SOURCE_DIR}/.venv" CACHE PATH "Virtual environment with pxr-sdf-dev")
 file(GLOB _site "${CELWATER_VENV}/lib/python3*/site-packages")
+if(CELWATER_WHEEL AND Python_EXECUTABLE)
+  # The Python package builds against the pxr-sdf-dev of the Python building it (pip's build
+  # environment, or the venv with --no-build-isolation), and runs against the one pip installs.
+  execute_process(COMMAND "${Python_EXECUTABLE}" -c
+                  "import importlib.metadata as m; print(m.distribution('pxr-sdf-dev').locate_file(''))"
+                  OUTPUT_VARIABLE _site OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _found)
+  if(NOT _found EQUAL 0)
+    message(FATAL_ERROR "pxr-sdf-dev is not installed for ${Python_EXECUTABLE} (pyproject.toml lists it)")
+  endif()
+endif()
 if(_site)
   list(APPEND CMAKE_PREFIX_PATH "${_site}" "${_site}/TBB")
   set(CELWATER_SITE_PACKAGES "${_site}" CACHE INTERNAL "")

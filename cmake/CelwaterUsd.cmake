@@ -18,21 +18,33 @@ file(CREATE_LINK "${_site}/TBB/lib/libtbb.so" "${CELWATER_TBB_SHIM_DIR}/libtbb.s
 
 # Plug resources: the -dev wheels lack the layout Plug searches, so copy the two plugInfo.json
 # files with "LibraryPath" pointing at the real libraries; the binary registers this folder.
+# The Python package's copy (CELWATER_WHEEL) points there relatively, from
+# site-packages/celwater/share/celwater/usd-plugins/<lib> (the files' Root) to site-packages/pxr-<lib>.
 set(CELWATER_USD_PLUGINFO_DIR "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/celwater/usd-plugins")
+set(CELWATER_WHEEL_PLUGINFO_DIR "${PROJECT_BINARY_DIR}/wheel/usd-plugins")
 foreach(_lib sdf ar)
   set(_libname "Sdf")
   if(_lib STREQUAL "ar")
     set(_libname "Ar")
   endif()
   file(READ "${_site}/pxr-${_lib}/pluginfo/${_lib}/resources/plugInfo.json" _info)
-  string(REGEX REPLACE "\"LibraryPath\"[ ]*:[ ]*\"[^\"]*\""
-         "\"LibraryPath\": \"${_site}/pxr-${_lib}/lib/libPxr${_libname}.so\"" _info "${_info}")
-  file(WRITE "${CELWATER_USD_PLUGINFO_DIR}/${_lib}/resources/plugInfo.json" "${_info}")
+  set(_library_path "\"LibraryPath\"[ ]*:[ ]*\"[^\"]*\"")
+  string(REGEX REPLACE "${_library_path}"
+         "\"LibraryPath\": \"${_site}/pxr-${_lib}/lib/libPxr${_libname}.so\"" _build_info "${_info}")
+  file(WRITE "${CELWATER_USD_PLUGINFO_DIR}/${_lib}/resources/plugInfo.json" "${_build_info}")
+  string(REGEX REPLACE "${_library_path}"
+         "\"LibraryPath\": \"../../../../../pxr-${_lib}/lib/libPxr${_libname}.so\"" _wheel_info "${_info}")
+  file(WRITE "${CELWATER_WHEEL_PLUGINFO_DIR}/${_lib}/resources/plugInfo.json" "${_wheel_info}")
 endforeach()
 
 # RPATH (not RUNPATH) so that indirect libPxr* dependencies resolve too.
 file(GLOB _pxr_libdirs LIST_DIRECTORIES true "${_site}/pxr-*/lib")
 set(CELWATER_USD_RPATH "${CELWATER_TBB_SHIM_DIR};${_pxr_libdirs};${_site}/TBB/lib")
+set(_pxr_site_libdirs "")  # the same folders relative to site-packages (the Python package's)
+foreach(_dir ${_pxr_libdirs} "${_site}/TBB/lib")
+  file(RELATIVE_PATH _rel "${_site}" "${_dir}")
+  list(APPEND _pxr_site_libdirs "${_rel}")
+endforeach()
 
 # celwater::usd: Sdf and what it needs, for the code that writes USD (io). celwater::usd_runtime
 # adds libpython, which an executable must link; the Python module must not (its Py* symbols are
@@ -47,9 +59,30 @@ add_library(celwater_usd_runtime INTERFACE)
 add_library(celwater::usd_runtime ALIAS celwater_usd_runtime)
 target_link_libraries(celwater_usd_runtime INTERFACE celwater::usd Python::Python)
 
-# celwater_use_usd_rpath(target): the build and install RPATH of an executable that loads Sdf.
+# celwater_use_usd_rpath(target [FROM dir]): the build and install RPATH of a binary that loads
+# Sdf, installed in `dir` of the prefix (default bin). Installed, it finds the installation's
+# lib/ relatively, and OpenUSD's libraries where this build found them — or, in the Python
+# package (CELWATER_WHEEL: the prefix is site-packages/celwater), in the same site-packages,
+# where pip installs the pxr-sdf-dev it depends on.
 function(celwater_use_usd_rpath target)
+  cmake_parse_arguments(ARG "" "FROM" "" ${ARGN})
+  if(NOT ARG_FROM)
+    set(ARG_FROM ${CMAKE_INSTALL_BINDIR})
+  endif()
+  file(RELATIVE_PATH _to_prefix "/prefix/${ARG_FROM}" "/prefix")
+  set(_origin "$ORIGIN")
+  if(_to_prefix)
+    set(_origin "$ORIGIN/${_to_prefix}")
+  endif()
+  set(_rpath "${_origin}/${CMAKE_INSTALL_LIBDIR}/celwater/tbb;${_origin}/${CMAKE_INSTALL_LIBDIR}")
+  if(CELWATER_WHEEL)
+    foreach(_dir ${_pxr_site_libdirs})
+      list(APPEND _rpath "${_origin}/../${_dir}")
+    endforeach()
+  else()
+    list(APPEND _rpath ${_pxr_libdirs} "${_site}/TBB/lib")
+  endif()
   set_target_properties(${target} PROPERTIES
     BUILD_RPATH "${CELWATER_USD_RPATH};${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}"
-    INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}/celwater/tbb;$ORIGIN/../${CMAKE_INSTALL_LIBDIR};${_pxr_libdirs};${_site}/TBB/lib")
+    INSTALL_RPATH "${_rpath}")
 endfunction()

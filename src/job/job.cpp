@@ -361,6 +361,36 @@ void applyOverride(json& document, const std::string& assignment) {
     *node = std::move(value);
 }
 
+const json* valueAt(const json& document, const std::string& key) {
+    const json* node = &document;
+    std::size_t start = 0;
+    while (node) {
+        const std::size_t dot = key.find('.', start);
+        const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+        if (node->is_object()) {
+            const auto it = node->find(part);
+            node = it == node->end() ? nullptr : &*it;
+        } else if (node->is_array()) {
+            const bool digits = !part.empty() && part.size() <= 9 &&
+                                std::all_of(part.begin(), part.end(), [](char c) { return c >= '0' && c <= '9'; });
+            const std::size_t index = digits ? std::stoul(part) : node->size();
+            node = index < node->size() ? &(*node)[index] : nullptr;
+        } else {
+            node = nullptr;
+        }
+        if (dot == std::string::npos) break;
+        start = dot + 1;
+    }
+    return node;
+}
+
+json withDefaults(json document, const json* paramsSchema) {
+    applyDefaults(document, jobSchema());
+    if (paramsSchema && document.contains("params") && document["params"].is_object())
+        applyDefaults(document["params"], *paramsSchema);
+    return document;
+}
+
 std::vector<int> Job::frameList() const {
     std::vector<int> out;
     for (int f = frames.start; f <= frames.end; f += frames.step) out.push_back(f);

@@ -115,6 +115,14 @@ std::size_t longestFileName(const std::string& jobName, int padding, int firstFr
 /// VALUE read as JSON, else taken as a string. Creates missing objects. Throws JobError.
 void applyOverride(nlohmann::json& document, const std::string& assignment);
 
+/// The value at a dotted KEY as `--set` names it (`params.ocean.grid`, `output.render_resolution.0`),
+/// or null when the document has none there.
+const nlohmann::json* valueAt(const nlohmann::json& document, const std::string& key);
+
+/// `document` with the job schema's defaults filled in, and the params schema's in `params` when
+/// one is given: what a render reads, without validating anything.
+nlohmann::json withDefaults(nlohmann::json document, const nlohmann::json* paramsSchema);
+
 /// Validates the job part (not params) and fills its defaults. Throws JobError with every problem.
 Job parseJob(nlohmann::json document);
 

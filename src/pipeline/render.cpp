@@ -104,6 +104,7 @@ private:
 
     std::mutex mErrorMutex;
     std::string mFirstError;
+    std::string mFirstCause;
     std::optional<int> mFailedFrame;
     std::atomic<bool> mFailed{false};
     std::atomic<int> mRendered{0}, mSkipped{0};
@@ -158,7 +159,8 @@ void Run::evaluateInto(int frame, FrameData& data) const {
     try {
         mEffect->evaluateInto(static_cast<double>(frame), data, &mInterrupter);
     } catch (const std::exception& e) {
-        throw RenderError(fmt::format("effect '{}' failed at frame {}: {}", mJob.effect, frame, e.what()), frame, 0);
+        throw RenderError(fmt::format("effect '{}' failed at frame {}: {}", mJob.effect, frame, e.what()), frame, 0,
+                          "", e.what());
     }
 }
 
@@ -256,6 +258,8 @@ void Run::renderFrame(std::size_t i) {
         std::lock_guard<std::mutex> lock(mErrorMutex);
         if (!mFailed.exchange(true)) {
             mFirstError = e.what();
+            const auto* failure = dynamic_cast<const RenderError*>(&e);
+            mFirstCause = failure ? failure->cause() : e.what();
             mFailedFrame = frame;
         }
     }
@@ -324,7 +328,8 @@ void Run::finish() {
             }
         }
     } catch (const std::exception& e) {
-        throw RenderError(fmt::format("writing the stage and manifest: {}", e.what()), std::nullopt, mRendered.load());
+        throw RenderError(fmt::format("writing the stage and manifest: {}", e.what()), std::nullopt, mRendered.load(),
+                          "", e.what());
     }
     mSummary.stageSeconds["stage and manifest"] = secondsSince(t);
     mObserver.note(fmt::format("stage and manifest: {:.0f} ms", secondsSince(t) * 1e3));
@@ -360,7 +365,8 @@ RenderSummary Run::run() {
     if (mFailed.load())
         throw RenderError(mFirstError, mFailedFrame, mRendered.load(),
                           fmt::format("{} frames finished before the failure are kept; fix the cause and run "
-                                      "again with --resume", mRendered.load()));
+                                      "again with --resume", mRendered.load()),
+                          mFirstCause);
     if (mObserver.stopRequested()) {
         mSummary.status = RenderSummary::Status::Interrupted;
         mSummary.seconds = secondsSince(mStart);

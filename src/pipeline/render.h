@@ -62,18 +62,24 @@ public:
 /// A failure while rendering (the command's exit 1). Frames finished before it are kept.
 class RenderError : public std::runtime_error {
 public:
-    RenderError(const std::string& message, std::optional<int> frame, int framesKept, std::string hint = "")
-        : std::runtime_error(message), mFrame(frame), mFramesKept(framesKept), mHint(std::move(hint)) {}
+    RenderError(const std::string& message, std::optional<int> frame, int framesKept, std::string hint = "",
+                std::string cause = "")
+        : std::runtime_error(message), mFrame(frame), mFramesKept(framesKept), mHint(std::move(hint)),
+          mCause(cause.empty() ? message : std::move(cause)) {}
     /// The frame that failed, if the failure belongs to one.
     std::optional<int> frame() const { return mFrame; }
     int framesKept() const { return mFramesKept; }
     /// What to do about it ("" = nothing to add), e.g. that finished frames are kept.
     const std::string& hint() const { return mHint; }
+    /// What failed, in its own words (the effect's or the writer's exception), without the
+    /// frame and effect the message adds.
+    const std::string& cause() const { return mCause; }
 
 private:
     std::optional<int> mFrame;
     int mFramesKept = 0;
     std::string mHint;
+    std::string mCause;
 };
 
 struct RenderSummary {

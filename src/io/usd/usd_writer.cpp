@@ -3,6 +3,8 @@
 #include "io/atomic_file.h"
 #include "io/usd/usd_runtime.h"
 
+#include "core/geometry/grid_mesh.h"
+
 #include <nlohmann/json.hpp>
 
 #include <pxr/sdf/assetPath.h>
@@ -379,9 +381,7 @@ void authorMaybeAnimated(const SdfLayerHandle& layer, const SdfPrimSpecHandle& p
     for (const auto& [frame, v] : samples) layer->SetTimeSample(a->GetPath(), frame, v);
 }
 
-// Quads and texture coordinates of a grid mesh. Vertex (i, j) sits at +X i, +Z j;
-// (i,j) (i+1,j) (i+1,j+1) (i,j+1) winds clockwise seen from +Y, i.e. faces -Y under USD's
-// rightHanded orientation: author the reverse order.
+// Quads (core/geometry/grid_mesh) and texture coordinates of a grid mesh.
 struct GridTopology {
     VtIntArray faceVertexCounts, faceVertexIndices;
     VtVec2fArray st;
@@ -389,18 +389,9 @@ struct GridTopology {
 
 GridTopology gridTopology(const SurfaceMesh& m) {
     GridTopology t;
-    const int nu = m.nu, nv = m.nv;
-    const std::size_t quads = static_cast<std::size_t>(nu - 1) * (nv - 1);
-    t.faceVertexCounts.assign(quads, 4);
-    t.faceVertexIndices.reserve(quads * 4);
-    for (int j = 0; j + 1 < nv; ++j) {
-        for (int i = 0; i + 1 < nu; ++i) {
-            t.faceVertexIndices.push_back(j * nu + i);
-            t.faceVertexIndices.push_back((j + 1) * nu + i);
-            t.faceVertexIndices.push_back((j + 1) * nu + i + 1);
-            t.faceVertexIndices.push_back(j * nu + i + 1);
-        }
-    }
+    const std::vector<int> indices = gridFaceVertexIndices(m.nu, m.nv);
+    t.faceVertexCounts.assign(indices.size() / 4, 4);
+    t.faceVertexIndices.assign(indices.begin(), indices.end());
     t.st.resize(m.st.size());
     for (std::size_t k = 0; k < m.st.size(); ++k) t.st[k] = GfVec2f(m.st[k].x, m.st[k].y);
     return t;
