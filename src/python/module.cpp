@@ -379,7 +379,8 @@ py::object effectObject(const pipeline::EffectInfo& e) {
     for (const pipeline::EffectParameter& p : e.parameters)
         parameters.append(py::dict("path"_a = p.path, "type"_a = p.type, "units"_a = p.units,
                                    "default"_a = toPython(p.defaultValue), "required"_a = p.required,
-                                   "range"_a = p.range, "description"_a = p.description));
+                                   "range"_a = p.range, "description"_a = p.description,
+                                   "schema"_a = toPython(p.schema)));
     return py::dict("name"_a = e.name, "version"_a = e.version, "summary"_a = e.summary,
                     "file"_a = e.file.string(), "schema"_a = toPython(e.schema), "parameters"_a = parameters);
 }
@@ -471,7 +472,7 @@ run ('' = this installation's). The job must come from a file (the tasks read it
     m.def("effects", &cp::effects,
           R"(Every installed effect (the installation's plugins, then $CELWATER_PLUGIN_PATH's): a dict
 each with name, version, summary, file, schema (its params JSON Schema) and parameters (path,
-type, units, default, required, range, description: the rows of `celwater effects NAME`).)");
+type, units, default, required, range, description, schema: the rows of `celwater effects NAME`).)");
     m.def("version", [] { return std::string(celwater::pipeline::version()); }, "celwater's version.");
     m.def("_install_lib_dir", [] { return celwater::io::installLibDir(); },
           "The folder of the libcelwater_core.so in use (the installation's lib).");
