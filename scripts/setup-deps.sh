@@ -6,7 +6,7 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 apt_packages=(
-  build-essential cmake ninja-build pkg-config git
+  build-essential cmake ninja-build pkg-config git ccache
   python3-venv python3-dev
   libopenvdb-dev libopenvdb-tools libboost-iostreams-dev python3-openvdb
   libopenimageio-dev openimageio-tools
