@@ -200,6 +200,8 @@ std::vector<Case> allCases() {
                          {"params.grid=" + n, "output.resolution=" + n, "params.simd_fft=true"},
                          false});
     }
+    // The Python module's evaluate() is measured against this one (bench/python_bench.py).
+    cases.push_back({"ocean_eval/grid:512", "ocean.json", {"params.grid=512", "output.resolution=512"}, false});
     // Evaluate + the shot (1280×720, supersample 2) at grid 1024: the renderer's share of the
     // issue-8 export, which is its largest stage.
     cases.push_back({"ocean_frame/grid:1024", "ocean.json",

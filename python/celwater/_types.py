@@ -3,9 +3,10 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
-from typing import Dict, List, Optional, Tuple
+from typing import TYPE_CHECKING, Dict, List, Optional, Tuple
 
-import numpy as np
+if TYPE_CHECKING:  # NumPy is imported by the first evaluate(), not by `import celwater`
+    import numpy as np
 
 
 class JobError(ValueError):
