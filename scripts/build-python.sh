@@ -15,7 +15,7 @@ export CC="$(sed -n 's/^CMAKE_C_COMPILER:[A-Z]*=//p' "$cache")"
 export CXX="$(sed -n 's/^CMAKE_CXX_COMPILER:[A-Z]*=//p' "$cache")"
 defines=()
 launcher="$(sed -n 's/^CMAKE_CXX_COMPILER_LAUNCHER:[A-Z]*=//p' "$cache")"
-[ -n "$launcher" ] && defines+=(-Ccmake.define.CMAKE_CXX_COMPILER_LAUNCHER="$launcher"
-                                -Ccmake.define.CMAKE_C_COMPILER_LAUNCHER="$launcher")
+[ -n "$launcher" ] && defines+=(--config-settings=cmake.define.CMAKE_CXX_COMPILER_LAUNCHER="$launcher"
+                                --config-settings=cmake.define.CMAKE_C_COMPILER_LAUNCHER="$launcher")
 "$here/.venv/bin/pip" install -q --disable-pip-version-check --no-build-isolation --no-deps \
-  -Cbuild-dir="${build%/}-wheel" "${defines[@]}" "$here"
+  --config-settings=build-dir="${build%/}-wheel" "${defines[@]}" "$here"

@@ -69,6 +69,18 @@ def write_job(path, **changes):
     return path
 
 
+def small_job(tmp_path, frames=5, name="job.json", **output):
+    """examples/ocean.json at grid 64 with 64² maps and a 160×90 shot (output keys replaced by
+    `output`), frames 1001 on, written to tmp_path/name."""
+    job = json.loads((EXAMPLES / "ocean.json").read_text())
+    job["frames"] = {"start": 1001, "end": 1000 + frames, "fps": 24}
+    job["output"] = dict({"resolution": 64, "render_resolution": [160, 90]}, **output)
+    job["params"]["grid"] = 64
+    path = tmp_path / name
+    path.write_text(json.dumps(job))
+    return path
+
+
 @pytest.fixture(scope="session")
 def ocean_single(tmp_path_factory):
     return render(EXAMPLES / "ocean.json", tmp_path_factory.mktemp("ocean_single"), "--usd-mode", "single")

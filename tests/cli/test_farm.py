@@ -14,20 +14,10 @@ import time
 
 import yaml
 
-from conftest import CELWATER, EXAMPLES, ROOT, all_files, clean_env, render, run
+from conftest import CELWATER, EXAMPLES, ROOT, all_files, clean_env, render, run, small_job
 
 TEMPLATE = EXAMPLES / "farm" / "celwater-job.template.yaml"
 OPENJD = pathlib.Path(sys.executable).parent / "openjd"
-
-
-def small_job(tmp_path, frames=5, name="job.json", **output):
-    job = json.loads((EXAMPLES / "ocean.json").read_text())
-    job["frames"] = {"start": 1001, "end": 1000 + frames, "fps": 24}
-    job["output"] = dict({"resolution": 64, "render_resolution": [160, 90]}, **output)
-    job["params"]["grid"] = 64
-    path = tmp_path / name
-    path.write_text(json.dumps(job))
-    return path
 
 
 def farm_template(tmp_path, job, out, *args):
