@@ -152,7 +152,8 @@ class Light:
 @dataclasses.dataclass(frozen=True, eq=False)
 class Frame:
     """One evaluated frame (evaluate()). layers and fields by name; meshes: the static scene meshes
-    (e.g. the beach) by name; render: the shot (H, W, 4) when evaluated with shot=True."""
+    (e.g. the beach) by name; render: the shot (H, W, C) when evaluated with shot=True, its
+    channels named in render_channels (R, G, B, A, then the job's AOVs: Z, N.X, ...)."""
     frame: float
     surface: Optional[Mesh]
     surface_repeat: int
@@ -163,3 +164,4 @@ class Frame:
     lights: List[Light]
     meshes: Dict[str, Mesh]
     render: Optional[np.ndarray]
+    render_channels: List[str]

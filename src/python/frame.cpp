@@ -140,7 +140,8 @@ py::object frameObject(std::unique_ptr<FrameData> data, const std::shared_ptr<Fr
     return types.attr("Frame")(
         "frame"_a = f.frame, "surface"_a = f.surface.empty() ? py::none() : mesh(types, v, f.surface, topology),
         "surface_repeat"_a = f.surfaceRepeat, "layers"_a = layers, "fields"_a = fields, "camera"_a = camera,
-        "props"_a = props, "lights"_a = lights, "meshes"_a = meshes, "render"_a = v.image(f.render));
+        "props"_a = props, "lights"_a = lights, "meshes"_a = meshes, "render"_a = v.image(f.render),
+        "render_channels"_a = f.render.channels);
 }
 
 }  // namespace celwater::python

@@ -14,6 +14,7 @@
 #include "job/schema_check.h"
 #include "pipeline/effects.h"
 #include "pipeline/farm_template.h"
+#include "pipeline/frame_output.h"
 #include "pipeline/prepare.h"
 #include "pipeline/render.h"
 
@@ -334,10 +335,7 @@ py::object evaluate(Job& job, double frame, bool shot) {
             [&] {
                 const Effect& effect = prepared->theEffect();
                 effect.evaluateInto(frame, *data, &interrupter);
-                if (shot) {
-                    const job::OutputSettings& o = prepared->job.job.output;
-                    effect.render(*data, RenderSettings{o.renderWidth, o.renderHeight});
-                }
+                if (shot) effect.render(*data, pipeline::shotSettings(prepared->job.job));
             },
             [] {});
     } catch (const job::JobError& e) {
@@ -463,7 +461,8 @@ continues. Returns a RenderSummary. Raises JobError (bad input: nothing written)
 every texture layer as an (H, W, C) float32 array with its channel names, the height fields, the
 camera, props and lights. The arrays are views of the frame's own memory (read-only, no copy);
 they keep it alive. shot=True also renders the shot through the camera (Frame.render, the
-render/ EXR's pixels). Raises JobError or RenderError (the effect failed).)");
+render/ EXR's pixels, and its channel names Frame.render_channels: R, G, B, A and the job's AOVs).
+Raises JobError or RenderError (the effect failed).)");
     m.def("farm", &cp::farm, "job"_a, "chunk"_a, "out"_a, "frames"_a = py::none(), "celwater"_a = "",
           R"(The job as an Open Job Description template (what `celwater farm JOB --chunk N --out DIR`
 prints), as a dict: a Frames step of tasks of `chunk` frames rendering into `out`, then the

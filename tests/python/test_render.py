@@ -95,12 +95,13 @@ def test_evaluate_equals_the_written_frame(tmp_path):
             value = layer.pixels[:, :, i]
             expected = value if channel in layer.float_channels else value.astype(np.float16)
             assert np.array_equal(written[channel], expected), (name, channel)
+    # The shot with its AOVs: every channel of the render EXR, as stored (half or float).
     render_exr = exr_channels(out / "render" / "ocean.1002.exr")
     shot = frame.render
-    assert shot.shape[:2] == (90, 160)
-    for i, c in enumerate("RGBA"):
-        if c in render_exr:
-            assert np.array_equal(render_exr[c], shot[:, :, i].astype(render_exr[c].dtype)), c
+    assert shot.shape == (90, 160, len(frame.render_channels))
+    assert sorted(render_exr) == sorted(frame.render_channels)
+    for i, c in enumerate(frame.render_channels):
+        assert np.array_equal(render_exr[c], shot[:, :, i].astype(render_exr[c].dtype), equal_nan=True), c
     # USD: the water mesh's points and normals at time 1002, exactly.
     stage = Usd.Stage.Open(str(out / "ocean.usda"))
     water = next(p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh) and p.GetName() == "WaterSurface"
