@@ -74,6 +74,17 @@ FrameData stageStructure(const FrameData& frame, const job::OutputSettings& out)
     return std::move(forStage(structure, out));
 }
 
+RenderSettings shotSettings(const job::Job& job) {
+    const job::OutputSettings& out = job.output;
+    RenderSettings settings;
+    settings.width = out.renderWidth;
+    settings.height = out.renderHeight;
+    // The preview alone needs no AOVs.
+    settings.aovs = out.writeRender ? out.renderAovs : 0u;
+    settings.fps = job.frames.fps;
+    return settings;
+}
+
 namespace {
 
 void add(FrameFiles& out, std::string file, FileKind kind) {
@@ -111,17 +122,6 @@ void renderHeader(const FrameData& data, io::ExrOptions& o) {
         o.strings.emplace_back(key + "conversion", "uint32_to_float32");
         o.strings.emplace_back(key + "manifest", manifest.dump());
     }
-}
-
-RenderSettings shotSettings(const job::Job& job) {
-    const job::OutputSettings& out = job.output;
-    RenderSettings settings;
-    settings.width = out.renderWidth;
-    settings.height = out.renderHeight;
-    // The preview alone needs no AOVs.
-    settings.aovs = out.writeRender ? out.renderAovs : 0u;
-    settings.fps = job.frames.fps;
-    return settings;
 }
 
 void writeShot(FrameData& data, const FrameOutputContext& c, int frame, const io::ExrOptions& exr,

@@ -26,6 +26,8 @@ def small_job(tmp_path, example, **changes):
         node[last] = value
     path = tmp_path / example
     path.write_text(json.dumps(job))
+    if not (tmp_path / "assets").exists():
+        (tmp_path / "assets").symlink_to(EXAMPLES / "assets")  # the ship and the fish, drawn in the shot
     return path
 
 
