@@ -51,19 +51,26 @@ print(json.dumps(out))
 
 
 def wall(cmd):
+    """Wall seconds and CPU seconds (user + system) of one whole process."""
+    before = os.times()
     t = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    return time.perf_counter() - t
+    seconds = time.perf_counter() - t
+    after = os.times()
+    cpu = after.children_user - before.children_user + after.children_system - before.children_system
+    return seconds, cpu
 
 
 def render_pairs(build, job, frames, pairs):
     cli = [os.path.join(build, "bin", "celwater"), "render", job, "--frames", frames, "-q", "--out"]
     py = [sys.executable, "-c", RENDER, job]
-    times = {"command": [], "python": []}
+    times = {"command": [], "python": [], "command_cpu": [], "python_cpu": []}
     with tempfile.TemporaryDirectory(prefix="celwater-pybench-") as tmp:
         def one(kind, n):
             out = os.path.join(tmp, f"{kind}{n}")
-            times[kind].append(wall(cli + [out] if kind == "command" else py + [out, frames]))
+            seconds, cpu = wall(cli + [out] if kind == "command" else py + [out, frames])
+            times[kind].append(seconds)
+            times[kind + "_cpu"].append(cpu)
             shutil.rmtree(out)
         for n in range(pairs):
             for kind in (("command", "python") if n % 2 == 0 else ("python", "command")):
@@ -111,11 +118,14 @@ def main():
     # The machine's load drifts (other work on its cores): each pair's ratio, taken close in
     # time, and their median, say more than a ratio of medians.
     render_ratios = [p / c for p, c in zip(rt["python"], rt["command"])]
+    render_cpu_ratios = [p / c for p, c in zip(rt["python_cpu"], rt["command_cpu"])]
     eval_ratios = [p / c for p, c in zip(et["python"], et["C++"])]
     report = {
         "render": {"job": "examples/ocean.json", "frames": a.frames, "pairs": a.pairs, "seconds": rt,
                    "median_command_s": med(rt["command"]), "median_python_s": med(rt["python"]),
-                   "pair_ratios": render_ratios, "ratio": med(render_ratios), "goal": 1.03},
+                   "pair_ratios": render_ratios, "ratio": med(render_ratios), "goal": 1.03,
+                   "median_command_cpu_s": med(rt["command_cpu"]), "median_python_cpu_s": med(rt["python_cpu"]),
+                   "cpu_pair_ratios": render_cpu_ratios, "cpu_ratio": med(render_cpu_ratios)},
         "evaluate": {"case": "ocean grid 512, maps 512²", "calls": a.calls, "pairs": a.pairs, "ms": et,
                      "median_cxx_ms": med(et["C++"]), "median_python_ms": med(et["python"]),
                      "pair_ratios": eval_ratios, "ratio": med(eval_ratios), "goal": 1.05},
@@ -123,7 +133,9 @@ def main():
     r, e = report["render"], report["evaluate"]
     print(f"render {r['job']} --frames {r['frames']} ({a.pairs} pairs, whole process, medians): "
           f"command {r['median_command_s']:.2f} s, python {r['median_python_s']:.2f} s, "
-          f"median of the pairs' ratios {r['ratio']:.3f} (goal <= {r['goal']})")
+          f"median of the pairs' ratios {r['ratio']:.3f} (goal <= {r['goal']}); CPU (user + system) "
+          f"command {r['median_command_cpu_s']:.2f} s, python {r['median_python_cpu_s']:.2f} s, "
+          f"pairs' ratio {r['cpu_ratio']:.3f}")
     print(f"evaluate {e['case']} ({a.pairs} x {a.calls} calls, medians): C++ {e['median_cxx_ms']:.1f} ms, "
           f"python {e['median_python_ms']:.1f} ms, median of the pairs' ratios {e['ratio']:.3f} "
           f"(goal <= {e['goal']})")

@@ -17,6 +17,15 @@ static_assert(sizeof(glm::vec3) == 3 * sizeof(float) && sizeof(glm::vec2) == 2 *
 static_assert(sizeof(glm::dvec3) == 3 * sizeof(double) && sizeof(glm::dvec2) == 2 * sizeof(double),
               "glm vectors must be packed for the NumPy views");
 
+namespace {
+
+/// Clears NumPy's WRITEABLE flag (as arr.setflags(write=False), without a Python call per array).
+void readOnly(py::array& a) {
+    py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+}
+
+}  // namespace
+
 std::unique_ptr<FrameData> FramePool::take() {
     std::lock_guard<std::mutex> lock(mMutex);
     if (mFree.empty()) return std::make_unique<FrameData>();
@@ -39,8 +48,8 @@ std::pair<py::object, py::object> TopologyCache::faces(int nu, int nv) {
     std::fill(counts.mutable_data(), counts.mutable_data() + counts.size(), 4);
     py::array_t<std::int32_t> faceIndices(static_cast<py::ssize_t>(indices.size()));
     std::copy(indices.begin(), indices.end(), faceIndices.mutable_data());
-    counts.attr("setflags")("write"_a = false);
-    faceIndices.attr("setflags")("write"_a = false);
+    readOnly(counts);
+    readOnly(faceIndices);
     return mFaces[{nu, nv}] = {counts, faceIndices};
 }
 
@@ -68,7 +77,7 @@ public:
             stride *= shape[i];
         }
         py::array out(py::dtype::of<T>(), shape, strides, data, mOwner);
-        out.attr("setflags")("write"_a = false);
+        readOnly(out);
         return std::move(out);
     }
     py::object vec3(const std::vector<glm::vec3>& v) const {

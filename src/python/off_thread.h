@@ -16,8 +16,8 @@ namespace celwater::python {
 
 class OffThread {
 public:
-    /// Runs `work` on a new thread and waits for it. SIGINT and SIGTERM are blocked on that
-    /// thread, and so on every TBB worker it starts: a signal then reaches only Python's threads
+    /// Runs `work` on a thread of celwater's and waits for it. SIGINT and SIGTERM are blocked on
+    /// that thread, and so on every TBB worker it starts: a signal then reaches only Python's threads
     /// and never interrupts one of celwater's system calls (a write cut short by EINTR). While
     /// waiting, `onWake` runs on this thread with the GIL held whenever wake() is called and
     /// every 50 ms. A KeyboardInterrupt (or any exception from a signal handler or from
