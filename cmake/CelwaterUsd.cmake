@@ -17,24 +17,18 @@ file(MAKE_DIRECTORY "${CELWATER_TBB_SHIM_DIR}")
 file(CREATE_LINK "${_site}/TBB/lib/libtbb.so" "${CELWATER_TBB_SHIM_DIR}/libtbb.so.12" SYMBOLIC)
 
 # Plug resources: the -dev wheels lack the layout Plug searches, so copy the two plugInfo.json
-# files with "LibraryPath" pointing at the real libraries; the binary registers this folder.
-# The Python package's copy (CELWATER_WHEEL) points there relatively, from
-# site-packages/celwater/share/celwater/usd-plugins/<lib> (the files' Root) to site-packages/pxr-<lib>.
+# files; the binary registers this folder. Each becomes a "resource" plugin without a
+# LibraryPath: libPxrSdf and libPxrAr are linked, so their types are defined when Plug looks, and
+# Plug has no library to open. (Opening one through TfDlopen would, inside a Python process — the
+# Python module — import the libraries' Python bindings: another USD's `pxr` if one is installed,
+# else a warning per library.) Nothing in the files names a folder, so the build tree, an
+# installation and the Python package use the same copy.
 set(CELWATER_USD_PLUGINFO_DIR "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/celwater/usd-plugins")
-set(CELWATER_WHEEL_PLUGINFO_DIR "${PROJECT_BINARY_DIR}/wheel/usd-plugins")
 foreach(_lib sdf ar)
-  set(_libname "Sdf")
-  if(_lib STREQUAL "ar")
-    set(_libname "Ar")
-  endif()
   file(READ "${_site}/pxr-${_lib}/pluginfo/${_lib}/resources/plugInfo.json" _info)
-  set(_library_path "\"LibraryPath\"[ ]*:[ ]*\"[^\"]*\"")
-  string(REGEX REPLACE "${_library_path}"
-         "\"LibraryPath\": \"${_site}/pxr-${_lib}/lib/libPxr${_libname}.so\"" _build_info "${_info}")
-  file(WRITE "${CELWATER_USD_PLUGINFO_DIR}/${_lib}/resources/plugInfo.json" "${_build_info}")
-  string(REGEX REPLACE "${_library_path}"
-         "\"LibraryPath\": \"../../../../../pxr-${_lib}/lib/libPxr${_libname}.so\"" _wheel_info "${_info}")
-  file(WRITE "${CELWATER_WHEEL_PLUGINFO_DIR}/${_lib}/resources/plugInfo.json" "${_wheel_info}")
+  string(REGEX REPLACE "\"LibraryPath\"[ ]*:[ ]*\"[^\"]*\",?[ ]*" "" _info "${_info}")
+  string(REGEX REPLACE "\"Type\"[ ]*:[ ]*\"library\"" "\"Type\": \"resource\"" _info "${_info}")
+  file(WRITE "${CELWATER_USD_PLUGINFO_DIR}/${_lib}/resources/plugInfo.json" "${_info}")
 endforeach()
 
 # RPATH (not RUNPATH) so that indirect libPxr* dependencies resolve too.
