@@ -3,6 +3,7 @@ celwater.evaluate gives, value for value, what those files hold for that frame: 
 (OpenEXR), the height VDB (OpenVDB's own reader) and the USD mesh (usd-core)."""
 import json
 import subprocess
+import sys
 
 import numpy as np
 import OpenEXR
@@ -156,3 +157,16 @@ def test_evaluate_shares_the_frames_memory(tmp_path):
     again = celwater.evaluate(job, 1001)
     assert np.array_equal(again.surface.points, points)
     assert all(np.array_equal(again.layers[n].pixels, kept[n]) for n in kept)
+
+
+def test_render_imports_no_usd_python_and_prints_nothing(tmp_path):
+    """Inside Python, celwater's USD libraries load no Python bindings (Tf would import the
+    `pxr` of another installation, usd-core here), and a quiet render says nothing on stderr."""
+    script = ("import sys, celwater\n"
+              "s = celwater.render(celwater.Job.load(sys.argv[1]), sys.argv[2], usd_mode='clips')\n"
+              "print(s.status, 'pxr' in sys.modules, sorted(m for m in sys.modules if m.startswith('pxr')))\n")
+    r = subprocess.run([sys.executable, "-c", script, str(small_ocean(tmp_path, frames=2)), str(tmp_path / "o")],
+                       capture_output=True, text=True, env=clean_env())
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split()[:2] == ["complete", "False"], r.stdout
+    assert r.stderr == ""
