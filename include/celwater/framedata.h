@@ -155,7 +155,7 @@ struct CelMask {
 /// How the effect's own shot renderer shades a material, for a DCC helper that rebuilds the
 /// preview's cel look from the stage's maps and lights (docs/LOOK.md §7): UsdPreviewSurface
 /// cannot say it. The USD export writes it into the facts file beside the stage. Colours are
-/// working space, linear. Constant over a job. Effect API 10.
+/// working space, linear. Constant over a job. Effect API 11.
 struct CelShading {
     /// "" = none (the MaterialLook alone). "water": water seen from above as the core shot
     /// renderer shades it (src/core/render/shot.h): mix(waterDeep, waterShallow · sun, band of
@@ -208,7 +208,7 @@ struct MaterialLook {
     /// true: the colour is emitted and the diffuse is black, so the surface looks the same
     /// under any light (the cel look is flat); false: the colour is the diffuse albedo.
     bool emissive = false;
-    /// The preview's shading of the material, for DCC helpers (not the stage). Effect API 10.
+    /// The preview's shading of the material, for DCC helpers (not the stage). Effect API 11.
     CelShading cel;
 };
 

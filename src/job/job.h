@@ -16,14 +16,36 @@
 
 namespace celwater::job {
 
-/// Bad input: one line per problem (JSON path, expected, found). The CLI prints them and exits 2.
+/// One problem with the input: where it is (a JSON path such as `params.ocean.grid`, or an
+/// argument such as `--frames`), what was expected and what was found, and the line that says so
+/// — most often "<path>: expected <expected>, found <found>", the form every front-end prints.
+struct Problem {
+    std::string path;
+    std::string expected;
+    std::string found;
+    std::string line;
+};
+
+/// The usual problem: its line is "<path>: expected <expected>, found <found><note>".
+Problem problem(std::string path, std::string expected, std::string found, const std::string& note = "");
+/// A problem from a line made elsewhere (an effect's own message): the three parts read off the
+/// usual form; else the path is what precedes the first ": " and the rest is what was found.
+Problem problemFromLine(std::string line);
+
+/// Bad input: one problem per line. The CLI prints the lines and exits 2; the Python module
+/// raises them (celwater.JobError, its .problems the triples).
 class JobError : public std::runtime_error {
 public:
-    explicit JobError(std::vector<std::string> problems);
-    const std::vector<std::string>& problems() const { return mProblems; }
+    explicit JobError(std::vector<Problem> problems);
+    /// Lines made elsewhere, each read by problemFromLine().
+    explicit JobError(const std::vector<std::string>& lines);
+    /// The lines, in order.
+    const std::vector<std::string>& problems() const { return mLines; }
+    const std::vector<Problem>& details() const { return mProblems; }
 
 private:
-    std::vector<std::string> mProblems;
+    std::vector<Problem> mProblems;
+    std::vector<std::string> mLines;
 };
 
 struct OutputSettings {
@@ -94,6 +116,14 @@ std::size_t longestFileName(const std::string& jobName, int padding, int firstFr
 /// Applies one `--set KEY=VALUE`: KEY a dotted path (`params.grid`, `output.render_resolution.0`),
 /// VALUE read as JSON, else taken as a string. Creates missing objects. Throws JobError.
 void applyOverride(nlohmann::json& document, const std::string& assignment);
+
+/// The value at a dotted KEY as `--set` names it (`params.ocean.grid`, `output.render_resolution.0`),
+/// or null when the document has none there.
+const nlohmann::json* valueAt(const nlohmann::json& document, const std::string& key);
+
+/// `document` with the job schema's defaults filled in, and the params schema's in `params` when
+/// one is given: what a render reads, without validating anything.
+nlohmann::json withDefaults(nlohmann::json document, const nlohmann::json* paramsSchema);
 
 /// Validates the job part (not params) and fills its defaults. Throws JobError with every problem.
 Job parseJob(nlohmann::json document);

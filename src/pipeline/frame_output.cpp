@@ -74,6 +74,17 @@ FrameData stageStructure(const FrameData& frame, const job::OutputSettings& out)
     return std::move(forStage(structure, out));
 }
 
+RenderSettings shotSettings(const job::Job& job) {
+    const job::OutputSettings& out = job.output;
+    RenderSettings settings;
+    settings.width = out.renderWidth;
+    settings.height = out.renderHeight;
+    // The preview alone needs no AOVs.
+    settings.aovs = out.writeRender ? out.renderAovs : 0u;
+    settings.fps = job.frames.fps;
+    return settings;
+}
+
 namespace {
 
 void add(FrameFiles& out, std::string file, FileKind kind) {
@@ -117,13 +128,7 @@ void writeShot(FrameData& data, const FrameOutputContext& c, int frame, const io
                FrameFiles& files, StageClock& clock) {
     const job::OutputSettings& out = c.job.output;
     try {
-        RenderSettings settings;
-        settings.width = out.renderWidth;
-        settings.height = out.renderHeight;
-        // The preview alone needs no AOVs.
-        settings.aovs = out.writeRender ? out.renderAovs : 0u;
-        settings.fps = c.job.frames.fps;
-        c.effect->render(data, settings);
+        c.effect->render(data, shotSettings(c.job));
     } catch (const std::exception& e) {
         throw std::runtime_error(fmt::format("effect '{}' failed to render frame {}: {}", c.job.effect, frame, e.what()));
     }

@@ -2,6 +2,7 @@
 
 #include "core/framespec/framespec.h"
 #include "io/image/image_reader.h"
+#include "io/install/install_dirs.h"
 #include "io/usd/asset_copy.h"
 #include "io/usd/usd_asset.h"
 #include "job/schema_check.h"
@@ -41,7 +42,7 @@ JobSource JobSource::fromDocument(nlohmann::json document, const std::filesystem
 
 std::vector<std::filesystem::path> effectSearchPath() {
     const char* env = std::getenv("CELWATER_PLUGIN_PATH");
-    return job::pluginSearchPath(env ? env : "");
+    return job::pluginSearchPath(env ? env : "", io::installedPluginDir());
 }
 
 namespace {
@@ -68,7 +69,9 @@ std::shared_ptr<const Image> loadImage(const std::string& where, const std::stri
     try {
         read = io::readImageRgb(path);
     } catch (const std::exception& e) {
-        throw job::JobError({fmt::format("{}: '{}': {}", where, file, e.what())});
+        const job::Problem why = job::problemFromLine(e.what());
+        throw job::JobError({job::Problem{where, why.expected, fmt::format("'{}': {}", file, why.found),
+                                          fmt::format("{}: '{}': {}", where, file, e.what())}});
     }
     const std::string from = imageColorSpace(space, read, color);
     try {
@@ -263,6 +266,13 @@ std::unique_ptr<Effect> createEffect(const PreparedJob& prepared) {
     } catch (const std::exception& e) {
         throw job::JobError({e.what()});
     }
+}
+
+std::vector<std::string> badInputLines(const job::JobError& error, const std::string& label) {
+    const bool arguments = dynamic_cast<const ArgumentError*>(&error) != nullptr;
+    std::vector<std::string> lines;
+    for (const std::string& line : error.problems()) lines.push_back(arguments ? line : label + ": " + line);
+    return lines;
 }
 
 std::vector<int> selectFrames(const std::string& spec, const std::vector<int>& jobFrames) {
