@@ -93,6 +93,9 @@ def test_evaluate_equals_the_written_frame(tmp_path):
         if not file.exists():
             continue  # kept for the shot only
         written = exr_channels(file)
+        if len(layer.channels) == 1 and not layer.has_color:
+            # A mask alone is also written as Y, the same pixels (docs/TEXTURES.md §1).
+            assert np.array_equal(written.pop("Y"), written[layer.channels[0]])
         assert sorted(written) == sorted(layer.channels)
         for i, channel in enumerate(layer.channels):
             value = layer.pixels[:, :, i]
