@@ -78,7 +78,7 @@ enum AovGroup : unsigned {
     kAovNormal = 1u << 1,       ///< N.X N.Y N.Z: world-space unit normal, half
     kAovPosition = 1u << 2,     ///< P.X P.Y P.Z: world position, m, float
     kAovMotion = 1u << 3,       ///< forward.u/.v, backward.u/.v: pixels to frame +1 / −1, half
-    kAovMattes = 1u << 4,       ///< matte.<element>: the effect's mattes (ShotLook::mattes), half
+    kAovMattes = 1u << 4,       ///< matte_<element>.A: the effect's mattes (ShotLook::mattes), half
     kAovCryptomatte = 1u << 5,  ///< CryptoObject00..02 R G B A: Cryptomatte v1.2, float
     kAovAll = (1u << 6) - 1u,
 };

@@ -185,7 +185,7 @@ struct SkyLook {
     std::string textureLayer;
 };
 
-/// One element the effect draws, as a matte of the render EXR: channel `matte.<name>`, the
+/// One element the effect draws, as a matte of the render EXR: channel `matte_<name>.A`, the
 /// pixel's antialiased coverage by the element, from the beauty's own samples (its edges are
 /// the beauty's). The element is the part of `object` where `layer`'s `channel` (a data mask in
 /// 0..1 on that object's surface, looked up as the beauty looks up its layers) covers it:
@@ -202,7 +202,7 @@ struct SkyLook {
 /// An effect with its own renderer may fill elements of its own by name (the caustics' lines,
 /// sun, beams) and leaves `object` empty for them. Effect API 9.
 struct MatteElement {
-    std::string name;     ///< letters, digits, '_': the channel is matte.<name>
+    std::string name;     ///< letters, digits, '_': the channel is matte_<name>.A
     std::string object;   ///< USD path of the object, or "" (filled by the effect's renderer)
     std::string layer;    ///< mask layer, "" = the whole object
     std::string channel;  ///< the mask's channel in `layer`
@@ -232,7 +232,7 @@ struct FrameData {
     std::vector<MatteElement> mattes;
     /// The shot through the camera, filled by Effect::render: R, G, B, A, then the AOVs that
     /// RenderSettings::aovs asks for, named as docs/COMPOSITING.md lists them (Z, N.X, ...,
-    /// matte.<element>, CryptoObject00.R, ...).
+    /// matte_<element>.A, CryptoObject00.R, ...).
     Image render;
     /// Opaque to hosts and writers: what an effect hands from evaluate to render of the same
     /// frame (e.g. a mip pyramid of a layer), and its buffers to the next evaluateInto. Hosts

@@ -100,7 +100,7 @@ void renderHeader(const FrameData& data, io::ExrOptions& o) {
                           cam.horizontalAperture * float(img.height) / float(std::max(img.width, 1)));
     o.floats.emplace_back("cameraNearClip", cam.clippingRange.x);
     o.floats.emplace_back("cameraFarClip", cam.clippingRange.y);
-    if (img.channelIndex("Z") >= 0) o.strings.emplace_back("celwater/skyDepth", "inf");
+    if (img.channelIndex("Z") >= 0) o.floats.emplace_back("celwater/skyDepth", kSkyDepth);
     if (img.channelIndex(std::string(kCryptoLayer) + "00.R") >= 0) {
         nlohmann::json manifest = nlohmann::json::object();
         for (const std::string& name : shotObjects(data))

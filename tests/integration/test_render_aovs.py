@@ -38,7 +38,7 @@ def test_every_channel_with_its_type(wake):
     types = {n: c.pixels.dtype for n, c in f.channels().items()}
     floats = ["Z", "P.X", "P.Y", "P.Z"] + [f"CryptoObject0{i}.{c}" for i in range(3) for c in "RGBA"]
     halves = (["R", "G", "B", "A", "N.X", "N.Y", "N.Z", "forward.u", "forward.v", "backward.u",
-               "backward.v"] + [f"matte.{m}" for m in ("water", "foam", "trail_foam", "hull_forms",
+               "backward.v"] + [f"matte_{m}.A" for m in ("water", "foam", "trail_foam", "hull_forms",
                                                        "ripples", "whitecaps", "ship", "sky")])
     assert sorted(types) == sorted(floats + halves)
     for n in floats:
@@ -101,7 +101,7 @@ def test_depth_and_position_are_the_usd_mesh_seen_through_the_usd_camera(wake):
     eye = np.array(frustum.GetPosition())
     view = np.array(frustum.ComputeViewDirection())
     h, w = ch["Z"].shape
-    water = ch["matte.water"]
+    water = ch["matte_water.A"]
     # Pixels wholly on the water, away from its edges, spread over the frame.
     inner = (water == 1.0)
     inner[1:-1, 1:-1] &= (water[:-2, 1:-1] == 1) & (water[2:, 1:-1] == 1) & (water[1:-1, :-2] == 1) & (water[1:-1, 2:] == 1)
@@ -125,7 +125,8 @@ def test_depth_and_position_are_the_usd_mesh_seen_through_the_usd_camera(wake):
         assert np.linalg.norm(p - hit) <= 0.02, (x, y, p, hit)
         checked += 1
     assert checked == 24
-    assert np.isinf(ch["Z"][ch["matte.sky"] == 1.0]).all(), "the sky is at +inf"
+    sky_depth = OpenEXR.File(str(wake / "render" / f"wake.{frame}.exr")).header()["celwater/skyDepth"]
+    assert sky_depth == 1e10 and (ch["Z"][ch["matte_sky.A"] == 1.0] == sky_depth).all(), "the sky is far"
 
 
 def test_world_to_ndc_maps_the_ship_to_its_matte(wake):
@@ -141,8 +142,8 @@ def test_world_to_ndc_maps_the_ship_to_its_matte(wake):
     h, w = ch["Z"].shape
     x, y = int(p[0] / p[3] * w), int(p[1] / p[3] * h)
     assert 0 <= x < w and 0 <= y < h
-    assert ch["matte.ship"][y, x] == 1.0, (x, y)
-    assert ch["matte.ship"].sum() > 200, "the ship is drawn"
+    assert ch["matte_ship.A"][y, x] == 1.0, (x, y)
+    assert ch["matte_ship.A"].sum() > 200, "the ship is drawn"
     # The beauty there is the hull's colour, not the water's.
     assert ch["R"][y, x] > ch["B"][y, x]
 
@@ -162,10 +163,10 @@ def warp(mask, u, v):
 def test_forward_vectors_predict_the_next_frame_and_need_no_neighbours(wake, tmp_path):
     a = channels(wake / "render" / "wake.1001.exr")
     b = channels(wake / "render" / "wake.1002.exr")
-    moved = warp(a["matte.foam"], a["forward.u"].astype(np.float64), a["forward.v"].astype(np.float64))
-    still = warp(a["matte.foam"], np.zeros_like(a["forward.u"], dtype=np.float64),
+    moved = warp(a["matte_foam.A"], a["forward.u"].astype(np.float64), a["forward.v"].astype(np.float64))
+    still = warp(a["matte_foam.A"], np.zeros_like(a["forward.u"], dtype=np.float64),
                  np.zeros_like(a["forward.v"], dtype=np.float64))
-    target = warp(b["matte.foam"], np.zeros_like(b["forward.u"], dtype=np.float64),
+    target = warp(b["matte_foam.A"], np.zeros_like(b["forward.u"], dtype=np.float64),
                   np.zeros_like(b["forward.v"], dtype=np.float64))
     iou = (moved & target).sum() / (moved | target).sum()
     assert iou >= 0.9, iou
@@ -175,7 +176,7 @@ def test_forward_vectors_predict_the_next_frame_and_need_no_neighbours(wake, tmp
     f1, f2 = (channels(fast / "render" / f"wake.{f}.exr") for f in (1001, 1002))
 
     def predict(frame, u, v, next_frame):
-        got, want = warp(frame["matte.ship"], u, v), warp(next_frame["matte.ship"], 0 * u, 0 * v)
+        got, want = warp(frame["matte_ship.A"], u, v), warp(next_frame["matte_ship.A"], 0 * u, 0 * v)
         return (got & want).sum() / (got | want).sum()
     zero = np.zeros(f1["Z"].shape)
     ahead = predict(f1, f1["forward.u"].astype(np.float64), f1["forward.v"].astype(np.float64), f2)
@@ -207,9 +208,9 @@ def test_the_caustics_fish_are_drawn_with_their_mattes(tmp_path):
                  "--set", "output.resolution=256", "--set", "output.render_resolution=[480,270]",
                  "--set", 'output.write=["render"]')
     ch = channels(out / "render" / "caustics.0012.exr")
-    fish = ch["matte.Fish_1"].astype(np.float64) + ch["matte.Fish_2"]
+    fish = ch["matte_Fish_1.A"].astype(np.float64) + ch["matte_Fish_2.A"]
     assert fish.sum() > 5, "the fish are in the shot"
-    total = sum(ch[f"matte.{m}"].astype(np.float64) for m in ("lines", "beams", "water", "sky")) + fish
+    total = sum(ch[f"matte_{m}.A"].astype(np.float64) for m in ("lines", "beams", "water", "sky")) + fish
     assert np.abs(total - 1.0).max() < 0.01, "the mattes share every pixel"
     manifest = json.loads(OpenEXR.File(str(out / "render" / "caustics.0012.exr")).header()
                           ["cryptomatte/3ae39a5/manifest"])
@@ -237,7 +238,7 @@ def test_an_unreadable_prop_asset_is_left_out_with_one_warning(tmp_path):
     assert r.returncode == 0, r.stderr
     lines = [l for l in r.stderr.splitlines() if "no_such_ship.usda" in l]
     assert len(lines) == 1 and "params.ship.asset" in lines[0], r.stderr
-    assert channels(out / "render" / "wake.1001.exr")["matte.ship"].max() == 0.0
+    assert channels(out / "render" / "wake.1001.exr")["matte_ship.A"].max() == 0.0
     stage = Usd.Stage.Open(str(out / "wake.usda"))
     refs = stage.GetPrimAtPath("/World/Ship").GetMetadata("references")
     assert "no_such_ship.usda" in str(refs)

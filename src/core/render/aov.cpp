@@ -119,7 +119,7 @@ AovLayout::AovLayout(unsigned g, const std::vector<MatteElement>& elements,
     if ((g & kAovMattes) && !elements.empty()) {
         matte = int(channels.size());
         mattes = int(elements.size());
-        for (const MatteElement& e : elements) channels.push_back("matte." + e.name);
+        for (const MatteElement& e : elements) channels.push_back("matte_" + e.name + ".A");
     }
     if (g & kAovCryptomatte) {
         crypto = int(channels.size());
@@ -165,7 +165,7 @@ void PixelAovs::add(const AovFragment& f, const float* mattes) {
 void PixelAovs::write(float* px) const {
     const AovLayout& L = *mLayout;
     const AovFragment& b = mBest;
-    if (L.z >= 0) px[L.z] = mHave ? b.depth : std::numeric_limits<float>::infinity();
+    if (L.z >= 0) px[L.z] = mHave ? b.depth : kSkyDepth;
     if (L.n >= 0)
         for (int c = 0; c < 3; ++c) px[L.n + c] = b.normal[c];
     if (L.p >= 0)

@@ -8,7 +8,7 @@
 // PixelAovs takes a pixel's fragments and writes the channels AovLayout lays out after R, G, B, A:
 // - Z, N, P, forward, backward: the values of the pixel's heaviest fragment (the earlier on a
 //   tie), not averaged: a depth or position half-way between two surfaces is neither;
-// - matte.<element>: the sum over fragments of weight × the fragment's matte value (0..1), so a
+// - matte_<element>.A: the sum over fragments of weight × the fragment's matte value (0..1), so a
 //   matte's edge is the beauty's edge;
 // - CryptoObject00..02: Cryptomatte v1.2, the weights summed per object, the six largest as
 //   (id, coverage) pairs in rank order (ties by object order).
@@ -64,11 +64,15 @@ std::string cryptomatteKey(const std::string& layerName);
 inline const char* const kCryptoLayer = "CryptoObject";
 /// Ranks (id, coverage pairs) the render keeps per pixel: 3 RGBA channel sets.
 constexpr int kCryptoRanks = 6;
+/// Z of the sky (what no surface covers): far, finite, as Blender's own depth pass gives its
+/// background, since compositing nodes turn +inf into NaN (Blender's Vector Blur does). The
+/// render EXR's header states it (`celwater/skyDepth`).
+constexpr float kSkyDepth = 1e10f;
 /// The most matte elements an effect may declare (FrameData::mattes).
 constexpr int kMaxMattes = 64;
 
 /// The channels of a render with the AOVs of `groups` (AovGroup bits): R, G, B, A, then Z, N.X
-/// N.Y N.Z, P.X P.Y P.Z, forward.u forward.v backward.u backward.v, matte.<name> per element,
+/// N.Y N.Z, P.X P.Y P.Z, forward.u forward.v backward.u backward.v, matte_<name>.A per element,
 /// CryptoObject00.R … CryptoObject02.A, each group present only if asked for (mattes only if
 /// the effect declares some).
 class AovLayout {
@@ -101,7 +105,7 @@ bool aovFloatChannel(const std::string& name);
 struct AovFragment {
     float weight = 0.0f;
     std::uint32_t object = 0;
-    float depth = std::numeric_limits<float>::infinity();  ///< m along the view axis
+    float depth = kSkyDepth;   ///< m along the view axis
     glm::vec3 normal{0.0f};    ///< world, unit (0 for the sky)
     glm::vec3 position{0.0f};  ///< world, m (0 for the sky)
     glm::vec2 forward{0.0f};   ///< pixels to frame + 1 (u right, v up)
