@@ -19,6 +19,7 @@
 //   --jobs-dir=DIR    where ocean.json, caustics.json, wake.json and longshore.json are
 //                     (default: the source examples/)
 //   --only=SUBSTRING  register only the cases whose name contains SUBSTRING (repeatable)
+//   --threads=N       run on N threads (default: every core)
 // An effect that is not installed is skipped with a message; a job that does not validate is
 // an error (exit 1) after the other cases have run.
 #include "core/math/srgb.h"
@@ -56,6 +57,7 @@ struct Options {
     int frames = 24;
     std::filesystem::path jobsDir = CELWATER_BENCH_EXAMPLES_DIR;
     std::vector<std::string> only;
+    int threads = 0;  ///< 0: every core
 };
 
 /// One benchmark case: an example job, its overrides, and whether the frame is also rendered.
@@ -64,6 +66,10 @@ struct Case {
     std::string jobFile;  ///< file name in the jobs folder
     std::vector<std::string> overrides;
     bool render = false;
+    /// Time the shot render alone (evaluate runs untimed before it), with these AOV groups
+    /// (RenderSettings::aovs, the job's output.render_aovs).
+    bool shotOnly = false;
+    unsigned aovs = 0;
 };
 
 /// A ready-to-run effect. `plugin` is declared first so that it outlives `effect`.
@@ -91,6 +97,7 @@ Prepared prepare(const Case& c, const Options& options) {
                                    [](const glm::vec3& v) { return celwater::srgbToLinear(v); });
     p.renderSettings.width = parsed.output.renderWidth;
     p.renderSettings.height = parsed.output.renderHeight;
+    p.renderSettings.fps = parsed.frames.fps;
     p.frames = parsed.frameList();
     if (p.frames.empty()) throw job::JobError({"frames: the job has no frames"});
     return p;
@@ -117,6 +124,7 @@ Prepared& effectFor(const Case& c, const Prepared& loaded) {
         p->context = loaded.context;
         p->context.needs.render = c.render;
         p->renderSettings = loaded.renderSettings;
+        p->renderSettings.aovs = c.aovs;
         p->frames = loaded.frames;
         p->effect = p->plugin->create(p->context);
         // Warm-up: first-touch page faults and lazily built tables stay out of the timing.
@@ -141,7 +149,9 @@ void runCase(benchmark::State& state, const Case& c, const Prepared& loaded) {
     for (auto _ : state) {
         const double frame = p->frames[i++ % count];
         celwater::FrameData& data = p->data;
+        if (c.shotOnly) state.PauseTiming();
         p->effect->evaluateInto(frame, data);
+        if (c.shotOnly) state.ResumeTiming();
         if (c.render) p->effect->render(data, p->renderSettings);
         benchmark::DoNotOptimize(data);
         benchmark::ClobberMemory();
@@ -189,6 +199,19 @@ void appendVsOceanCases(std::vector<Case>& cases, const std::string& name, int g
     }
 }
 
+/// The shot render alone (evaluate untimed) of each example as it stands, beauty only and with
+/// every AOV (issue 21: at most 1.3x): `E_shot/aovs:none`, `E_shot/aovs:all`. The longshore
+/// from frame 125 (a wave washing back while the next comes in).
+void appendAovCases(std::vector<Case>& cases) {
+    for (const char* e : {"ocean", "caustics", "wake", "longshore"}) {
+        std::vector<std::string> overrides;
+        if (std::string(e) == "longshore") overrides = {"frames.start=125", "frames.end=148"};
+        for (unsigned aovs : {0u, unsigned(celwater::kAovAll)})
+            cases.push_back({std::string(e) + "_shot/aovs:" + (aovs ? "all" : "none"),
+                             std::string(e) + ".json", overrides, true, true, aovs});
+    }
+}
+
 std::vector<Case> allCases() {
     std::vector<Case> cases;
     for (int grid : {256, 1024}) {
@@ -216,6 +239,7 @@ std::vector<Case> allCases() {
                          true});
     }
     appendVsOceanCases(cases, "wake", 512, {"params.ocean.grid=512"});
+    appendAovCases(cases);
     appendVsOceanCases(cases, "longshore", 128, {"frames.start=125", "frames.end=148"});
     return cases;
 }
@@ -232,6 +256,8 @@ Options parseOptions(int& argc, char** argv) {
             o.jobsDir = a.substr(11);
         } else if (a.rfind("--only=", 0) == 0) {
             o.only.push_back(a.substr(7));
+        } else if (a.rfind("--threads=", 0) == 0) {
+            o.threads = std::max(0, std::atoi(a.c_str() + 10));
         } else {
             argv[out++] = argv[i];
         }
@@ -331,6 +357,10 @@ void registerDisplayCases(const Options& options, bool& badJob) {
 
 int main(int argc, char** argv) {
     const Options options = parseOptions(argc, argv);
+    std::unique_ptr<tbb::global_control> threads;
+    if (options.threads > 0)
+        threads = std::make_unique<tbb::global_control>(
+            tbb::global_control::max_allowed_parallelism, std::size_t(options.threads));
     benchmark::Initialize(&argc, argv);
     if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
     benchmark::AddCustomContext("celwater_frames_per_run", std::to_string(options.frames));

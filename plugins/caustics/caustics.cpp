@@ -118,7 +118,7 @@
 #include <celwater/effect.h>
 
 #include "core/caustics/caustic_texture.h"
-#include "core/caustics/large_image.h"
+#include "core/memory/large_image.h"
 #include "core/caustics/scatter.h"
 #include "core/caustics/underwater.h"
 #include "core/math/srgb.h"
@@ -320,17 +320,15 @@ public:
         const std::shared_ptr<const UnderwaterView> view =
             viewOf(data.camera, mips.width(), mips.height(), background);
         const ShotMotion motion = shotMotion(*this, data, settings);
-        const Image props = renderProps(data, settings, motion);
-        const Image* fish = props.empty() ? nullptr : &props;
+        UnderwaterProps fish;
+        if (renderProps(data, settings, motion, state->props, fish.window)) fish.image = &state->props;
         if (data.render.pixels.empty()) data.render = std::move(state->spareRender);
         if (settings.aovs == 0) {
-            view->renderInto(data.render, mips, &scatter, fish);
+            view->renderInto(data.render, mips, &scatter, &fish);
         } else {
-            Image beauty;
-            view->renderInto(beauty, mips, &scatter, fish);
             const AovLayout layout(settings.aovs, data.mattes, shotObjects(data));
-            view->fillAovs(data.render, beauty, mips, &scatter, fish,
-                           underwaterAovs(data, settings, layout, motion));
+            const UnderwaterAovs aovs = underwaterAovs(data, settings, layout, motion);
+            view->renderInto(data.render, mips, &scatter, &fish, &aovs);
         }
         data.effectState = std::move(state);
     }
@@ -343,28 +341,27 @@ public:
     }
 
 private:
-    /// The props with a mesh through the shot renderer over nothing (premultiplied RGBA, with
-    /// the geometry AOVs and the Cryptomatte the composite needs): lit by the sun's bands and
-    /// the caustic lines above them, fogged like the water. Empty without such props.
-    Image renderProps(FrameData& data, const RenderSettings& settings,
-                      const ShotMotion& motion) const {
-        bool any = false;
-        for (const Prop& p : data.props) any = any || (p.mesh && !p.mesh->triangles.empty());
-        if (!any) return Image();
+    /// The props with a mesh through the shot renderer over nothing, in the window of the frame
+    /// they cover (premultiplied RGBA, with the geometry AOVs and the Cryptomatte the composite
+    /// needs), into `out`, whose storage is kept from frame to frame: lit by the sun's bands and
+    /// the caustic lines above them, fogged like the water. False without such props in view.
+    bool renderProps(FrameData& data, const RenderSettings& settings, const ShotMotion& motion,
+                     Image& out, ShotWindow& window) const {
+        window = propsWindow(data, settings);
+        if (window.width <= 0 || window.height <= 0) return false;
         RenderSettings pass = settings;
         pass.aovs = settings.aovs ? (settings.aovs & ~unsigned(kAovMattes)) | kAovCryptomatte : 0u;
         // The props alone: the plane is the view's (its surface would hide them from below).
         SurfaceMesh surface = std::move(data.surface);
         data.surface = SurfaceMesh();
-        Image out;
         try {
-            out = renderShot(data, pass, mPropLook, &motion);
+            renderShotInto(out, data, pass, mPropLook, &motion, &window);
         } catch (...) {
             data.surface = std::move(surface);
             throw;
         }
         data.surface = std::move(surface);
-        return out;
+        return true;
     }
 
     /// The AOV inputs of the view: the objects, the kinds of the mattes (lines, sun, beams,
@@ -412,6 +409,7 @@ private:
         TextureMips mips;    ///< of the caustics layer's A times the line opacity
         bool mipsReady = false;
         Image spareRender;   ///< the previous render's storage
+        Image props;         ///< the props' pass (renderProps), its storage kept
     };
 
     /// The render's mip pyramid from the layer itself (A × line opacity), when evaluate did not

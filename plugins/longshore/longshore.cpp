@@ -255,8 +255,7 @@ public:
         const bool maps = mNeeds.layers || mNeeds.render || mNeeds.fields;
         const bool surface = mNeeds.surface || mNeeds.render;
         data.frame = frame;
-        data.render = Image();
-        data.effectState.reset();
+        data.effectState = keepShot(data);
         data.props.clear();
         if (maps) {
             data.layers.resize(mNeeds.layers ? 4 : 2);  // the sheet and sky: the stage's alone
@@ -727,7 +726,7 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
     look2.objectChannel = "beach";
     look2.object = "/World/FX/Beach";
     const ShotMotion motion = shotMotion(*this, data, settings);
-    data.render = renderShot(shot, settings, look2, &motion);
+    renderShotInto(shotStorage(data), shot, settings, look2, &motion);
 }
 
 }  // namespace celwater

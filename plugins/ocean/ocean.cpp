@@ -234,7 +234,9 @@ public:
             if (l.name == "displacement") spare[0] = std::move(l);
             else if (l.name == "foam") spare[1] = std::move(l);
             else if (l.name == "sky") spare[2] = std::move(l);
+        std::shared_ptr<void> shot = keepShot(data);
         data = FrameData();
+        data.effectState = std::move(shot);
         data.frame = frame;
         // The FFT fields are scratch, kept per thread; isolated so that this thread cannot
         // start another frame (and reuse them) while it waits for its own parallel loops.
@@ -271,7 +273,7 @@ public:
 
     void render(FrameData& data, const RenderSettings& settings) const override {
         const ShotMotion motion = shotMotion(*this, data, settings);
-        data.render = renderShot(data, settings, mLook, &motion);
+        renderShotInto(shotStorage(data), data, settings, mLook, &motion);
     }
 
     /// The camera stands still.

@@ -254,7 +254,9 @@ public:
             else if (l.name == "displacement") displacement = std::move(l);
             else if (l.name == "foam") foam = std::move(l);
             else if (l.name == "sky") sky = std::move(l);
+        std::shared_ptr<void> shot = keepShot(data);
         data = FrameData();
+        data.effectState = std::move(shot);
         data.frame = frame;
         const double t = frame / mFps;
         const PathPose pose = mModel->ship().pose(t);
@@ -289,7 +291,7 @@ public:
 
     void render(FrameData& data, const RenderSettings& settings) const override {
         const ShotMotion motion = shotMotion(*this, data, settings);
-        data.render = renderShot(data, settings, mLook, &motion);
+        renderShotInto(shotStorage(data), data, settings, mLook, &motion);
     }
 
     ScenePose pose(double frame) const override {

@@ -432,6 +432,131 @@ TEST_F(RenderTest, DeterministicAcrossRunsAndThreadCounts) {
     for (float v : a.pixels) ASSERT_TRUE(std::isfinite(v));
 }
 
+/// The wavy patch seen at a slant, with a foam layer, a mask layer and a box prop floating on
+/// it, with mattes of the water, a mask, the prop and the sky: the AOVs' test scene.
+FrameData aovScene() {
+    FrameData data;
+    SurfaceMesh m;
+    m.nu = m.nv = 65;
+    for (int j = 0; j < 65; ++j)
+        for (int i = 0; i < 65; ++i) {
+            const float x = -20.0f + 40.0f * float(i) / 64.0f, z = -20.0f + 40.0f * float(j) / 64.0f;
+            m.points.push_back({x, 0.3f * std::sin(0.5f * x) * std::cos(0.3f * z), z});
+            m.normals.push_back(glm::normalize(glm::vec3(-0.15f * std::cos(0.5f * x), 1.0f, 0.0f)));
+            m.velocities.push_back({0.5f, 0.0f, 0.0f});
+            m.st.push_back({float(i) / 64.0f, float(j) / 64.0f});
+        }
+    data.surface = std::move(m);
+    TextureLayer masks;
+    masks.name = "masks";
+    masks.image = Image(16, 16, {"foam", "band"}, 0.0f);
+    for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) {
+            masks.image.at(x, y, 0) = (x + y) % 5 == 0 ? 1.0f : 0.0f;
+            masks.image.at(x, y, 1) = float(x) / 15.0f;
+        }
+    data.layers.push_back(masks);
+    auto box = std::make_shared<AssetMesh>();
+    for (int c = 0; c < 8; ++c)
+        box->points.push_back({c & 1 ? 1.0f : -1.0f, c & 2 ? 1.5f : -0.5f, c & 4 ? 1.0f : -1.0f});
+    const std::uint32_t faces[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1},
+                                       {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
+    for (const auto& f : faces) {
+        box->triangles.insert(box->triangles.end(), {f[0], f[1], f[2], f[0], f[2], f[3]});
+        box->colors.insert(box->colors.end(), 2, glm::vec3(0.6f, 0.2f, 0.1f));
+    }
+    Prop prop;
+    prop.path = "Props/Box";
+    prop.mesh = box;
+    prop.xform.translate = glm::dvec3(2.0, 0.0, 5.0);
+    data.props.push_back(prop);
+    data.mattes = {{"water", kWaterObject, "", "", false},
+                   {"foam", kWaterObject, "masks", "foam", false},
+                   {"band", kWaterObject, "masks", "band", true},
+                   {"box", "/World/Props/Box", "", "", false},
+                   {"sky", kSkyObject, "", "", false}};
+    DistantLight sun;
+    sun.xform.rotateXYZ = glm::vec3(-35.0f, 120.0f, 0.0f);
+    data.lights.push_back(sun);
+    data.camera.xform.translate = glm::dvec3(0.0, 4.0, 18.0);
+    data.camera.xform.rotateXYZ = glm::vec3(-6.0f, 0.0f, 0.0f);
+    return data;
+}
+
+TEST_F(RenderTest, AovsComeFromTheBeautysSamples) {
+    const FrameData data = aovScene();
+    ShotLook look;
+    look.foamLayers = {"masks"};
+    RenderSettings s = settings(160, 90);
+    const Image beauty = renderShot(data, s, look);
+    s.aovs = kAovAll;
+    const Image all = renderShot(data, s, look);
+    const AovLayout layout(kAovAll, data.mattes, shotObjects(data));
+    ASSERT_EQ(all.channels, layout.channels);
+    const int water = all.channelIndex("matte_water.A"), box = all.channelIndex("matte_box.A");
+    const int sky = all.channelIndex("matte_sky.A"), z = all.channelIndex("Z");
+    const int crypto = all.channelIndex("CryptoObject00.R");
+    int onBox = 0;
+    for (int y = 0; y < 90; ++y)
+        for (int x = 0; x < 160; ++x) {
+            for (int c = 0; c < 4; ++c) ASSERT_EQ(all.at(x, y, c), beauty.at(x, y, c)) << x << "," << y;
+            // The whole objects' mattes share the pixel; the ranks' coverage sums to it too.
+            EXPECT_NEAR(all.at(x, y, water) + all.at(x, y, box) + all.at(x, y, sky), 1.0f, 1e-5f);
+            float coverage = 0.0f;
+            for (int r = 0; r < kCryptoRanks; ++r) coverage += all.at(x, y, crypto + 2 * r + 1);
+            EXPECT_NEAR(coverage, 1.0f, 1e-5f);
+            if (all.at(x, y, box) == 1.0f) {
+                ++onBox;
+                EXPECT_EQ(all.at(x, y, crypto), cryptomatteId(cryptomatteHash("/World/Props/Box")));
+                EXPECT_GT(all.at(x, y, z), 10.0f);
+                EXPECT_LT(all.at(x, y, z), 16.0f);
+            }
+            if (all.at(x, y, sky) == 1.0f) EXPECT_EQ(all.at(x, y, z), kSkyDepth);
+        }
+    EXPECT_GT(onBox, 50) << "the box is drawn";
+}
+
+TEST_F(RenderTest, AWindowIsThatPartOfTheFrame) {
+    const FrameData data = aovScene();
+    ShotLook look;
+    look.foamLayers = {"masks"};
+    RenderSettings s = settings(160, 90);
+    s.aovs = kAovAll;
+    const ShotMotion motion = {1.0 / 24.0, {data.camera, {}}, {data.camera, {}}};
+    const Image whole = renderShot(data, s, look, &motion);
+    const ShotWindow window{37, 21, 50, 30};
+    Image part;
+    renderShotInto(part, data, s, look, &motion, &window);
+    ASSERT_EQ(part.width, 50);
+    ASSERT_EQ(part.height, 30);
+    std::size_t differ = 0;
+    for (int y = 0; y < 30; ++y)
+        for (int x = 0; x < 50; ++x)
+            for (int c = 0; c < whole.channelCount(); ++c) {
+                const float a = whole.at(37 + x, 21 + y, c), b = part.at(x, y, c);
+                // The same samples, projected from the window's corner: equal to rounding.
+                differ += std::abs(a - b) > 1e-3f * std::max(1.0f, std::abs(a)) ? 1 : 0;
+            }
+    EXPECT_LE(differ, std::size_t(50 * 30 * whole.channelCount()) / 1000);
+    // Storage kept from an earlier shot of that shape: the same values as a fresh image.
+    Image reused = whole;
+    renderShotInto(reused, data, s, look, &motion);
+    EXPECT_EQ(reused.pixels, whole.pixels);
+    // The props' window covers the box.
+    const ShotWindow props = propsWindow(data, s);
+    EXPECT_GT(props.width, 0);
+    EXPECT_LT(props.width * props.height, 160 * 90 / 2);
+    const int box = whole.channelIndex("matte_box.A");
+    for (int y = 0; y < 90; ++y)
+        for (int x = 0; x < 160; ++x)
+            if (whole.at(x, y, box) > 0.0f) {
+                EXPECT_GE(x, props.x0);
+                EXPECT_LT(x, props.x0 + props.width);
+                EXPECT_GE(y, props.y0);
+                EXPECT_LT(y, props.y0 + props.height);
+            }
+}
+
 TEST_F(RenderTest, DegenerateInputs) {
     FrameData data;
     EXPECT_TRUE(renderShot(data, settings(0, 10), ShotLook{}).empty());

@@ -1,7 +1,7 @@
 #include "core/caustics/scatter.h"
 
 #include "core/caustics/caustic_texture.h"
-#include "core/caustics/large_image.h"
+#include "core/memory/large_image.h"
 #include "core/math/random.h"
 
 #include <tbb/blocked_range.h>

@@ -1,6 +1,6 @@
 #include "core/caustics/underwater.h"
 
-#include "core/caustics/large_image.h"
+#include "core/memory/large_image.h"
 #include "core/caustics/scatter.h"
 
 #include <tbb/blocked_range.h>
@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -493,19 +494,14 @@ bool UnderwaterView::matches(const Camera& camera, int textureWidth, int texture
 }
 
 void UnderwaterView::compositeRow(const TextureMips& texture, int y, const float* sc, int scc,
-                                  int scBegin, int scEnd, const float* pr, float* px) const {
+                                  int scBegin, int scEnd, const float* pr, float* px,
+                                  float* alphas) const {
     const bool dense = !texture.mFast.empty() && texture.mFast[0].stride == 1 &&
                        texture.mFast[0].scale == 1.0f;
     if (dense)
-        compositeRowT<true>(texture, y, sc, scc, scBegin, scEnd, pr, px);
+        compositeRowT<true>(texture, y, sc, scc, scBegin, scEnd, pr, px, alphas);
     else
-        compositeRowT<false>(texture, y, sc, scc, scBegin, scEnd, pr, px);
-}
-
-float UnderwaterView::lineAlpha(const TextureMips& texture, const float* p, int x) const {
-    const float f = p[slot(3, x)];
-    if (texture.empty() || texture.mFast[0].data == nullptr || !(f > 0.0f)) return 0.0f;
-    return texture.sampleWrapped(p[slot(4, x)], p[slot(5, x)], p[slot(6, x)]) * f;
+        compositeRowT<false>(texture, y, sc, scc, scBegin, scEnd, pr, px, alphas);
 }
 
 #if defined(__SSE2__)
@@ -599,7 +595,8 @@ inline __m128 mix4(__m128 a, __m128 b, __m128 u) {
 
 template <bool Dense>
 void UnderwaterView::compositeRowT(const TextureMips& texture, int y, const float* sc, int scc,
-                                   int scBegin, int scEnd, const float* pr, float* px) const {
+                                   int scBegin, int scEnd, const float* pr, float* px,
+                                   float* alphas) const {
     const int w = mBackground->width;
     const bool lines = !texture.empty() && texture.mFast[0].data != nullptr;
     const TextureMips::FastLevel* levels = texture.mFast.data();
@@ -666,6 +663,7 @@ void UnderwaterView::compositeRowT(const TextureMips& texture, int y, const floa
                                      lineAlpha(x + 3));
                 }
             }
+            if (alphas) _mm_storeu_ps(alphas + x, al);
             r = mix4(r, lr, al);
             g = mix4(g, lg, al);
             b = mix4(b, lb, al);
@@ -711,6 +709,7 @@ void UnderwaterView::compositeRowT(const TextureMips& texture, int y, const floa
 #endif
     for (; x < w; ++x, px += 4) {
         const float al = lineAlpha(x);
+        if (alphas) alphas[x] = al;
         float r = p[slot(0, x)] * (1.0f - al) + lineColor.r * al;
         float g = p[slot(1, x)] * (1.0f - al) + lineColor.g * al;
         float b = p[slot(2, x)] * (1.0f - al) + lineColor.b * al;
@@ -767,71 +766,12 @@ void UnderwaterView::renderInto(Image& out, const TextureMips& texture,
     renderInto(out, texture, scatter, nullptr);
 }
 
-void UnderwaterView::renderInto(Image& out, const TextureMips& texture, const ScatterPlan* scatter,
-                                const Image* props) const {
-    if (texture.width() != mTextureWidth || texture.height() != mTextureHeight)
-        throw std::invalid_argument("UnderwaterView::render: texture size differs");
-    const int w = mBackground->width;
-    const int h = mBackground->height;
-    static const std::vector<std::string> kRgba{"R", "G", "B", "A"};
-    reuseLargeImage(out, w, h, kRgba, 1.0f);
-    if (w <= 0 || h <= 0) return;
-    if (!scatter || scatter->width() != w || scatter->height() != h) scatter = nullptr;
-    if (props && (props->width != w || props->height != h || props->channelCount() < 4))
-        throw std::invalid_argument("UnderwaterView::render: the props' image differs in size");
-    // A props image with AOVs is read in its first four channels: packed once.
-    std::vector<float> packed;
-    const float* propPixels = nullptr;
-    if (props) {
-        const std::size_t nc = std::size_t(props->channelCount());
-        if (nc == 4) {
-            propPixels = props->pixels.data();
-        } else {
-            packed.resize(std::size_t(w) * std::size_t(h) * 4);
-            tbb::parallel_for(0, h, [&](int y) {
-                for (int x = 0; x < w; ++x)
-                    for (int c = 0; c < 4; ++c)
-                        packed[(std::size_t(y) * w + x) * 4 + c] =
-                            props->pixels[(std::size_t(y) * w + x) * nc + c];
-            });
-            propPixels = packed.data();
-        }
-    }
-    tbb::parallel_for(tbb::blocked_range<int>(0, h, 4), [&](const tbb::blocked_range<int>& r) {
-        // ScatI row by row into a transparent row: only its non-transparent span is written,
-        // and put back to transparent after the row is blended.
-        // (A plain pointer into the thread_local: in a shared library each access to it may be
-        // a __tls_get_addr call.)
-        thread_local std::vector<float> perThread;
-        float* row = nullptr;
-        const float* const clear = scatter ? scatter->transparent() : nullptr;
-        if (scatter) {
-            perThread.resize(static_cast<std::size_t>(w) * 4);
-            row = perThread.data();
-            for (int x = 0; x < w; ++x)
-                std::copy(clear, clear + 4, row + static_cast<std::size_t>(x) * 4);
-        }
-        for (int y = r.begin(); y != r.end(); ++y) {
-            int begin = 0, end = 0;
-            if (scatter) scatter->renderRowSpan(y, row, begin, end);
-            // Outside ScatI's span its pixels are transparent: c · (1 - 0) + 0 = c, skipped.
-            compositeRow(texture, y, row, 4, begin, end,
-                         propPixels ? propPixels + static_cast<std::size_t>(y) * w * 4 : nullptr,
-                         &out.pixels[static_cast<std::size_t>(y) * w * 4]);
-            for (int x = begin; x < end; ++x)
-                std::copy(clear, clear + 4, row + static_cast<std::size_t>(x) * 4);
-        }
-#if defined(__SSE2__)
-        _mm_sfence();  // the streamed rows are complete before the task ends
-#endif
-    });
-}
-
 namespace {
 
 /// A props pass's AOV channels, found by name (-1: absent).
 struct PropChannels {
-    int a, z, n, p, fwd, bwd, crypto;
+    int a = -1, z = -1, n = -1, p = -1, fwd = -1, bwd = -1, crypto = -1;
+    PropChannels() = default;
     explicit PropChannels(const Image& img)
         : a(img.channelIndex("A")), z(img.channelIndex("Z")), n(img.channelIndex("N.X")),
           p(img.channelIndex("P.X")), fwd(img.channelIndex("forward.u")),
@@ -841,121 +781,212 @@ struct PropChannels {
 
 }  // namespace
 
-void UnderwaterView::fillAovs(Image& out, const Image& beauty, const TextureMips& texture,
-                              const ScatterPlan* scatter, const Image* props,
-                              const UnderwaterAovs& in) const {
-    const AovLayout& layout = *in.layout;
-    const int w = mBackground->width, h = mBackground->height;
-    reuseLargeImage(out, w, h, layout.channels, 0.0f);
-    if (w <= 0 || h <= 0) return;
-    if (!scatter || scatter->width() != w || scatter->height() != h) scatter = nullptr;
-    if (props && (props->width != w || props->height != h)) props = nullptr;
-    const PropChannels pc = props ? PropChannels(*props) : PropChannels(Image());
-    const std::size_t nc = std::size_t(layout.channelCount);
-    const std::size_t pnc = props ? std::size_t(props->channelCount()) : 0;
-    const std::size_t nm = in.matteKind.size();
-    const PixelProjector now(mCamera, w, h), before(in.before, w, h), after(in.after, w, h);
-    const glm::dmat3 rot = rotationXYZ(mCamera.xform.rotateXYZ);
-    const glm::dvec3 eye = mCamera.xform.translate;
-    const double hAp = mCamera.horizontalAperture, vAp = hAp * h / w;
-    const double focal = mCamera.focalLength;
-    const double rise = mLook.height - eye.y;
-    auto objectOf = [&](float id) {
+/// What the AOVs of the view need for one frame, fixed before the rows are drawn.
+struct UnderwaterView::AovFrame {
+    const UnderwaterAovs& in;
+    const AovLayout& layout;
+    PixelProjector now, before, after;
+    bool still;  ///< the camera does not move: the plane and the sky stand still on screen
+    glm::dmat3 rot;
+    glm::dvec3 eye;
+    double hAp, vAp, focal, rise;
+    PropChannels props;
+    std::uint32_t objectOf(float id) const {
         for (const auto& [value, index] : in.ids)
             if (value == id) return index;
         return kNoObject;
-    };
-    tbb::enumerable_thread_specific<PixelAovs> accumulators(layout);
+    }
+};
+
+void UnderwaterView::renderInto(Image& out, const TextureMips& texture, const ScatterPlan* scatter,
+                                const UnderwaterProps* props, const UnderwaterAovs* aovs) const {
+    if (texture.width() != mTextureWidth || texture.height() != mTextureHeight)
+        throw std::invalid_argument("UnderwaterView::render: texture size differs");
+    const int w = mBackground->width;
+    const int h = mBackground->height;
+    static const std::vector<std::string> kRgba{"R", "G", "B", "A"};
+    const std::size_t nc = aovs ? std::size_t(aovs->layout->channelCount) : 4;
+    reuseLargeImage(out, w, h, aovs ? aovs->layout->channels : kRgba, 1.0f);
+    if (w <= 0 || h <= 0) return;
+    if (!scatter || scatter->width() != w || scatter->height() != h) scatter = nullptr;
+    const Image* propImage = props ? props->image : nullptr;
+    if (propImage && propImage->empty()) propImage = nullptr;
+    const ShotWindow win = propImage ? props->window : ShotWindow{};
+    if (propImage && (propImage->width != win.width || propImage->height != win.height ||
+                      propImage->channelCount() < 4 || win.x0 < 0 || win.y0 < 0 ||
+                      win.x0 + win.width > w || win.y0 + win.height > h))
+        throw std::invalid_argument("UnderwaterView::render: the props' image is not its window");
+    std::optional<AovFrame> frame;
+    std::optional<tbb::enumerable_thread_specific<PixelAovs>> accumulators;
+    if (aovs) {
+        accumulators.emplace(*aovs->layout);
+        const double hAp = mCamera.horizontalAperture;
+        frame.emplace(AovFrame{*aovs, *aovs->layout, PixelProjector(mCamera, w, h),
+                               PixelProjector(aovs->before, w, h), PixelProjector(aovs->after, w, h),
+                               sameCamera(aovs->before, mCamera) && sameCamera(aovs->after, mCamera),
+                               rotationXYZ(mCamera.xform.rotateXYZ), mCamera.xform.translate, hAp,
+                               hAp * h / w, double(mCamera.focalLength),
+                               mLook.height - mCamera.xform.translate.y,
+                               propImage ? PropChannels(*propImage) : PropChannels()});
+    }
     tbb::parallel_for(tbb::blocked_range<int>(0, h, 4), [&](const tbb::blocked_range<int>& r) {
-        PixelAovs& acc = accumulators.local();
-        std::vector<float> row(scatter ? std::size_t(w) * 4 : 0);
-        float mattes[kMaxMattes];
+        // ScatI row by row into a transparent row: only its non-transparent span is written,
+        // and put back to transparent after the row is blended; the props' row likewise (their
+        // window's part); with AOVs the beauty's row first apart, then every channel.
+        // (Plain pointers into the thread_locals: in a shared library each access to one may
+        // be a __tls_get_addr call.)
+        thread_local std::vector<float> scatterRows, propRows, beautyRows, alphaRows;
+        float* row = nullptr;
+        const float* const clear = scatter ? scatter->transparent() : nullptr;
+        if (scatter) {
+            scatterRows.resize(static_cast<std::size_t>(w) * 4);
+            row = scatterRows.data();
+            for (int x = 0; x < w; ++x)
+                std::copy(clear, clear + 4, row + static_cast<std::size_t>(x) * 4);
+        }
+        float* propRow = nullptr;
+        if (propImage) {
+            propRows.assign(static_cast<std::size_t>(w) * 4, 0.0f);
+            propRow = propRows.data();
+        }
+        float* beautyRow = nullptr;
+        float* alphaRow = nullptr;  // the lines' opacity per pixel, as the beauty drew them
+        if (aovs) {
+            beautyRows.resize(static_cast<std::size_t>(w) * 4);
+            beautyRow = beautyRows.data();
+            alphaRows.resize(static_cast<std::size_t>(w));
+            alphaRow = alphaRows.data();
+        }
+        const std::size_t pnc = propImage ? std::size_t(propImage->channelCount()) : 0;
         for (int y = r.begin(); y != r.end(); ++y) {
             int begin = 0, end = 0;
-            if (scatter) {
-                const float* clear = scatter->transparent();
-                for (int x = 0; x < w; ++x) std::copy(clear, clear + 4, &row[std::size_t(x) * 4]);
-                scatter->renderRowSpan(y, row.data(), begin, end);
-            }
-            const float* const p = rowBlock(y);
-            for (int x = 0; x < w; ++x) {
-                const std::size_t i = std::size_t(y) * w + std::size_t(x);
-                float* o = &out.pixels[i * nc];
-                std::copy(&beauty.pixels[i * 4], &beauty.pixels[i * 4] + 4, o);
-                acc.clear();
-                const float beams = x >= begin && x < end ? row[std::size_t(x) * 4 + 3] : 0.0f;
-                const float under = 1.0f - beams;  // what ScatI lets through
-                // The props' fragments: one per Cryptomatte rank of the pass.
-                float covered = 0.0f;
-                if (props && pc.a >= 0) {
-                    const float* q = &props->pixels[i * pnc];
-                    covered = std::min(1.0f, q[pc.a]);
-                    AovFragment f;
-                    if (pc.z >= 0) f.depth = q[pc.z];
-                    if (pc.n >= 0) f.normal = {q[pc.n], q[pc.n + 1], q[pc.n + 2]};
-                    if (pc.p >= 0) f.position = {q[pc.p], q[pc.p + 1], q[pc.p + 2]};
-                    if (pc.fwd >= 0) f.forward = {q[pc.fwd], q[pc.fwd + 1]};
-                    if (pc.bwd >= 0) f.backward = {q[pc.bwd], q[pc.bwd + 1]};
-                    for (int k = 0; pc.crypto >= 0 && k < kCryptoRanks; ++k) {
-                        f.weight = q[pc.crypto + 2 * k + 1];
-                        if (!(f.weight > 0.0f)) break;
-                        f.object = objectOf(q[pc.crypto + 2 * k]);
-                        for (std::size_t m = 0; m < nm; ++m)
-                            mattes[m] = in.matteKind[m] == UnderwaterMatte::Beams ? beams
-                                        : in.matteKind[m] == UnderwaterMatte::Object &&
-                                                  in.matteObject[m] == f.object
-                                            ? under
-                                            : 0.0f;
-                        acc.add(f, mattes);
-                    }
-                }
-                // What lies behind them: the plane where the ray meets it, else the sky.
-                AovFragment f;
-                f.weight = 1.0f - covered;
-                const float hit = p[slot(3, x)];
-                const float lines = lineAlpha(texture, p, x);
-                const float tint = static_cast<float>(mLook.surfaceOpacity) * hit;
-                const glm::dvec3 d = rot * glm::dvec3(((x + 0.5) / w - 0.5) * hAp,
-                                                      (0.5 - (y + 0.5) / h) * vAp, -focal);
-                glm::dvec2 at, then;
-                float skyShare = 1.0f;
-                if (hit > 0.0f && d.y > 1e-12 && rise > 0.0) {
-                    const double t = rise / d.y;
-                    const glm::dvec3 point = eye + t * d;
-                    f.object = in.water;
-                    f.depth = float(t * focal);
-                    f.position = glm::vec3(point);
-                    f.normal = glm::vec3(0.0f, -1.0f, 0.0f);  // the underside, facing the camera
-                    const bool ok = now.project(point, at);
-                    f.forward = pixelMotion(at, then, ok && after.project(point, then));
-                    f.backward = pixelMotion(at, then, ok && before.project(point, then));
-                    skyShare = (1.0f - tint) * (1.0f - lines);
-                } else {
-                    f.object = in.sky;
-                    const glm::dvec3 dir = glm::normalize(d);
-                    const bool ok = now.projectDirection(dir, at);
-                    f.forward = pixelMotion(at, then, ok && after.projectDirection(dir, then));
-                    f.backward = pixelMotion(at, then, ok && before.projectDirection(dir, then));
-                }
-                const double sunDistance = glm::length(glm::dvec2(x + 0.5, y + 0.5) - in.sunCentre);
-                const float disc = float(std::clamp(in.sunRadius - sunDistance + 0.5, 0.0, 1.0));
-                for (std::size_t m = 0; m < nm; ++m) {
-                    float v = 0.0f;
-                    switch (in.matteKind[m]) {
-                        case UnderwaterMatte::Object: v = in.matteObject[m] == f.object ? under : 0.0f; break;
-                        case UnderwaterMatte::Lines: v = lines * under; break;
-                        case UnderwaterMatte::Sun: v = skyShare * disc * under; break;
-                        case UnderwaterMatte::Beams: v = beams; break;
-                        case UnderwaterMatte::Water: v = tint * (1.0f - lines) * under; break;
-                        case UnderwaterMatte::Sky: v = skyShare * under; break;
-                    }
-                    mattes[m] = v;
-                }
+            if (scatter) scatter->renderRowSpan(y, row, begin, end);
+            // The props' window covers this row: its RGBA into the transparent row.
+            const bool propsHere = propImage && y >= win.y0 && y < win.y0 + win.height;
+            const float* propsOfRow =
+                propsHere ? &propImage->pixels[std::size_t(y - win.y0) * win.width * pnc] : nullptr;
+            if (propsHere)
+                for (int x = 0; x < win.width; ++x)
+                    std::copy(propsOfRow + x * pnc, propsOfRow + x * pnc + 4,
+                              propRow + std::size_t(win.x0 + x) * 4);
+            // Outside ScatI's span its pixels are transparent: c · (1 - 0) + 0 = c, skipped.
+            float* const dst = &out.pixels[static_cast<std::size_t>(y) * w * nc];
+            compositeRow(texture, y, row, 4, begin, end, propsHere ? propRow : nullptr,
+                         aovs ? beautyRow : dst, alphaRow);
+            if (aovs)
+                aovRow(*frame, accumulators->local(), y, beautyRow, alphaRow, row, begin, end,
+                       propsHere ? propsOfRow : nullptr, pnc, win, dst);
+            for (int x = begin; x < end; ++x)
+                std::copy(clear, clear + 4, row + static_cast<std::size_t>(x) * 4);
+            if (propsHere)
+                std::fill(propRow + std::size_t(win.x0) * 4,
+                          propRow + std::size_t(win.x0 + win.width) * 4, 0.0f);
+        }
+#if defined(__SSE2__)
+        _mm_sfence();  // the streamed rows are complete before the task ends
+#endif
+    });
+}
+
+void UnderwaterView::aovRow(const AovFrame& F, PixelAovs& acc, int y, const float* beauty,
+                            const float* alphas, const float* scatterRow, int begin, int end,
+                            const float* propsRow, std::size_t pnc, const ShotWindow& win,
+                            float* out) const {
+    const UnderwaterAovs& in = F.in;
+    const int w = mBackground->width, h = mBackground->height;
+    const std::size_t nc = std::size_t(F.layout.channelCount);
+    const std::size_t nm = in.matteKind.size();
+    const PropChannels& pc = F.props;
+    const float* const p = rowBlock(y);
+    float mattes[kMaxMattes];
+    const double sy = y + 0.5 - in.sunCentre.y;
+    for (int x = 0; x < w; ++x) {
+        float* o = out + std::size_t(x) * nc;
+        std::copy(beauty + std::size_t(x) * 4, beauty + std::size_t(x) * 4 + 4, o);
+        const float beams = scatterRow && x >= begin && x < end ? scatterRow[std::size_t(x) * 4 + 3] : 0.0f;
+        const float under = 1.0f - beams;  // what ScatI lets through
+        // The props' fragments: one per Cryptomatte rank of the pass.
+        float covered = 0.0f;
+        const bool inWindow = propsRow && pc.a >= 0 && x >= win.x0 && x < win.x0 + win.width;
+        const float* q = inWindow ? propsRow + std::size_t(x - win.x0) * pnc : nullptr;
+        if (q && q[pc.a] > 0.0f) {
+            acc.clear();
+            covered = std::min(1.0f, q[pc.a]);
+            AovFragment f;
+            if (pc.z >= 0) f.depth = q[pc.z];
+            if (pc.n >= 0) f.normal = {q[pc.n], q[pc.n + 1], q[pc.n + 2]};
+            if (pc.p >= 0) f.position = {q[pc.p], q[pc.p + 1], q[pc.p + 2]};
+            if (pc.fwd >= 0) f.forward = {q[pc.fwd], q[pc.fwd + 1]};
+            if (pc.bwd >= 0) f.backward = {q[pc.bwd], q[pc.bwd + 1]};
+            for (int k = 0; pc.crypto >= 0 && k < kCryptoRanks; ++k) {
+                f.weight = q[pc.crypto + 2 * k + 1];
+                if (!(f.weight > 0.0f)) break;
+                f.object = F.objectOf(q[pc.crypto + 2 * k]);
+                for (std::size_t m = 0; m < nm; ++m)
+                    mattes[m] = in.matteKind[m] == UnderwaterMatte::Beams ? beams
+                                : in.matteKind[m] == UnderwaterMatte::Object &&
+                                          in.matteObject[m] == f.object
+                                    ? under
+                                    : 0.0f;
                 acc.add(f, mattes);
-                acc.write(o);
             }
         }
-    });
+        // What lies behind them: the plane where the ray meets it, else the sky.
+        AovFragment f;
+        f.weight = 1.0f - covered;
+        const float hit = p[slot(3, x)];
+        const float lines = alphas[x];
+        const float tint = static_cast<float>(mLook.surfaceOpacity) * hit;
+        const glm::dvec3 d = F.rot * glm::dvec3(((x + 0.5) / w - 0.5) * F.hAp,
+                                                (0.5 - (y + 0.5) / h) * F.vAp, -F.focal);
+        glm::dvec2 at, then;
+        float skyShare = 1.0f;
+        if (hit > 0.0f && d.y > 1e-12 && F.rise > 0.0) {
+            const double t = F.rise / d.y;
+            const glm::dvec3 point = F.eye + t * d;
+            f.object = in.water;
+            f.depth = float(t * F.focal);
+            f.position = glm::vec3(point);
+            f.normal = glm::vec3(0.0f, -1.0f, 0.0f);  // the underside, facing the camera
+            if (!F.still) {
+                const bool ok = F.now.project(point, at);
+                f.forward = pixelMotion(at, then, ok && F.after.project(point, then));
+                f.backward = pixelMotion(at, then, ok && F.before.project(point, then));
+            }
+            skyShare = (1.0f - tint) * (1.0f - lines);
+        } else {
+            f.object = in.sky;
+            if (!F.still) {
+                const glm::dvec3 dir = glm::normalize(d);
+                const bool ok = F.now.projectDirection(dir, at);
+                f.forward = pixelMotion(at, then, ok && F.after.projectDirection(dir, then));
+                f.backward = pixelMotion(at, then, ok && F.before.projectDirection(dir, then));
+            }
+        }
+        // The sun's disc, antialiased over its edge's pixel.
+        const double sx = x + 0.5 - in.sunCentre.x, reach = in.sunRadius + 0.5;
+        const double d2 = sx * sx + sy * sy;
+        const float disc =
+            d2 < reach * reach ? float(std::clamp(reach - std::sqrt(d2), 0.0, 1.0)) : 0.0f;
+        for (std::size_t m = 0; m < nm; ++m) {
+            float v = 0.0f;
+            switch (in.matteKind[m]) {
+                case UnderwaterMatte::Object: v = in.matteObject[m] == f.object ? under : 0.0f; break;
+                case UnderwaterMatte::Lines: v = lines * under; break;
+                case UnderwaterMatte::Sun: v = skyShare * disc * under; break;
+                case UnderwaterMatte::Beams: v = beams; break;
+                case UnderwaterMatte::Water: v = tint * (1.0f - lines) * under; break;
+                case UnderwaterMatte::Sky: v = skyShare * under; break;
+            }
+            mattes[m] = v;
+        }
+        if (covered > 0.0f) {
+            acc.add(f, mattes);
+            acc.write(o);
+        } else {
+            acc.writeWhole(f, mattes, o);
+        }
+    }
 }
 
 Image renderUnderwater(const Camera& camera, const UnderwaterLook& look,

@@ -26,6 +26,7 @@
 
 #include "core/raster/raster.h"
 #include "core/render/aov.h"
+#include "core/render/shot.h"
 
 #include <celwater/framedata.h>
 #include <celwater/image.h>
@@ -53,7 +54,7 @@ enum class UnderwaterMatte {
     Sky,     ///< the background image surface (sky and sun)
 };
 
-/// What UnderwaterView::fillAovs needs besides the view: the layout, the objects' indices, the
+/// What UnderwaterView::renderInto needs besides the view: the layout, the objects' indices, the
 /// kind of every matte element, the sun disc (pixels) and the poses at frame ± 1.
 struct UnderwaterAovs {
     const AovLayout* layout = nullptr;
@@ -64,6 +65,14 @@ struct UnderwaterAovs {
     glm::dvec2 sunCentre{0.0};                       ///< pixels
     double sunRadius = 0.0;                          ///< pixels
     Camera before, after;                            ///< the camera at frame − 1, + 1
+};
+
+/// The props laid into the view (UnderwaterView::renderInto): a renderShot pass over nothing
+/// (ShotLook::transparentSky) of `window` of the frame, premultiplied R, G, B, A first, then
+/// the AOV channels the view's AOVs read (Z, N, P, forward, backward, Cryptomatte).
+struct UnderwaterProps {
+    const Image* image = nullptr;
+    ShotWindow window;
 };
 
 struct UnderwaterLook {
@@ -220,28 +229,33 @@ public:
     /// already is background-sized RGBA its storage is reused (no allocation, no clearing;
     /// every pixel is overwritten, A = 1), else it is resized. The same bytes as render().
     void renderInto(Image& out, const TextureMips& texture, const ScatterPlan* scatter) const;
-    /// The same with `props` (premultiplied RGBA of the background's size, e.g. a
-    /// renderShot pass with ShotLook::transparentSky; null = none) laid over the plane and
-    /// its lines, under ScatI.
+    /// The same with `props` laid over the plane and its lines, under ScatI, and, given
+    /// `aovs`, with every AOV channel of aovs->layout after R, G, B, A, from the same per-pixel
+    /// values (aov.h's accumulation): the props' fragments from their pass (its A, Z, N, P,
+    /// motion and Cryptomatte channels), the plane where the ray meets it, else the sky. The
+    /// same R, G, B, A bytes with AOVs or without.
     void renderInto(Image& out, const TextureMips& texture, const ScatterPlan* scatter,
-                    const Image* props) const;
-    /// The render with AOVs: `out` gets aovs.layout's channels, R, G, B, A copied from `beauty`
-    /// (renderInto's), the AOVs from the same per-pixel values (aov.h's accumulation): the
-    /// props' fragments from `props` (its A, Z, N, P, motion and Cryptomatte channels), the
-    /// plane where the ray meets it, else the sky.
-    void fillAovs(Image& out, const Image& beauty, const TextureMips& texture,
-                  const ScatterPlan* scatter, const Image* props, const UnderwaterAovs& aovs) const;
+                    const UnderwaterProps* props, const UnderwaterAovs* aovs = nullptr) const;
 
 private:
     /// Row y into `out`; ScatI's row (if any) is blended over pixels [scatterBegin,
-    /// scatterEnd) only, being transparent elsewhere.
+    /// scatterEnd) only, being transparent elsewhere. The lines' opacity per pixel goes to
+    /// `alphas` too (unless null).
     void compositeRow(const TextureMips& texture, int y, const float* scatterRow,
                       int scatterChannels, int scatterBegin, int scatterEnd, const float* propRow,
-                      float* out) const;
+                      float* out, float* alphas = nullptr) const;
     template <bool Dense>
     void compositeRowT(const TextureMips& texture, int y, const float* scatterRow,
                        int scatterChannels, int scatterBegin, int scatterEnd,
-                       const float* propRow, float* out) const;
+                       const float* propRow, float* out, float* alphas) const;
+    struct AovFrame;
+    /// Row y's AOVs into `out` (the row of the frame, every channel), its R, G, B, A copied from
+    /// `beauty` and the lines' opacity read from `lineAlphas` (compositeRow's): ScatI's row
+    /// over [begin, end), the props' row of their window (null: none on this row).
+    void aovRow(const AovFrame& frame, PixelAovs& acc, int y, const float* beauty,
+                const float* lineAlphas, const float* scatterRow, int begin, int end,
+                const float* propsRow, std::size_t propChannels, const ShotWindow& window,
+                float* out) const;
     /// The lines' opacity at pixel x of row block p (0 without lines or off the plane).
     float lineAlpha(const TextureMips& texture, const float* p, int x) const;
     /// Row y's block of per-pixel values (see mPixels).

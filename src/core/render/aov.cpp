@@ -194,6 +194,30 @@ void PixelAovs::write(float* px) const {
     }
 }
 
+void PixelAovs::writeWhole(const AovFragment& f, const float* mattes, float* px) const {
+    const AovLayout& L = *mLayout;
+    if (L.z >= 0) px[L.z] = f.depth;
+    if (L.n >= 0)
+        for (int c = 0; c < 3; ++c) px[L.n + c] = f.normal[c];
+    if (L.p >= 0)
+        for (int c = 0; c < 3; ++c) px[L.p + c] = f.position[c];
+    if (L.forward >= 0) {
+        px[L.forward] = f.forward.x;
+        px[L.forward + 1] = f.forward.y;
+        px[L.backward] = f.backward.x;
+        px[L.backward + 1] = f.backward.y;
+    }
+    for (int k = 0; k < L.mattes; ++k) px[L.matte + k] = mattes ? std::min(1.0f, mattes[k]) : 0.0f;
+    if (L.crypto >= 0) {
+        float* c = px + L.crypto;
+        std::fill(c, c + 2 * kCryptoRanks, 0.0f);
+        if (f.object < L.objectIds.size()) {
+            c[0] = L.objectIds[f.object];
+            c[1] = 1.0f;
+        }
+    }
+}
+
 ShotMotion shotMotion(const Effect& effect, const FrameData& data, const RenderSettings& settings) {
     ShotMotion m;
     if (!(settings.aovs & kAovMotion)) return m;

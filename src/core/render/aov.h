@@ -122,6 +122,9 @@ public:
     void add(const AovFragment& f, const float* mattes);
     /// Channels 4.. of the pixel whose first channel (R) is at `px`.
     void write(float* px) const;
+    /// clear(), add(f with weight 1, mattes), write(px) in one step, for the many pixels that
+    /// one fragment covers whole (the same values).
+    void writeWhole(const AovFragment& f, const float* mattes, float* px) const;
 
 private:
     const AovLayout* mLayout;

@@ -8,7 +8,7 @@ namespace celwater {
 
 void Effect::render(FrameData& data, const RenderSettings& settings) const {
     const ShotMotion motion = shotMotion(*this, data, settings);
-    data.render = renderShot(data, settings, ShotLook{}, &motion);
+    renderShotInto(data.render, data, settings, ShotLook{}, &motion);
 }
 
 ScenePose Effect::pose(double frame) const {

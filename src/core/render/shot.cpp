@@ -17,6 +17,7 @@
 #include "core/render/shot.h"
 
 #include "core/math/latlong.h"
+#include "core/memory/large_image.h"
 #include "core/raster/sample.h"
 
 #include <tbb/blocked_range.h>
@@ -36,6 +37,8 @@
 #include <limits>
 #include <mutex>
 #include <stdexcept>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 namespace celwater {
@@ -258,7 +261,14 @@ struct Shader {
     glm::vec3 sunTint{1.0f};          ///< light colour × intensity
     float sunCosRadius = 1.0f;        ///< cos of the disc's angular radius
     float glintCos = 1.0f;
-    std::vector<Sampler> foams;
+    /// The layers a surface point looks up, each once per point, every channel any reader wants
+    /// at once (a bilinear lookup of four channels costs little more than of one): first the
+    /// foam layers (lookup i < foamCount, its channel 0 the foam), then the mattes' masks
+    /// (ShotFragments adds them, into a foam layer's lookup when they share its layer).
+    std::vector<Sampler> lookups;
+    std::vector<std::string> lookupLayers;
+    std::vector<int> lookupCounts;
+    int foamCount = 0;
     Sampler color;
     Sampler propLight;  ///< ShotLook::propLightLayer
     // Mesh attributes.
@@ -280,19 +290,62 @@ struct Shader {
         return look->underwater ? fog(d) : sky(d, true);
     }
 
-    /// Shades a surface hit. d: unit view ray (world), dist: meters along it, tri: source
-    /// triangle's vertex indices, b: its barycentrics.
-    glm::vec3 surface(const glm::vec3& d, float dist, const std::uint32_t v[3],
-                      const glm::vec3& b) const {
-        const ShotLook& L = *look;
+    /// What the shading and the AOVs of a surface hit share: at barycentrics b of the source
+    /// triangle v, seen along the unit view ray d (world), its unit normal turned towards the
+    /// camera (drawn two-sided) and its texture coordinates.
+    /// The layers' values there go to `looked` (lookups.size() of them, none without st).
+    struct Point {
+        glm::vec3 n;
+        glm::vec2 uv;
+        const glm::vec4* looked;
+    };
+    Point point(const glm::vec3& d, const std::uint32_t v[3], const glm::vec3& b,
+                glm::vec4* looked) const {
         glm::vec3 n = normals[v[0]] * b.x + normals[v[1]] * b.y + normals[v[2]] * b.z;
         const float len2 = glm::dot(n, n);
         n = len2 > 0.0f ? n * (1.0f / std::sqrt(len2)) : glm::vec3(0.0f, 1.0f, 0.0f);
         if (glm::dot(n, d) > 0.0f) n = -n;  // two-sided: face the camera
+        glm::vec2 uv(0.0f);
+        if (st) {
+            uv = st[v[0]] * b.x + st[v[1]] * b.y + st[v[2]] * b.z;
+            for (std::size_t k = 0; k < lookups.size(); ++k)
+                looked[k] = lookups[k].sample(uv, lookupCounts[k]);
+        }
+        return {n, uv, looked};
+    }
+
+    /// Where channel `channel` of the surface layer `name` is looked up: (lookup, component),
+    /// added to a lookup of that layer with room for it, else a new one; (-1, 0) when the
+    /// layer or the channel is missing. Before any point() only.
+    std::pair<int, int> lookup(const FrameData& data, const std::string& name,
+                               const std::string& channel) {
+        Sampler one = foamSampler(data, name);
+        if (!one) return {-1, 0};
+        const int c = one.image->channelIndex(channel);
+        if (c < 0) return {-1, 0};
+        for (std::size_t k = 0; k < lookups.size(); ++k) {
+            if (lookupLayers[k] != name) continue;
+            for (int j = 0; j < lookupCounts[k]; ++j)
+                if (lookups[k].ch[j] == c) return {int(k), j};
+            if (lookupCounts[k] < 4) {
+                lookups[k].ch[lookupCounts[k]] = c;
+                return {int(k), lookupCounts[k]++};
+            }
+        }
+        one.ch[0] = c;
+        lookups.push_back(one);
+        lookupLayers.push_back(name);
+        lookupCounts.push_back(1);
+        return {int(lookups.size() - 1), 0};
+    }
+
+    /// Shades the surface point p seen along d, dist meters away.
+    glm::vec3 surface(const glm::vec3& d, float dist, const Point& p) const {
+        const ShotLook& L = *look;
+        const glm::vec3& n = p.n;
+        const glm::vec2& uv = p.uv;
         const glm::vec3 view = -d;
         const float facing = std::min(1.0f, std::max(0.0f, glm::dot(n, view)));
-        glm::vec2 uv(0.0f);
-        if (st) uv = st[v[0]] * b.x + st[v[1]] * b.y + st[v[2]] * b.z;
 
         glm::vec3 out;
         float band;
@@ -318,7 +371,7 @@ struct Shader {
                 out = L.waterDeep;
         }
         float f = 0.0f;
-        for (const Sampler& foam : foams) f = std::max(f, foam.sample(uv, 1).x);
+        for (int k = 0; k < foamCount; ++k) f = std::max(f, p.looked[k].x);
         f = std::min(1.0f, f);
         if (f > 0.0f) {
             const glm::vec3 lit = L.foamColor * mix3(glm::vec3(kFoamShadow), sunTint, band);
@@ -675,7 +728,8 @@ bool boxInFrustum(const glm::dvec3& lo, const glm::dvec3& hi, const glm::dvec3& 
                   const glm::dmat3& viewRot, const Projection& P) {
     // Side planes through the eye, widened by 4 samples each way; every test also keeps a
     // margin m well above float rounding of the camera-space vertices.
-    const double tx = (0.5 * double(P.sw) + 4.0) / P.f, ty = (0.5 * double(P.sh) + 4.0) / P.f;
+    const double right = (double(P.sw) - P.cx + 4.0) / P.f, left = (P.cx + 4.0) / P.f;
+    const double top = (P.cy + 4.0) / P.f, bottom = (double(P.sh) - P.cy + 4.0) / P.f;
     bool behind = true, far = true, r = true, l = true, t = true, d = true;
     for (int c = 0; c < 8; ++c) {
         const glm::dvec3 w((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
@@ -684,10 +738,10 @@ bool boxInFrustum(const glm::dvec3& lo, const glm::dvec3& hi, const glm::dvec3& 
             1e-5 * (1.0 + std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}));
         behind = behind && p.z > -P.nearZ + m;
         far = far && p.z < -P.farZ - m;
-        r = r && p.x + tx * p.z > m;
-        l = l && -p.x + tx * p.z > m;
-        t = t && p.y + ty * p.z > m;
-        d = d && -p.y + ty * p.z > m;
+        r = r && p.x + right * p.z > m;
+        l = l && -p.x + left * p.z > m;
+        t = t && p.y + top * p.z > m;
+        d = d && -p.y + bottom * p.z > m;
     }
     return !(behind || far || r || l || t || d);
 }
@@ -841,16 +895,6 @@ void setupProps(const PropScene& props, const glm::dvec3& eye, const glm::dmat3&
     }
 }
 
-/// The mattes of data.mattes as the shot renderer fills them: each element's object (its index
-/// in shotObjects(), or none) and mask sampler.
-struct MatteSpec {
-    std::uint32_t object = kNoObject;
-    Sampler mask;
-    bool masked = false;
-    bool invert = false;
-    bool anySurface = false;
-};
-
 /// A sampler of channel `channel` of the surface layer `name` (none when either is missing).
 Sampler channelSampler(const FrameData& data, const std::string& name, const std::string& channel) {
     Sampler s = foamSampler(data, name);
@@ -862,22 +906,105 @@ Sampler channelSampler(const FrameData& data, const std::string& name, const std
     return s;
 }
 
-/// The AOV fragments of the shot renderer's surfaces, props and sky (aov.h), from the same
-/// shading points as the beauty.
+/// The AOV fragments of the shot renderer's surfaces, props and sky (aov.h), from the shading
+/// points of the beauty (the bin task hands over what it computed for the colour).
 class ShotFragments {
 public:
     ShotFragments(const FrameData& data, const ShotLook& look, const AovLayout& layout,
                   const ShotMotion* motion, const RenderSettings& settings,
                   const PropScene& props, const std::vector<glm::dvec3>& copyOffsets,
-                  const Shader& sh)
+                  Shader& sh)
         : mData(data), mLayout(layout), mProps(props), mOffsets(copyOffsets), mShader(sh),
-          mNow(data.camera, settings.width, settings.height),
           mBefore(motion ? motion->before.camera : data.camera, settings.width, settings.height),
           mAfter(motion ? motion->after.camera : data.camera, settings.width, settings.height),
           mDt(motion ? motion->dt : 1.0 / (settings.fps > 0.0 ? settings.fps : 24.0)),
           mSky(skyIndex(data)) {
         if (!layout.any()) return;
         const std::vector<std::string> objects = shotObjects(data);
+        readMattes(data, layout, objects, sh);
+        if (!look.objectLayer.empty()) {
+            mSplit = sh.lookup(data, look.objectLayer, look.objectChannel);
+            mSplitObject = matteObjects({{"", look.object, "", "", false}}, objects)[0];
+        }
+        const SurfaceMesh& mesh = data.surface;
+        mVelocities = mesh.velocities.size() == mesh.points.size() ? mesh.velocities.data() : nullptr;
+        mAccelerations =
+            mesh.accelerations.size() == mesh.points.size() ? mesh.accelerations.data() : nullptr;
+    }
+
+    /// What no surface covers along d, seen at pixel `now` (x right, y down).
+    void sky(const glm::vec3& d, const glm::dvec2& now, AovFragment& f, float* mattes) const {
+        f.object = mSky;
+        if (mLayout.wantsMotion()) {
+            glm::dvec2 then;
+            f.forward = pixelMotion(now, then, mAfter.projectDirection(glm::dvec3(d), then));
+            f.backward = pixelMotion(now, then, mBefore.projectDirection(glm::dvec3(d), then));
+        }
+        mattesOf(f.object, nullptr, mattes);
+    }
+
+    /// Prop triangle t (PropScene) at barycentrics b of its vertices v, at world point `at`,
+    /// seen along d at view depth `depth`, at pixel `now`.
+    void prop(std::uint32_t t, const std::uint32_t v[3], const glm::vec3& b, const glm::dvec3& at,
+              const glm::vec3& d, float depth, const glm::dvec2& now, AovFragment& f,
+              float* mattes) const {
+        f.depth = depth;
+        f.object = propIndex(mProps.prop[t]);
+        f.normal = mProps.normal[t];
+        if (glm::dot(f.normal, d) > 0.0f) f.normal = -f.normal;  // facing the camera, as shaded
+        f.position = glm::vec3(at);
+        if (mLayout.wantsMotion()) {
+            const glm::dvec3 p(f.position);
+            motionOf(now, mProps.before.empty() ? p : interpolate(mProps.before, v, b),
+                     mProps.after.empty() ? p : interpolate(mProps.after, v, b), f);
+        }
+        mattesOf(f.object, nullptr, mattes);
+    }
+
+    /// The surface's triangle v of patch copy `copy` at barycentrics b, shaded as p, at view
+    /// depth `depth`, at pixel `now`.
+    void surface(const std::uint32_t v[3], std::uint32_t copy, const glm::vec3& b,
+                 const Shader::Point& p, float depth, const glm::dvec2& now, AovFragment& f,
+                 float* mattes) const {
+        const SurfaceMesh& m = mData.surface;
+        f.depth = depth;
+        f.normal = p.n;
+        const glm::dvec3 at = glm::dvec3(m.points[v[0]] * b.x + m.points[v[1]] * b.y +
+                                         m.points[v[2]] * b.z) + mOffsets[copy];
+        f.position = glm::vec3(at);
+        if (mLayout.wantsMotion()) {
+            // The mesh moves by its analytic velocities and accelerations over ± one frame.
+            glm::dvec3 vel(0.0), acc(0.0);
+            if (mVelocities)
+                vel = glm::dvec3(mVelocities[v[0]] * b.x + mVelocities[v[1]] * b.y +
+                                 mVelocities[v[2]] * b.z);
+            if (mAccelerations)
+                acc = glm::dvec3(mAccelerations[v[0]] * b.x + mAccelerations[v[1]] * b.y +
+                                 mAccelerations[v[2]] * b.z);
+            const glm::dvec3 bend = 0.5 * acc * mDt * mDt;
+            motionOf(now, at - vel * mDt + bend, at + vel * mDt + bend, f);
+        }
+        f.object = 0;
+        const Shader::Point* point = mShader.st ? &p : nullptr;
+        if (point && mSplit.first >= 0 && p.looked[mSplit.first][mSplit.second] >= 0.5f)
+            f.object = mSplitObject;
+        mattesOf(f.object, point, mattes);
+    }
+
+private:
+    /// The mattes of data.mattes as filled here: each element's object (its index in
+    /// shotObjects(), or none) and where the surface point's lookups hold its mask.
+    struct MatteSpec {
+        std::uint32_t object = kNoObject;
+        bool masked = false;
+        bool invert = false;
+        bool anySurface = false;
+        int lookup = -1;  ///< Shader::lookups index (-1: layer or channel missing, the mask is 0)
+        int component = 0;
+    };
+
+    void readMattes(const FrameData& data, const AovLayout& layout,
+                    const std::vector<std::string>& objects, Shader& sh) {
         const std::vector<std::uint32_t> matteObject = matteObjects(data.mattes, objects);
         for (int k = 0; k < layout.mattes; ++k) {
             const MatteElement& e = data.mattes[std::size_t(k)];
@@ -887,98 +1014,51 @@ public:
             // merged into its render mesh, e.g. the longshore's beach).
             m.anySurface = e.object.empty() && !e.layer.empty();
             m.masked = !e.layer.empty();
-            if (m.masked) m.mask = channelSampler(data, e.layer, e.channel);
             m.invert = e.invert;
+            if (m.masked) std::tie(m.lookup, m.component) = sh.lookup(data, e.layer, e.channel);
             mMattes.push_back(m);
         }
-        if (!look.objectLayer.empty()) {
-            mSplit = channelSampler(data, look.objectLayer, look.objectChannel);
-            mSplitObject = matteObjects({{"", look.object, "", "", false}}, objects)[0];
+        mByObject.resize(objects.size());
+        for (std::size_t k = 0; k < mMattes.size(); ++k) {
+            const MatteSpec& m = mMattes[k];
+            if (m.object < objects.size()) mByObject[m.object].push_back(int(k));
+            else if (m.anySurface) mAnySurface.push_back(int(k));
         }
-        const SurfaceMesh& mesh = data.surface;
-        mVelocities = mesh.velocities.size() == mesh.points.size() ? mesh.velocities.data() : nullptr;
-        mAccelerations =
-            mesh.accelerations.size() == mesh.points.size() ? mesh.accelerations.data() : nullptr;
     }
 
-    /// What no surface covers along d.
-    void sky(const glm::vec3& d, AovFragment& f, float* mattes) const {
-        f.object = mSky;
-        glm::dvec2 now, then;
-        const bool ok = mNow.projectDirection(glm::dvec3(d), now);
-        f.forward = pixelMotion(now, then, ok && mAfter.projectDirection(glm::dvec3(d), then));
-        f.backward = pixelMotion(now, then, ok && mBefore.projectDirection(glm::dvec3(d), then));
-        mattesOf(f.object, nullptr, mattes);
-    }
-
-    /// The triangle v (ScreenTri::source `source`) at barycentrics b, seen along d at view
-    /// depth `depth`.
-    void surface(const std::uint32_t v[3], std::uint32_t source, const glm::vec3& b,
-                 const glm::vec3& d, float depth, AovFragment& f, float* mattes) const {
-        f.depth = depth;
-        glm::dvec3 before, after;
-        glm::vec2 uv(0.0f);
-        const glm::vec2* st = nullptr;
-        if (source & kPropSource) {
-            const std::uint32_t t = source & ~kPropSource;
-            f.object = propIndex(mProps.prop[t]);
-            f.normal = mProps.normal[t];
-            f.position = glm::vec3(interpolateProp(mProps, v, b));
-            before = mProps.before.empty() ? glm::dvec3(f.position) : interpolate(mProps.before, v, b);
-            after = mProps.after.empty() ? glm::dvec3(f.position) : interpolate(mProps.after, v, b);
-        } else {
-            const SurfaceMesh& m = mData.surface;
-            const glm::dvec3 off = mOffsets[source];
-            const glm::dvec3 p = glm::dvec3(m.points[v[0]] * b.x + m.points[v[1]] * b.y +
-                                            m.points[v[2]] * b.z) + off;
-            f.position = glm::vec3(p);
-            glm::vec3 n = mShader.normals[v[0]] * b.x + mShader.normals[v[1]] * b.y +
-                          mShader.normals[v[2]] * b.z;
-            const float len2 = glm::dot(n, n);
-            f.normal = len2 > 0.0f ? n * (1.0f / std::sqrt(len2)) : glm::vec3(0.0f, 1.0f, 0.0f);
-            glm::dvec3 vel(0.0), acc(0.0);
-            if (mVelocities)
-                vel = glm::dvec3(mVelocities[v[0]] * b.x + mVelocities[v[1]] * b.y +
-                                 mVelocities[v[2]] * b.z);
-            if (mAccelerations)
-                acc = glm::dvec3(mAccelerations[v[0]] * b.x + mAccelerations[v[1]] * b.y +
-                                 mAccelerations[v[2]] * b.z);
-            const glm::dvec3 bend = 0.5 * acc * mDt * mDt;
-            before = p - vel * mDt + bend;
-            after = p + vel * mDt + bend;
-            f.object = 0;
-            if (mShader.st) {
-                uv = mShader.st[v[0]] * b.x + mShader.st[v[1]] * b.y + mShader.st[v[2]] * b.z;
-                st = &uv;
-                if (mSplit && mSplit.sample(uv, 1).x >= 0.5f) f.object = mSplitObject;
-            }
-        }
-        if (glm::dot(f.normal, d) > 0.0f) f.normal = -f.normal;  // facing the camera, as shaded
-        if (mLayout.wantsMotion()) {
-            glm::dvec2 now, then;
-            const bool ok = mNow.project(glm::dvec3(f.position), now);
-            f.forward = pixelMotion(now, then, ok && mAfter.project(after, then));
-            f.backward = pixelMotion(now, then, ok && mBefore.project(before, then));
-        }
-        mattesOf(f.object, st, mattes);
-    }
-
-private:
     static glm::dvec3 interpolate(const std::vector<glm::dvec3>& p, const std::uint32_t v[3],
                                   const glm::vec3& b) {
         return p[v[0]] * double(b.x) + p[v[1]] * double(b.y) + p[v[2]] * double(b.z);
     }
 
-    void mattesOf(std::uint32_t object, const glm::vec2* uv, float* out) const {
-        for (std::size_t k = 0; k < mMattes.size(); ++k) {
-            const MatteSpec& m = mMattes[k];
-            float v = m.object == object || (m.anySurface && uv) ? 1.0f : 0.0f;
-            if (v > 0.0f && m.masked) {
-                const float mask =
-                    uv && m.mask ? std::min(1.0f, std::max(0.0f, m.mask.sample(*uv, 1).x)) : 0.0f;
-                v = m.invert ? 1.0f - mask : mask;
+    /// The screen motion of a point seen at pixel `now` that is at `before` and `after` at frame
+    /// ∓ 1 (world).
+    void motionOf(const glm::dvec2& now, const glm::dvec3& before, const glm::dvec3& after,
+                  AovFragment& f) const {
+        glm::dvec2 then;
+        f.forward = pixelMotion(now, then, mAfter.project(after, then));
+        f.backward = pixelMotion(now, then, mBefore.project(before, then));
+    }
+
+    /// The matte values of a fragment of `object` (at: the surface point with its lookups,
+    /// null for a prop or the sky): only the elements that can cover that object are looked at.
+    void mattesOf(std::uint32_t object, const Shader::Point* at, float* out) const {
+        std::fill(out, out + mMattes.size(), 0.0f);
+        const std::vector<int>* lists[2] = {object < mByObject.size() ? &mByObject[object] : nullptr,
+                                            at ? &mAnySurface : nullptr};
+        for (const std::vector<int>* list : lists) {
+            if (!list) continue;
+            for (int k : *list) {
+                const MatteSpec& m = mMattes[std::size_t(k)];
+                float v = 1.0f;
+                if (m.masked) {
+                    const float mask = at && m.lookup >= 0
+                                           ? std::min(1.0f, std::max(0.0f, at->looked[m.lookup][m.component]))
+                                           : 0.0f;
+                    v = m.invert ? 1.0f - mask : mask;
+                }
+                out[k] = v;
             }
-            out[k] = v;
         }
     }
 
@@ -987,11 +1067,13 @@ private:
     const PropScene& mProps;
     const std::vector<glm::dvec3>& mOffsets;
     const Shader& mShader;
-    PixelProjector mNow, mBefore, mAfter;
+    PixelProjector mBefore, mAfter;
     double mDt;
     std::uint32_t mSky;
     std::vector<MatteSpec> mMattes;
-    Sampler mSplit;
+    std::vector<std::vector<int>> mByObject;  ///< per object, the elements of that object
+    std::vector<int> mAnySurface;              ///< the elements of every surface fragment
+    std::pair<int, int> mSplit{-1, 0};  ///< the lookup of look.objectLayer's channel
     std::uint32_t mSplitObject = 0;
     const glm::vec3* mVelocities = nullptr;
     const glm::vec3* mAccelerations = nullptr;
@@ -1102,10 +1184,71 @@ SkyLook skyDomeLook(const ShotLook& look) {
     return {mix3(look.skyHorizon, look.skyZenith, 2.0f / 3.0f), 1.0f};
 }
 
+ShotWindow clampedWindow(const RenderSettings& settings, const ShotWindow* window) {
+    if (!window) return {0, 0, std::max(0, settings.width), std::max(0, settings.height)};
+    ShotWindow w;
+    w.x0 = std::clamp(window->x0, 0, std::max(0, settings.width));
+    w.y0 = std::clamp(window->y0, 0, std::max(0, settings.height));
+    w.width = std::clamp(window->x0 + window->width, w.x0, std::max(0, settings.width)) - w.x0;
+    w.height = std::clamp(window->y0 + window->height, w.y0, std::max(0, settings.height)) - w.y0;
+    return w;
+}
+
+ShotWindow propsWindow(const FrameData& data, const RenderSettings& settings) {
+    const PixelProjector camera(data.camera, settings.width, settings.height);
+    double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0;
+    for (const Prop& prop : data.props) {
+        if (!prop.mesh || prop.mesh->triangles.empty()) continue;
+        const glm::dmat3 r = rotationXYZ(prop.xform.rotateXYZ);
+        for (const glm::vec3& p : prop.mesh->points) {
+            glm::dvec2 at;
+            if (!camera.project(applyXform(prop.xform, r, p), at))
+                return clampedWindow(settings, nullptr);
+            x0 = std::min(x0, at.x);
+            y0 = std::min(y0, at.y);
+            x1 = std::max(x1, at.x);
+            y1 = std::max(y1, at.y);
+        }
+    }
+    if (!(x0 <= x1 && y0 <= y1)) return ShotWindow{};
+    // Limited to the frame before the casts; a pixel of margin each way.
+    auto pixel = [](double v, int size) { return int(std::floor(std::clamp(v, -1.0, size + 1.0))); };
+    const ShotWindow w{pixel(x0, settings.width) - 1, pixel(y0, settings.height) - 1, 0, 0};
+    ShotWindow out = w;
+    out.width = pixel(x1, settings.width) + 2 - w.x0;
+    out.height = pixel(y1, settings.height) + 2 - w.y0;
+    return clampedWindow(settings, &out);
+}
+
 Image renderShot(const FrameData& data, const RenderSettings& settings, const ShotLook& look,
                  const ShotMotion* motion) {
-    const int W = settings.width, H = settings.height;
-    if (W <= 0 || H <= 0) return Image(0, 0, {"R", "G", "B", "A"});
+    Image img;
+    renderShotInto(img, data, settings, look, motion);
+    return img;
+}
+
+std::shared_ptr<void> keepShot(FrameData& data) {
+    if (data.render.pixels.empty()) return nullptr;
+    return std::make_shared<Image>(std::move(data.render));
+}
+
+Image& shotStorage(FrameData& data) {
+    if (data.render.pixels.empty() && data.effectState) {
+        data.render = std::move(*std::static_pointer_cast<Image>(data.effectState));
+        data.effectState.reset();
+    }
+    return data.render;
+}
+
+void renderShotInto(Image& img, const FrameData& data, const RenderSettings& settings,
+                    const ShotLook& look, const ShotMotion* motion, const ShotWindow* window) {
+    // W × H: the image drawn, the window's part of the frame from (x0, y0) on.
+    const ShotWindow part = clampedWindow(settings, window);
+    const int W = part.width, H = part.height, x0 = part.x0, y0 = part.y0;
+    if (W <= 0 || H <= 0) {
+        img = Image(0, 0, {"R", "G", "B", "A"});
+        return;
+    }
     const Camera& cam = data.camera;
     if (!(cam.focalLength > 0.0f) || !(cam.horizontalAperture > 0.0f))
         throw std::invalid_argument("renderShot: focal length and horizontal aperture must be > 0");
@@ -1121,9 +1264,10 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
     Projection P;
     P.sw = W * ss;
     P.sh = H * ss;
-    P.f = double(cam.focalLength) / double(cam.horizontalAperture) * double(P.sw);
-    P.cx = 0.5 * double(P.sw);
-    P.cy = 0.5 * double(P.sh);
+    // The frame's projection, its origin moved to the window's corner.
+    P.f = double(cam.focalLength) / double(cam.horizontalAperture) * double(settings.width * ss);
+    P.cx = 0.5 * double(settings.width * ss) - double(x0 * ss);
+    P.cy = 0.5 * double(settings.height * ss) - double(y0 * ss);
     P.nearZ = cam.clippingRange.x > 0.0f ? double(cam.clippingRange.x) : kMinNear;
     P.farZ = std::max(P.nearZ, double(cam.clippingRange.y));
     const float nearIw = float(1.0 / P.nearZ) * 1.0001f;  // tolerate rounding at the near plane
@@ -1152,7 +1296,12 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
         if (mesh.st.size() == mesh.points.size()) {
             sh.st = mesh.st.data();
             for (const std::string& name : look.foamLayers)
-                if (Sampler f = foamSampler(data, name)) sh.foams.push_back(f);
+                if (Sampler f = foamSampler(data, name)) {
+                    sh.lookups.push_back(f);
+                    sh.lookupLayers.push_back(name);
+                    sh.lookupCounts.push_back(1);
+                    ++sh.foamCount;
+                }
             sh.color = colorSampler(data, look.colorLayer);
         }
     }
@@ -1183,7 +1332,8 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
             lo = glm::min(lo, glm::dvec3(p));
             hi = glm::max(hi, glm::dvec3(p));
         }
-        const double tx = 0.5 * double(P.sw) / P.f, ty = 0.5 * double(P.sh) / P.f;
+        const double right = (double(P.sw) - P.cx) / P.f, left = P.cx / P.f;
+        const double top = P.cy / P.f, bottom = (double(P.sh) - P.cy) / P.f;
         for (int b = -k; b <= k; ++b)
             for (int a = -k; a <= k; ++a) {
                 const glm::dvec3 off(a * lx, 0.0, b * lz);
@@ -1195,10 +1345,10 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                     const glm::dvec3 p = viewRot * (w + off - eye);
                     behind = behind && p.z > -P.nearZ;
                     far = far && p.z < -P.farZ;
-                    r = r && p.x + tx * p.z > 0.0;
-                    l = l && -p.x + tx * p.z > 0.0;
-                    t = t && p.y + ty * p.z > 0.0;
-                    d = d && -p.y + ty * p.z > 0.0;
+                    r = r && p.x + right * p.z > 0.0;
+                    l = l && -p.x + left * p.z > 0.0;
+                    t = t && p.y + top * p.z > 0.0;
+                    d = d && -p.y + bottom * p.z > 0.0;
                 }
                 if (!(behind || far || r || l || t || d)) {
                     copies.push_back(viewRot * off);
@@ -1331,7 +1481,7 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
 
     // 4. Rasterise, shade and filter each bin.
     const AovLayout layout(settings.aovs, data.mattes, shotObjects(data));
-    Image img(W, H, layout.channels, 1.0f);
+    reuseLargeImage(img, W, H, layout.channels);  // every channel of every pixel is written
     const glm::vec3 rayX(camRot * glm::dvec3(1, 0, 0));
     const glm::vec3 rayY(camRot * glm::dvec3(0, 1, 0));
     const glm::vec3 rayZ(camRot * glm::dvec3(0, 0, -1));
@@ -1339,12 +1489,14 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
     const int perPixel = ss * ss;
     const bool perSample = look.shadePerSample;
     const std::size_t n2 = std::size_t(binSide) * std::size_t(binSide);
+    // Before any shading: the mattes add their masks to the shader's lookups.
     const ShotFragments fragments(data, look, layout, motion, settings, props, copyOffsets, sh);
     // Scratch z-buffers, one per worker thread, cleared for every bin (so results do not depend
     // on which thread ran which bin).
     struct BinBuffers {
         std::vector<float> depth;
         std::vector<std::uint32_t> owner;
+        std::vector<glm::vec4> looked;  ///< a surface point's layer lookups (Shader::point)
     };
     tbb::enumerable_thread_specific<BinBuffers> scratch;
     tbb::enumerable_thread_specific<PixelAovs> pixelAovs(layout);
@@ -1386,39 +1538,42 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
             b1 = std::min(1.0 - b0, std::max(0.0, b1));
             return glm::vec3(float(b0), float(b1), float(1.0 - b0 - b1));
         };
-        // Shades at sample-space point (fx, fy) for the triangle `id` of the list (or the sky).
+        // Shades at sample-space point (fx, fy) for the triangle `id` of the list (or the sky);
+        // with AOVs, `f` and `mattes` become the fragment there (aov.h), from the same values.
+        PixelAovs* aovs = layout.any() ? &pixelAovs.local() : nullptr;
+        AovFragment f;
+        float mattes[kMaxMattes];
+        std::vector<glm::vec4>& looked = buffers.looked;
+        looked.resize(sh.lookups.size());
         auto shadeAt = [&](std::uint32_t id, double fx, double fy) -> glm::vec3 {
+            if (aovs) f = AovFragment();
             float rayLen;
             const glm::vec3 d = rayAt(fx, fy, rayLen);
-            if (id == kNoOwner) return sh.miss(d);
+            // The frame's pixel the AOVs' motion starts from.
+            const glm::dvec2 now(fx / ss + x0, fy / ss + y0);
+            if (id == kNoOwner) {
+                if (aovs) fragments.sky(d, now, f, mattes);
+                return sh.miss(d);
+            }
             const ScreenTri& t = *list[id];
             double rcp;
             const glm::vec3 bary = baryAt(t, fx, fy, rcp);
+            const float dist = float(double(rayLen) * rcp);
             if (t.source & kPropSource) {
                 const std::uint32_t k = t.source & ~kPropSource;
-                const glm::vec3 at(interpolateProp(props, t.v, bary));
-                return sh.prop(d, float(double(rayLen) * rcp), props.normal[k], props.color[k], at);
+                const glm::dvec3 at = interpolateProp(props, t.v, bary);
+                if (aovs) fragments.prop(k, t.v, bary, at, d, float(rcp), now, f, mattes);
+                return sh.prop(d, dist, props.normal[k], props.color[k], glm::vec3(at));
             }
-            return sh.surface(d, float(double(rayLen) * rcp), t.v, bary);
+            const Shader::Point point = sh.point(d, t.v, bary, looked.data());
+            if (aovs) fragments.surface(t.v, t.source, bary, point, float(rcp), now, f, mattes);
+            return sh.surface(d, dist, point);
         };
-        // The AOV fragment of the samples of `id` (weight `weight`) at (fx, fy).
-        PixelAovs* aovs = layout.any() ? &pixelAovs.local() : nullptr;
-        float matteValues[kMaxMattes];
-        auto addFragment = [&](std::uint32_t id, double fx, double fy, float weight) {
+        // The fragment of the samples of `id` (weight `weight`) shaded last, for the AOVs.
+        auto addFragment = [&](std::uint32_t id, float weight) {
             if (id == kNoOwner && look.transparentSky) return;
-            float rayLen;
-            const glm::vec3 d = rayAt(fx, fy, rayLen);
-            AovFragment f;
-            if (id == kNoOwner) {
-                fragments.sky(d, f, matteValues);
-            } else {
-                const ScreenTri& t = *list[id];
-                double rcp;
-                const glm::vec3 bary = baryAt(t, fx, fy, rcp);
-                fragments.surface(t.v, t.source, bary, d, float(rcp), f, matteValues);
-            }
             f.weight = weight;
-            aovs->add(f, matteValues);
+            aovs->add(f, mattes);
         };
 
         const int px0 = ox / ss, py0 = oy / ss;
@@ -1433,23 +1588,31 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                                                   std::size_t(px * ss + sx - ox)];
                 bool uniform = true;
                 for (int k = 1; k < perPixel; ++k) uniform = uniform && ids[k] == ids[0];
-                if (aovs) aovs->clear();
+                float* out = &img.at(px, py, 0);
                 glm::vec3 acc(0.0f);
                 if (uniform && !perSample) {
                     const double fx = double(px * ss) + 0.5 * ss, fy = double(py * ss) + 0.5 * ss;
                     acc = shadeAt(ids[0], fx, fy);
-                    if (aovs) addFragment(ids[0], fx, fy, 1.0f);
+                    if (aovs) {
+                        const bool none = ids[0] == kNoOwner && look.transparentSky;
+                        if (none) aovs->clear();
+                        if (none) aovs->write(out);
+                        else aovs->writeWhole(f, mattes, out);
+                    }
                 } else if (perSample) {
+                    if (aovs) aovs->clear();
                     for (int k = 0; k < perPixel; ++k) {
                         const double fx = double(px * ss + k % ss) + 0.5;
                         const double fy = double(py * ss + k / ss) + 0.5;
                         acc += shadeAt(ids[k], fx, fy);
-                        if (aovs) addFragment(ids[k], fx, fy, 1.0f / float(perPixel));
+                        if (aovs) addFragment(ids[k], 1.0f / float(perPixel));
                     }
                     acc /= float(perPixel);
+                    if (aovs) aovs->write(out);
                 } else {
                     // Once per distinct triangle (or sky) of the pixel, at the centroid of its
                     // samples, weighted by their count.
+                    if (aovs) aovs->clear();
                     std::fill(done, done + perPixel, false);
                     for (int k = 0; k < perPixel; ++k) {
                         if (done[k]) continue;
@@ -1465,11 +1628,11 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                         const double fx = double(px * ss) + 0.5 + cx / count;
                         const double fy = double(py * ss) + 0.5 + cy / count;
                         acc += shadeAt(ids[k], fx, fy) * float(count);
-                        if (aovs) addFragment(ids[k], fx, fy, float(count) / float(perPixel));
+                        if (aovs) addFragment(ids[k], float(count) / float(perPixel));
                     }
                     acc /= float(perPixel);
+                    if (aovs) aovs->write(out);
                 }
-                float* out = &img.at(px, py, 0);
                 out[0] = acc.x;
                 out[1] = acc.y;
                 out[2] = acc.z;
@@ -1477,11 +1640,11 @@ Image renderShot(const FrameData& data, const RenderSettings& settings, const Sh
                     int covered = 0;
                     for (int k = 0; k < perPixel; ++k) covered += ids[k] != kNoOwner ? 1 : 0;
                     out[3] = float(covered) / float(perPixel);
+                } else {
+                    out[3] = 1.0f;
                 }
-                if (aovs) aovs->write(out);
             }
     });
-    return img;
 }
 
 }  // namespace celwater

@@ -198,6 +198,34 @@ glm::vec3 sunDirection(const FrameData& data);
 /// threads at once).
 Image renderShot(const FrameData& data, const RenderSettings& settings, const ShotLook& look,
                  const ShotMotion* motion = nullptr);
+/// A part of the shot: pixels [x0, x0 + width) × [y0, y0 + height) of the settings' frame.
+struct ShotWindow {
+    int x0 = 0, y0 = 0, width = 0, height = 0;
+};
+/// `window` clamped to the frame (null: the whole frame).
+ShotWindow clampedWindow(const RenderSettings& settings, const ShotWindow* window);
+/// The part of the frame that data.props' meshes can cover (their projected points' bounds and
+/// a pixel around them; the whole frame when a point is not in front of the camera; empty
+/// without a mesh in view).
+ShotWindow propsWindow(const FrameData& data, const RenderSettings& settings);
+
+/// renderShot into `out`, whose storage is kept when it already has the shot's size and
+/// channels (a frame loop's previous shot: no fresh pages); every value is overwritten. `out`
+/// may be `data.render` (the renderer never reads it). With a `window`, only that part of the
+/// frame is drawn, into an image of its size, with the values the whole frame has there (the
+/// motion vectors in the frame's pixels).
+void renderShotInto(Image& out, const FrameData& data, const RenderSettings& settings,
+                    const ShotLook& look, const ShotMotion* motion = nullptr,
+                    const ShotWindow* window = nullptr);
+
+/// An effect drawn by renderShotInto keeps its shot's storage from frame to frame (hundreds of
+/// MB with every AOV at 1920×1080, whose fresh pages cost more than drawing them): its
+/// evaluateInto takes the previous shot out of `data` with keepShot(data) before it resets
+/// `data`, and puts the result in data.effectState (a host sees no stale shot); its render()
+/// draws into shotStorage(data), which is data.render with that storage moved back in. Only for
+/// an effect that uses FrameData::effectState for nothing else.
+std::shared_ptr<void> keepShot(FrameData& data);
+Image& shotStorage(FrameData& data);
 
 }  // namespace celwater
 

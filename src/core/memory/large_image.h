@@ -1,4 +1,4 @@
-// celwater — allocation of the caustics effect's large frame images (tens to hundreds of MB).
+// celwater — allocation of large frame images (tens to hundreds of MB: the caustics maps, the shot).
 //
 // A fresh image that big comes from new pages every frame (the allocator maps and unmaps it),
 // and filling it costs one page fault per 4 KiB page, more than the drawing itself. On Linux
@@ -8,8 +8,8 @@
 // then, in parallel); elsewhere, or when the kernel declines, it is an ordinary allocation.
 // The image is the same either way: same size, same fill. Better still, reuseLargeImage keeps an
 // earlier frame's image when the caller overwrites every pixel anyway.
-#ifndef CELWATER_CORE_CAUSTICS_LARGE_IMAGE_H
-#define CELWATER_CORE_CAUSTICS_LARGE_IMAGE_H
+#ifndef CELWATER_CORE_MEMORY_LARGE_IMAGE_H
+#define CELWATER_CORE_MEMORY_LARGE_IMAGE_H
 
 #include <celwater/image.h>
 
@@ -77,4 +77,4 @@ inline void reuseLargeImage(Image& img, int width, int height,
 
 }  // namespace celwater
 
-#endif  // CELWATER_CORE_CAUSTICS_LARGE_IMAGE_H
+#endif  // CELWATER_CORE_MEMORY_LARGE_IMAGE_H
