@@ -93,7 +93,10 @@
  *   voxel_size apart.
  * - `camera` (fixed or moving), one distant light "Sun".
  * - `render`: the core shot renderer on a render-only mesh y = max(water, beach) with a colour
- *   map of sand, swash and foam.
+ *   map of sand, swash and foam; mattes (docs/COMPOSITING.md): water, foam_bands (all the
+ *   foam on the water), backwash_foam (the foam of the waves washing back, the foam layer's
+ *   `backwash`), wet_sand (under the swash, not foam), dry_sand, sky, from a mask map of the
+ *   render mesh at the colour map's size; Cryptomatte /World/FX/Beach where the mesh is sand.
  * - `looks` (docs/LOOK.md): the water emits the calm water's cel colour with the foam layer
  *   mixed over it (its premultiplied rgb by a per-channel gain) and is see-through by the sheet
  *   layer (the beach mesh under the swash sheet shows as in the shot); the beach emits its layer as
@@ -295,6 +298,7 @@ public:
         // The shot's mattes (docs/COMPOSITING.md), from the render's own "shot_masks" layer.
         data.mattes = {{"water", kWaterObject, "", "", false},
                        {"foam_bands", "", kMaskLayer, "foam", false},
+                       {"backwash_foam", "", kMaskLayer, "backwash", false},
                        {"wet_sand", "", kMaskLayer, "wet_sand", false},
                        {"dry_sand", "", kMaskLayer, "dry_sand", false},
                        {"sky", kSkyObject, "", "", false}};
@@ -305,7 +309,8 @@ public:
     ScenePose pose(double frame) const override { return {cameraAt(frame), {}}; }
 
     /// The render mesh's masks (render()): beach (the sand, the object /World/FX/Beach), foam,
-    /// wet_sand (under the swash, foam-free), dry_sand.
+    /// wet_sand (under the swash, foam-free), dry_sand, backwash (the foam of waves washing
+    /// back: the foam layer's backwash channel, where the foam is).
     static constexpr const char* kMaskLayer = "shot_masks";
 
 private:
@@ -669,7 +674,8 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
     look.image = Image(n, n, {"R", "G", "B", "A"});
     TextureLayer masks;
     masks.name = kMaskLayer;
-    if (settings.aovs) masks.image = Image(n, n, {"beach", "foam", "wet_sand", "dry_sand"});
+    if (settings.aovs) masks.image = Image(n, n, {"beach", "foam", "wet_sand", "dry_sand", "backwash"});
+    const int backwash = foam ? foam->channelIndex("backwash") : -1;
     const longshore::WorldRect swash = mSwashRect;
     tbb::parallel_for(0, n, [&](int y) {
         for (int x = 0; x < n; ++x) {
@@ -682,10 +688,12 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
                 const double by = (mBeachW1 - sw.y) / (mBeachW1 - mBeachW0) * beach->height;
                 for (int c = 0; c < 3; ++c) sand[c] = longshore::sampleClamped(*beach, c, bx, by);
             }
-            float f = 0.0f;
+            float f = 0.0f, back = 0.0f;
             if (foam) {
                 const glm::dvec2 px = swash.toPixel(world, foam->width);
                 f = std::min(1.0f, longshore::sampleClamped(*foam, 3, px.x, px.y));
+                if (backwash >= 0 && !masks.image.empty())
+                    back = std::min(f, longshore::sampleClamped(*foam, backwash, px.x, px.y));
             }
             const int b = std::clamp(int(sw.x / length * bins), 0, bins - 1);
             const bool onBeach = sw.y > 0.0f;
@@ -712,6 +720,7 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
                 m[1] = onBeach && !wetBySwash ? 0.0f : f;
                 m[2] = wetBySwash ? 1.0f - f : 0.0f;
                 m[3] = onBeach && !wetBySwash ? 1.0f : 0.0f;
+                m[4] = onBeach && !wetBySwash ? 0.0f : back;
             }
         }
     });

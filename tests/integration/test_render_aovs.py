@@ -242,3 +242,20 @@ def test_an_unreadable_prop_asset_is_left_out_with_one_warning(tmp_path):
     stage = Usd.Stage.Open(str(out / "wake.usda"))
     refs = stage.GetPrimAtPath("/World/Ship").GetMetadata("references")
     assert "no_such_ship.usda" in str(refs)
+
+
+def test_the_longshore_tells_backwash_foam_from_the_foam_coming_in(tmp_path):
+    """Frames 125-130 of the example: a wave washing back while the next comes in."""
+    out = render(EXAMPLES / "longshore.json", tmp_path / "l", "--frames", "130",
+                 "--set", "output.resolution=256", "--set", "output.render_resolution=[320,180]",
+                 "--set", "params.look.map_resolution=256", "--set", 'output.write=["render"]')
+    ch = channels(out / "render" / "longshore.0130.exr")
+    foam, back = ch["matte_foam_bands.A"].astype(np.float64), ch["matte_backwash_foam.A"].astype(np.float64)
+    assert (back <= foam + 1e-3).all(), "the backwash foam is part of the foam"
+    assert (back > 0.5).sum() > 50, "some foam washes back"
+    assert ((foam > 0.5) & (back < 0.01)).sum() > 50, "some foam comes in"
+    for m in ("water", "wet_sand", "dry_sand", "sky"):
+        assert ch[f"matte_{m}.A"].max() > 0.99, m
+    manifest = json.loads(OpenEXR.File(str(out / "render" / "longshore.0130.exr")).header()
+                          ["cryptomatte/3ae39a5/manifest"])
+    assert "/World/FX/Beach" in manifest
