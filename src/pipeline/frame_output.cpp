@@ -29,8 +29,14 @@ std::size_t meshBytes(const SurfaceMesh& m) {
 }
 }  // namespace
 
-std::size_t frameBytes(const FrameData& data) {
-    std::size_t bytes = meshBytes(data.surface) + data.render.pixels.size() * sizeof(float);
+std::size_t frameBytes(const FrameData& data, const job::OutputSettings& out) {
+    std::size_t shot = data.render.pixels.size();
+    if (shot == 0 && (out.writeRender || out.writePreview)) {
+        const AovLayout layout(out.writeRender ? out.renderAovs : 0u, data.mattes, shotObjects(data));
+        shot = std::size_t(std::max(0, out.renderWidth)) * std::size_t(std::max(0, out.renderHeight)) *
+               std::size_t(layout.channelCount);
+    }
+    std::size_t bytes = meshBytes(data.surface) + shot * sizeof(float);
     for (const TextureLayer& l : data.layers) bytes += l.image.pixels.size() * sizeof(float);
     for (const HeightField& f : data.fields) bytes += f.values.size() * sizeof(float);
     for (const SceneMesh& m : data.meshes) bytes += meshBytes(m.mesh);

@@ -43,8 +43,9 @@ FrameData& forStage(FrameData& data, const job::OutputSettings& out);
 /// The stage writer's structure frame: a copy of an evaluated frame without texels, as forStage.
 FrameData stageStructure(const FrameData& frame, const job::OutputSettings& out);
 
-/// The bytes of a frame's buffers: texture layers, height fields, meshes and the shot.
-std::size_t frameBytes(const FrameData& data);
+/// The bytes of a frame's buffers: texture layers, height fields, meshes and the shot (the one
+/// `out` asks for, with its AOVs, when the frame is not rendered yet).
+std::size_t frameBytes(const FrameData& data, const job::OutputSettings& out);
 
 /// Frames in flight at once are kept to about this many bytes of frame buffers (the renderer and
 /// writers need as much again). With 4096² maps a caustics frame holds 0.65 GB, an ocean frame

@@ -269,7 +269,7 @@ void Run::renderFrames() {
     const std::size_t threads = std::min<std::size_t>(
         static_cast<std::size_t>(tbb::this_task_arena::max_concurrency()),
         tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
-    const std::size_t firstBytes = mFirst ? frameBytes(*mFirst) : 0;
+    const std::size_t firstBytes = mFirst ? frameBytes(*mFirst, mJob.output) : 0;
     const std::size_t inFlight = framesInFlight(firstBytes, threads);
     if (inFlight < threads)
         mObserver.note(fmt::format("{} frame(s) at a time: a frame holds {:.0f} MB", inFlight, firstBytes / 1e6));
