@@ -44,6 +44,20 @@ VS_OCEAN = [
 ]
 
 
+# Issue 21: the shot with every AOV (output.render_aovs "all") next to the beauty alone ([]),
+# each example as it stands (the longshore from frame 125, as above), in one run: the render
+# in-process (celwater_bench E_shot/aovs:none|all, one invocation of their own, random order),
+# the render and its EXR alone (output.write ["render"]) and the whole frame (every output).
+AOV_EXAMPLES = [("ocean", OCEAN_JOB, None), ("caustics", CAUSTICS_JOB, None),
+                ("wake", os.path.join(ROOT, "examples", "wake.json"), None),
+                ("longshore", os.path.join(ROOT, "examples", "longshore.json"), 125)]
+GOAL_AOVS = 1.3  # the shot with every AOV costs at most 1.3x the beauty-only shot
+
+
+def aov_label(name, what, aovs):
+    return f"{name}_{what}/aovs:{aovs}"
+
+
 def ocean_sets(spec):
     """The ocean baseline of a VS_OCEAN entry: its grid, map size and shot."""
     return [f"params.grid={spec['grid']}"] + [x for x in spec["sets"] if x.startswith("output.")]
@@ -441,6 +455,27 @@ def vs_ocean_rows(spec, effects, process):
     return rows
 
 
+def aov_rows(effects, process):
+    """Per example, every AOV ÷ the beauty alone: the render in-process, the render and its EXR,
+    the whole frame (same run)."""
+    rows = []
+    for name, _, _ in AOV_EXAMPLES:
+        for what, table, key, label in (
+                ("render, in-process (no I/O)", effects, "median_ms", "shot"),
+                ("render + its EXR (whole process, output.write [\"render\"])", process,
+                 "wall_ms_per_frame", "render"),
+                ("whole frame, every output (whole process)", process, "wall_ms_per_frame", "all")):
+            none = table.get(aov_label(name, label, "none"), {}).get(key)
+            every = table.get(aov_label(name, label, "all"), {}).get(key)
+            cpu_none = table.get(aov_label(name, label, "none"), {}).get("cpu_ms_per_frame")
+            cpu_all = table.get(aov_label(name, label, "all"), {}).get("cpu_ms_per_frame")
+            r = ratio(every, none)
+            rows.append({"example": name, "what": what, "none_ms": none, "all_ms": every,
+                         "ratio": r, "cpu_ratio": ratio(cpu_all, cpu_none),
+                         "goal_met": (r <= GOAL_AOVS) if r else None})
+    return rows
+
+
 def fmt(v, digits=1):
     if v is None:
         return "n/a"
@@ -516,6 +551,17 @@ def markdown(report):
         for r in report["vs_ocean"][name]:
             lines.append(ratio_row(r["what"], r["ours_ms"], r["base_ms"], r["ratio"], r["goal"],
                                    r["goal_met"], digits=2))
+    if any(r["ratio"] for r in report.get("aovs", [])):
+        lines += ["", "## The shot with every AOV next to the beauty alone (each example, same "
+                  "run)", "",
+                  "| example | figure | beauty ms/frame | every AOV ms/frame | ratio (wall) | "
+                  "ratio (CPU) | goal |", "|---|---|---:|---:|---:|---:|---|"]
+        for r in report["aovs"]:
+            goal = f"≤ {GOAL_AOVS:g}× " + {True: "met", False: "NOT met", None: "n/a"}[r["goal_met"]]
+            cpu = f"{r['cpu_ratio']:.2f}×" if r["cpu_ratio"] else ""
+            lines.append(f"| {r['example']} | {r['what']} | {fmt(r['none_ms'], 2)} | "
+                         f"{fmt(r['all_ms'], 2)} | {fmt(r['ratio'], 2)}{'×' if r['ratio'] else ''} "
+                         f"| {cpu} | {goal} |")
     if report["notes"]:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in report["notes"]]
     return "\n".join(lines) + "\n"
@@ -559,12 +605,20 @@ def main():
     # --only=wake or --only=longshore: that effect and its baseline alone.
     picked = [v for v in VS_OCEAN if args.only is not None and
               (args.only in v["name"] or v["name"] in args.only)]
-    if not picked:
+    aovs_only = args.only is not None and "aovs" in args.only
+    if not picked and not aovs_only:
         only = [f"--only={args.only}"] if args.only else []
-        skip = ",".join(v["name"] for v in VS_OCEAN)
+        skip = "|".join([v["name"] for v in VS_OCEAN] + ["_shot/aovs"])
         effects, notes = run_effects(args.build_dir, bench_frames, reps, args.results,
-                                     extra=only + [f"--benchmark_filter=-({skip.replace(',', '|')})"])
+                                     extra=only + [f"--benchmark_filter=-({skip})"])
         report["effects"] = effects
+        report["notes"] += notes
+    if args.only is None or aovs_only:
+        effects, notes = run_effects(args.build_dir, bench_frames, reps, args.results,
+                                     extra=["--only=_shot/aovs",
+                                            "--benchmark_enable_random_interleaving=true"],
+                                     out_name="celwater_bench_aovs.json")
+        report["effects"].update(effects)
         report["notes"] += notes
     # Each effect and its ocean baseline in one invocation of their own, repetitions in random
     # order, so that a change of the machine's load hits both alike.
@@ -608,6 +662,14 @@ def main():
                                        f"{spec['name']}_all_2048", start=spec["start"]))
             cases.append(celwater_case(celwater, OCEAN_JOB, ocean_sets(spec), frames,
                                        base_label(spec, "all")))
+        for name, job, start in AOV_EXAMPLES:
+            if not os.path.exists(job):
+                continue
+            for aovs, value in (("none", "[]"), ("all", "all")):
+                for what, write in (("render", ["render"]), ("all", None)):
+                    cases.append(celwater_case(celwater, job, [f"output.render_aovs={value}"],
+                                               frames, aov_label(name, what, aovs), write=write,
+                                               start=start))
     if args.only is not None:
         cases = [c for c in cases if args.only in c["label"]]
     blender = shutil.which("blender") if args.with_blender and args.only is None else None
@@ -633,6 +695,7 @@ def main():
     report["ratios"] = comparisons(report["effects"], report["process"], report["peers"])
     report["vs_ocean"] = {spec["name"]: vs_ocean_rows(spec, report["effects"], report["process"])
                           for spec in VS_OCEAN}
+    report["aovs"] = aov_rows(report["effects"], report["process"])
 
     with open(os.path.join(args.results, "latest.json"), "w") as f:
         json.dump(report, f, indent=2)
