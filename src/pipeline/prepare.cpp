@@ -1,6 +1,7 @@
 #include "pipeline/prepare.h"
 
 #include "core/framespec/framespec.h"
+#include "core/math/srgb.h"
 #include "io/image/image_reader.h"
 #include "io/usd/usd_asset.h"
 #include "job/schema_check.h"
@@ -8,7 +9,6 @@
 #include <fmt/format.h>
 
 #include <chrono>
-#include <cmath>
 #include <functional>
 #include <cstdlib>
 #include <set>
@@ -117,10 +117,6 @@ void loadParamImages(const nlohmann::json& schema, const nlohmann::json& params,
                   });
 }
 
-float linearToSrgb(float c) {
-    return c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
-}
-
 /// An asset's meshes as the shot draws them: faces fan-triangulated, colours (linear Rec.709,
 /// USD's convention) to the working space through the sRGB texture space (the same primaries).
 std::shared_ptr<const AssetMesh> assetMesh(const io::AssetGeometry& g, const io::ColorManager& color) {
@@ -130,8 +126,7 @@ std::shared_ptr<const AssetMesh> assetMesh(const io::AssetGeometry& g, const io:
     for (std::size_t f = 0; f < g.mesh.faceCounts.size(); ++f) {
         const int n = g.mesh.faceCounts[f];
         const glm::dvec3 c = g.faceColors[f];
-        const glm::vec3 working = color.srgbToWorking(glm::vec3(
-            linearToSrgb(float(c.x)), linearToSrgb(float(c.y)), linearToSrgb(float(c.z))));
+        const glm::vec3 working = color.srgbToWorking(linearToSrgb(glm::vec3(c)));
         for (int k = 1; k + 1 < n; ++k) {
             const int idx[3] = {g.mesh.faceIndices[at], g.mesh.faceIndices[at + k],
                                 g.mesh.faceIndices[at + k + 1]};

@@ -590,6 +590,20 @@ inline __m128 mix4(__m128 a, __m128 b, __m128 u) {
     return _mm_add_ps(_mm_mul_ps(a, _mm_sub_ps(_mm_set1_ps(1.0f), u)), _mm_mul_ps(b, u));
 }
 
+/// Four premultiplied RGBA pixels at `over` (interleaved) blended over the planes r, g, b:
+/// c · (1 − A) + C, as the scalar code.
+inline void over4(const float* over, __m128& r, __m128& g, __m128& b) {
+    __m128 s0 = _mm_loadu_ps(over);
+    __m128 s1 = _mm_loadu_ps(over + 4);
+    __m128 s2 = _mm_loadu_ps(over + 8);
+    __m128 s3 = _mm_loadu_ps(over + 12);
+    _MM_TRANSPOSE4_PS(s0, s1, s2, s3);
+    const __m128 keep = _mm_sub_ps(_mm_set1_ps(1.0f), s3);
+    r = _mm_add_ps(_mm_mul_ps(r, keep), s0);
+    g = _mm_add_ps(_mm_mul_ps(g, keep), s1);
+    b = _mm_add_ps(_mm_mul_ps(b, keep), s2);
+}
+
 }  // namespace
 #endif
 
@@ -667,30 +681,9 @@ void UnderwaterView::compositeRowT(const TextureMips& texture, int y, const floa
             r = mix4(r, lr, al);
             g = mix4(g, lg, al);
             b = mix4(b, lb, al);
-            if (pr) {
-                // The props, premultiplied RGBA per pixel, as ScatI below.
-                __m128 q0 = _mm_loadu_ps(pr + static_cast<std::size_t>(x) * 4);
-                __m128 q1 = _mm_loadu_ps(pr + static_cast<std::size_t>(x) * 4 + 4);
-                __m128 q2 = _mm_loadu_ps(pr + static_cast<std::size_t>(x) * 4 + 8);
-                __m128 q3 = _mm_loadu_ps(pr + static_cast<std::size_t>(x) * 4 + 12);
-                _MM_TRANSPOSE4_PS(q0, q1, q2, q3);
-                const __m128 keep = _mm_sub_ps(one, q3);
-                r = _mm_add_ps(_mm_mul_ps(r, keep), q0);
-                g = _mm_add_ps(_mm_mul_ps(g, keep), q1);
-                b = _mm_add_ps(_mm_mul_ps(b, keep), q2);
-            }
-            if (sc && x + 4 > scBegin && x < scEnd) {
-                // ScatI is RGBA per pixel: transposed to planes, blended premultiplied.
-                __m128 s0 = _mm_loadu_ps(sc + static_cast<std::size_t>(x) * 4);
-                __m128 s1 = _mm_loadu_ps(sc + static_cast<std::size_t>(x) * 4 + 4);
-                __m128 s2 = _mm_loadu_ps(sc + static_cast<std::size_t>(x) * 4 + 8);
-                __m128 s3 = _mm_loadu_ps(sc + static_cast<std::size_t>(x) * 4 + 12);
-                _MM_TRANSPOSE4_PS(s0, s1, s2, s3);
-                const __m128 keep = _mm_sub_ps(one, s3);
-                r = _mm_add_ps(_mm_mul_ps(r, keep), s0);
-                g = _mm_add_ps(_mm_mul_ps(g, keep), s1);
-                b = _mm_add_ps(_mm_mul_ps(b, keep), s2);
-            }
+            // The props, then ScatI (in front of everything), premultiplied RGBA per pixel.
+            if (pr) over4(pr + static_cast<std::size_t>(x) * 4, r, g, b);
+            if (sc && x + 4 > scBegin && x < scEnd) over4(sc + static_cast<std::size_t>(x) * 4, r, g, b);
             __m128 a = one;
             _MM_TRANSPOSE4_PS(r, g, b, a);
             if (stream) {

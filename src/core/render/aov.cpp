@@ -142,6 +142,7 @@ PixelAovs::PixelAovs(const AovLayout& layout)
 
 void PixelAovs::clear() {
     mHave = false;
+    mBest = AovFragment();
     std::fill(mMattes.begin(), mMattes.end(), 0.0f);
     for (std::uint32_t o : mTouched) mCoverage[o] = 0.0f;
     mTouched.clear();
@@ -162,20 +163,29 @@ void PixelAovs::add(const AovFragment& f, const float* mattes) {
     }
 }
 
+namespace {
+
+/// Z, N, P and the motion of fragment f into the pixel's channels.
+void writeSurface(const AovLayout& L, const AovFragment& f, float* px) {
+    if (L.z >= 0) px[L.z] = f.depth;
+    if (L.n >= 0)
+        for (int c = 0; c < 3; ++c) px[L.n + c] = f.normal[c];
+    if (L.p >= 0)
+        for (int c = 0; c < 3; ++c) px[L.p + c] = f.position[c];
+    if (L.forward >= 0) {
+        px[L.forward] = f.forward.x;
+        px[L.forward + 1] = f.forward.y;
+        px[L.backward] = f.backward.x;
+        px[L.backward + 1] = f.backward.y;
+    }
+}
+
+}  // namespace
+
 void PixelAovs::write(float* px) const {
     const AovLayout& L = *mLayout;
     const AovFragment& b = mBest;
-    if (L.z >= 0) px[L.z] = mHave ? b.depth : kSkyDepth;
-    if (L.n >= 0)
-        for (int c = 0; c < 3; ++c) px[L.n + c] = b.normal[c];
-    if (L.p >= 0)
-        for (int c = 0; c < 3; ++c) px[L.p + c] = b.position[c];
-    if (L.forward >= 0) {
-        px[L.forward] = b.forward.x;
-        px[L.forward + 1] = b.forward.y;
-        px[L.backward] = b.backward.x;
-        px[L.backward + 1] = b.backward.y;
-    }
+    writeSurface(L, b, px);  // without a fragment: the sky's far depth, zeros
     for (int k = 0; k < L.mattes; ++k) px[L.matte + k] = std::min(1.0f, mMattes[std::size_t(k)]);
     if (L.crypto >= 0) {
         // Ranks by coverage, ties by object order (deterministic).
@@ -196,17 +206,7 @@ void PixelAovs::write(float* px) const {
 
 void PixelAovs::writeWhole(const AovFragment& f, const float* mattes, float* px) const {
     const AovLayout& L = *mLayout;
-    if (L.z >= 0) px[L.z] = f.depth;
-    if (L.n >= 0)
-        for (int c = 0; c < 3; ++c) px[L.n + c] = f.normal[c];
-    if (L.p >= 0)
-        for (int c = 0; c < 3; ++c) px[L.p + c] = f.position[c];
-    if (L.forward >= 0) {
-        px[L.forward] = f.forward.x;
-        px[L.forward + 1] = f.forward.y;
-        px[L.backward] = f.backward.x;
-        px[L.backward + 1] = f.backward.y;
-    }
+    writeSurface(L, f, px);
     for (int k = 0; k < L.mattes; ++k) px[L.matte + k] = mattes ? std::min(1.0f, mattes[k]) : 0.0f;
     if (L.crypto >= 0) {
         float* c = px + L.crypto;

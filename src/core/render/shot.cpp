@@ -1079,6 +1079,182 @@ private:
     const glm::vec3* mAccelerations = nullptr;
 };
 
+/// Stage 4 of renderShot: one bin rasterised into a local z-buffer, its pixels shaded once per
+/// distinct triangle (or every sample) and box-filtered, with their AOVs from the same points.
+struct BinShading {
+    const Projection& P;
+    int ss, binSide, binsX;
+    glm::ivec2 origin;  ///< the window's corner in the frame, pixels
+    float nearIw, farIw;
+    glm::vec3 rayX, rayY, rayZ;  ///< the camera's axes in world space (x, y and the view axis)
+    double invF;                 ///< 1 / P.f
+    const ShotLook& look;
+    const Shader& sh;
+    const PropScene& props;
+    const ShotFragments& fragments;
+    const AovLayout& layout;
+    const std::vector<const ScreenTri*>& binList;
+    const std::vector<std::size_t>& binStart;
+    Image& img;
+
+    /// A worker's buffers, cleared for every bin (so results do not depend on which thread ran
+    /// which bin), and the fragment shadeAt() leaves for the AOVs.
+    struct Scratch {
+        explicit Scratch(const AovLayout& layout) : aovs(layout) {}
+        std::vector<float> depth;
+        std::vector<std::uint32_t> owner;
+        std::vector<glm::vec4> looked;  ///< a surface point's layer lookups (Shader::point)
+        PixelAovs aovs;
+        AovFragment f;
+        float mattes[kMaxMattes];
+    };
+
+    void bin(std::size_t bin, Scratch& s) const {
+        const int bx = int(bin % std::size_t(binsX)), by = int(bin / std::size_t(binsX));
+        const int ox = bx * binSide, oy = by * binSide;
+        const std::size_t n2 = std::size_t(binSide) * std::size_t(binSide);
+        s.depth.assign(n2, -std::numeric_limits<float>::infinity());
+        s.owner.assign(n2, kNoOwner);
+        s.looked.resize(sh.lookups.size());
+        const ScreenTri* const* list = binList.data() + binStart[bin];
+        const std::uint32_t listSize = std::uint32_t(binStart[bin + 1] - binStart[bin]);
+        for (std::uint32_t k = 0; k < listSize; ++k) {
+            // The list points into every chunk: fetch a triangle ahead, every cache line of it,
+            // or each rasterise() starts with a cache miss.
+            if (k + kPrefetch < listSize) {
+                const char* ahead = reinterpret_cast<const char*>(list[k + kPrefetch]);
+                for (std::size_t b = 0; b < sizeof(ScreenTri); b += kCacheLine)
+                    __builtin_prefetch(ahead + b);
+            }
+            rasterise(*list[k], k, ox, oy, binSide, nearIw, farIw, s.depth.data(), s.owner.data());
+        }
+        const int px0 = ox / ss, py0 = oy / ss;
+        const int px1 = std::min(img.width, px0 + kBinPixels);
+        const int py1 = std::min(img.height, py0 + kBinPixels);
+        for (int py = py0; py < py1; ++py)
+            for (int px = px0; px < px1; ++px) pixel(px, py, ox, oy, list, s);
+    }
+
+    /// The view ray at sample-space point (fx, fy): unit direction and length of (u, w, -1).
+    glm::vec3 rayAt(double fx, double fy, float& rayLen) const {
+        const float u = float((fx - P.cx) * invF), w = float((P.cy - fy) * invF);
+        const glm::vec3 ray = rayZ + rayX * u + rayY * w;  // camera (u, w, -1) in world
+        rayLen = glm::length(ray);
+        return ray * (1.0f / rayLen);
+    }
+
+    /// Perspective-correct barycentrics of triangle t at (fx, fy), and 1 / view depth.
+    static glm::vec3 baryAt(const ScreenTri& t, double fx, double fy, double& rcp) {
+        const double iw = t.iw[0] * fx + t.iw[1] * fy + t.iw[2];
+        rcp = 1.0 / iw;
+        double b0 = (t.bw[0][0] * fx + t.bw[0][1] * fy + t.bw[0][2]) * rcp;
+        double b1 = (t.bw[1][0] * fx + t.bw[1][1] * fy + t.bw[1][2]) * rcp;
+        b0 = std::min(1.0, std::max(0.0, b0));
+        b1 = std::min(1.0 - b0, std::max(0.0, b1));
+        return glm::vec3(float(b0), float(b1), float(1.0 - b0 - b1));
+    }
+
+    /// Shades at sample-space point (fx, fy) for the triangle `id` of the list (or the sky);
+    /// with AOVs, s.f and s.mattes become the fragment there (aov.h), from the same values.
+    glm::vec3 shadeAt(std::uint32_t id, double fx, double fy, const ScreenTri* const* list,
+                      Scratch& s) const {
+        const bool aovs = layout.any();
+        if (aovs) s.f = AovFragment();
+        float rayLen;
+        const glm::vec3 d = rayAt(fx, fy, rayLen);
+        // The frame's pixel the AOVs' motion starts from.
+        const glm::dvec2 now(fx / ss + origin.x, fy / ss + origin.y);
+        if (id == kNoOwner) {
+            if (aovs) fragments.sky(d, now, s.f, s.mattes);
+            return sh.miss(d);
+        }
+        const ScreenTri& t = *list[id];
+        double rcp;
+        const glm::vec3 bary = baryAt(t, fx, fy, rcp);
+        const float dist = float(double(rayLen) * rcp);
+        if (t.source & kPropSource) {
+            const std::uint32_t k = t.source & ~kPropSource;
+            const glm::dvec3 at = interpolateProp(props, t.v, bary);
+            if (aovs) fragments.prop(k, t.v, bary, at, d, float(rcp), now, s.f, s.mattes);
+            return sh.prop(d, dist, props.normal[k], props.color[k], glm::vec3(at));
+        }
+        const Shader::Point point = sh.point(d, t.v, bary, s.looked.data());
+        if (aovs) fragments.surface(t.v, t.source, bary, point, float(rcp), now, s.f, s.mattes);
+        return sh.surface(d, dist, point);
+    }
+
+    /// Output pixel (px, py) of the bin at sample (ox, oy): its colour, A and AOVs.
+    void pixel(int px, int py, int ox, int oy, const ScreenTri* const* list, Scratch& s) const {
+        const int perPixel = ss * ss;
+        std::uint32_t ids[16];
+        for (int sy = 0; sy < ss; ++sy)
+            for (int sx = 0; sx < ss; ++sx)
+                ids[sy * ss + sx] = s.owner[std::size_t(py * ss + sy - oy) * binSide +
+                                            std::size_t(px * ss + sx - ox)];
+        bool uniform = true;
+        for (int k = 1; k < perPixel; ++k) uniform = uniform && ids[k] == ids[0];
+        const bool aovs = layout.any();
+        // The fragment shaded last, of the samples of `id` (weight `weight`), for the AOVs.
+        auto addFragment = [&](std::uint32_t id, float weight) {
+            if (id == kNoOwner && look.transparentSky) return;
+            s.f.weight = weight;
+            s.aovs.add(s.f, s.mattes);
+        };
+        float* out = &img.at(px, py, 0);
+        glm::vec3 acc(0.0f);
+        if (uniform && !look.shadePerSample) {
+            const double fx = double(px * ss) + 0.5 * ss, fy = double(py * ss) + 0.5 * ss;
+            acc = shadeAt(ids[0], fx, fy, list, s);
+            if (aovs && ids[0] == kNoOwner && look.transparentSky) {
+                s.aovs.clear();
+                s.aovs.write(out);
+            } else if (aovs) {
+                s.aovs.writeWhole(s.f, s.mattes, out);
+            }
+        } else if (look.shadePerSample) {
+            if (aovs) s.aovs.clear();
+            for (int k = 0; k < perPixel; ++k) {
+                const double fx = double(px * ss + k % ss) + 0.5;
+                const double fy = double(py * ss + k / ss) + 0.5;
+                acc += shadeAt(ids[k], fx, fy, list, s);
+                if (aovs) addFragment(ids[k], 1.0f / float(perPixel));
+            }
+            acc /= float(perPixel);
+            if (aovs) s.aovs.write(out);
+        } else {
+            // Once per distinct triangle (or sky) of the pixel, at the centroid of its samples,
+            // weighted by their count.
+            if (aovs) s.aovs.clear();
+            bool done[16] = {};
+            for (int k = 0; k < perPixel; ++k) {
+                if (done[k]) continue;
+                int count = 0;
+                double cx = 0.0, cy = 0.0;
+                for (int m = k; m < perPixel; ++m) {
+                    if (done[m] || ids[m] != ids[k]) continue;
+                    done[m] = true;
+                    ++count;
+                    cx += double(m % ss);
+                    cy += double(m / ss);
+                }
+                const double fx = double(px * ss) + 0.5 + cx / count;
+                const double fy = double(py * ss) + 0.5 + cy / count;
+                acc += shadeAt(ids[k], fx, fy, list, s) * float(count);
+                if (aovs) addFragment(ids[k], float(count) / float(perPixel));
+            }
+            acc /= float(perPixel);
+            if (aovs) s.aovs.write(out);
+        }
+        out[0] = acc.x;
+        out[1] = acc.y;
+        out[2] = acc.z;
+        int covered = perPixel;
+        if (look.transparentSky)
+            for (int k = 0; k < perPixel; ++k) covered -= ids[k] == kNoOwner ? 1 : 0;
+        out[3] = look.transparentSky ? float(covered) / float(perPixel) : 1.0f;
+    }
+};
+
 }  // namespace
 
 glm::vec3 skyColor(const ShotLook& L, const SkySun& sun, const glm::vec3& d, bool withSun) {
@@ -1482,169 +1658,30 @@ void renderShotInto(Image& img, const FrameData& data, const RenderSettings& set
     // 4. Rasterise, shade and filter each bin.
     const AovLayout layout(settings.aovs, data.mattes, shotObjects(data));
     reuseLargeImage(img, W, H, layout.channels);  // every channel of every pixel is written
-    const glm::vec3 rayX(camRot * glm::dvec3(1, 0, 0));
-    const glm::vec3 rayY(camRot * glm::dvec3(0, 1, 0));
-    const glm::vec3 rayZ(camRot * glm::dvec3(0, 0, -1));
-    const double invF = 1.0 / P.f;
-    const int perPixel = ss * ss;
-    const bool perSample = look.shadePerSample;
-    const std::size_t n2 = std::size_t(binSide) * std::size_t(binSide);
     // Before any shading: the mattes add their masks to the shader's lookups.
     const ShotFragments fragments(data, look, layout, motion, settings, props, copyOffsets, sh);
-    // Scratch z-buffers, one per worker thread, cleared for every bin (so results do not depend
-    // on which thread ran which bin).
-    struct BinBuffers {
-        std::vector<float> depth;
-        std::vector<std::uint32_t> owner;
-        std::vector<glm::vec4> looked;  ///< a surface point's layer lookups (Shader::point)
-    };
-    tbb::enumerable_thread_specific<BinBuffers> scratch;
-    tbb::enumerable_thread_specific<PixelAovs> pixelAovs(layout);
-    tbb::parallel_for(std::size_t(0), nBins, [&](std::size_t bin) {
-        const int bx = int(bin % std::size_t(binsX)), by = int(bin / std::size_t(binsX));
-        const int ox = bx * binSide, oy = by * binSide;
-        BinBuffers& buffers = scratch.local();
-        std::vector<float>& depth = buffers.depth;
-        std::vector<std::uint32_t>& owner = buffers.owner;
-        depth.assign(n2, -std::numeric_limits<float>::infinity());
-        owner.assign(n2, kNoOwner);
-        const ScreenTri* const* list = binList.data() + binStart[bin];
-        const std::uint32_t listSize = std::uint32_t(binStart[bin + 1] - binStart[bin]);
-        for (std::uint32_t k = 0; k < listSize; ++k) {
-            // The list points into every chunk: fetch a triangle ahead, every cache line of it,
-            // or each rasterise() starts with a cache miss.
-            if (k + kPrefetch < listSize) {
-                const char* ahead = reinterpret_cast<const char*>(list[k + kPrefetch]);
-                for (std::size_t b = 0; b < sizeof(ScreenTri); b += kCacheLine)
-                    __builtin_prefetch(ahead + b);
-            }
-            rasterise(*list[k], k, ox, oy, binSide, nearIw, farIw, depth.data(), owner.data());
-        }
-
-        // The view ray at sample-space point (fx, fy): unit direction and length of (u, w, -1).
-        auto rayAt = [&](double fx, double fy, float& rayLen) {
-            const float u = float((fx - P.cx) * invF), w = float((P.cy - fy) * invF);
-            const glm::vec3 ray = rayZ + rayX * u + rayY * w;  // camera (u, w, -1) in world
-            rayLen = glm::length(ray);
-            return ray * (1.0f / rayLen);
-        };
-        // Perspective-correct barycentrics of triangle t at (fx, fy), and 1 / view depth.
-        auto baryAt = [&](const ScreenTri& t, double fx, double fy, double& rcp) {
-            const double iw = t.iw[0] * fx + t.iw[1] * fy + t.iw[2];
-            rcp = 1.0 / iw;
-            double b0 = (t.bw[0][0] * fx + t.bw[0][1] * fy + t.bw[0][2]) * rcp;
-            double b1 = (t.bw[1][0] * fx + t.bw[1][1] * fy + t.bw[1][2]) * rcp;
-            b0 = std::min(1.0, std::max(0.0, b0));
-            b1 = std::min(1.0 - b0, std::max(0.0, b1));
-            return glm::vec3(float(b0), float(b1), float(1.0 - b0 - b1));
-        };
-        // Shades at sample-space point (fx, fy) for the triangle `id` of the list (or the sky);
-        // with AOVs, `f` and `mattes` become the fragment there (aov.h), from the same values.
-        PixelAovs* aovs = layout.any() ? &pixelAovs.local() : nullptr;
-        AovFragment f;
-        float mattes[kMaxMattes];
-        std::vector<glm::vec4>& looked = buffers.looked;
-        looked.resize(sh.lookups.size());
-        auto shadeAt = [&](std::uint32_t id, double fx, double fy) -> glm::vec3 {
-            if (aovs) f = AovFragment();
-            float rayLen;
-            const glm::vec3 d = rayAt(fx, fy, rayLen);
-            // The frame's pixel the AOVs' motion starts from.
-            const glm::dvec2 now(fx / ss + x0, fy / ss + y0);
-            if (id == kNoOwner) {
-                if (aovs) fragments.sky(d, now, f, mattes);
-                return sh.miss(d);
-            }
-            const ScreenTri& t = *list[id];
-            double rcp;
-            const glm::vec3 bary = baryAt(t, fx, fy, rcp);
-            const float dist = float(double(rayLen) * rcp);
-            if (t.source & kPropSource) {
-                const std::uint32_t k = t.source & ~kPropSource;
-                const glm::dvec3 at = interpolateProp(props, t.v, bary);
-                if (aovs) fragments.prop(k, t.v, bary, at, d, float(rcp), now, f, mattes);
-                return sh.prop(d, dist, props.normal[k], props.color[k], glm::vec3(at));
-            }
-            const Shader::Point point = sh.point(d, t.v, bary, looked.data());
-            if (aovs) fragments.surface(t.v, t.source, bary, point, float(rcp), now, f, mattes);
-            return sh.surface(d, dist, point);
-        };
-        // The fragment of the samples of `id` (weight `weight`) shaded last, for the AOVs.
-        auto addFragment = [&](std::uint32_t id, float weight) {
-            if (id == kNoOwner && look.transparentSky) return;
-            f.weight = weight;
-            aovs->add(f, mattes);
-        };
-
-        const int px0 = ox / ss, py0 = oy / ss;
-        const int px1 = std::min(W, px0 + kBinPixels), py1 = std::min(H, py0 + kBinPixels);
-        std::uint32_t ids[16];
-        bool done[16];
-        for (int py = py0; py < py1; ++py)
-            for (int px = px0; px < px1; ++px) {
-                for (int sy = 0; sy < ss; ++sy)
-                    for (int sx = 0; sx < ss; ++sx)
-                        ids[sy * ss + sx] = owner[std::size_t(py * ss + sy - oy) * binSide +
-                                                  std::size_t(px * ss + sx - ox)];
-                bool uniform = true;
-                for (int k = 1; k < perPixel; ++k) uniform = uniform && ids[k] == ids[0];
-                float* out = &img.at(px, py, 0);
-                glm::vec3 acc(0.0f);
-                if (uniform && !perSample) {
-                    const double fx = double(px * ss) + 0.5 * ss, fy = double(py * ss) + 0.5 * ss;
-                    acc = shadeAt(ids[0], fx, fy);
-                    if (aovs) {
-                        const bool none = ids[0] == kNoOwner && look.transparentSky;
-                        if (none) aovs->clear();
-                        if (none) aovs->write(out);
-                        else aovs->writeWhole(f, mattes, out);
-                    }
-                } else if (perSample) {
-                    if (aovs) aovs->clear();
-                    for (int k = 0; k < perPixel; ++k) {
-                        const double fx = double(px * ss + k % ss) + 0.5;
-                        const double fy = double(py * ss + k / ss) + 0.5;
-                        acc += shadeAt(ids[k], fx, fy);
-                        if (aovs) addFragment(ids[k], 1.0f / float(perPixel));
-                    }
-                    acc /= float(perPixel);
-                    if (aovs) aovs->write(out);
-                } else {
-                    // Once per distinct triangle (or sky) of the pixel, at the centroid of its
-                    // samples, weighted by their count.
-                    if (aovs) aovs->clear();
-                    std::fill(done, done + perPixel, false);
-                    for (int k = 0; k < perPixel; ++k) {
-                        if (done[k]) continue;
-                        int count = 0;
-                        double cx = 0.0, cy = 0.0;
-                        for (int m = k; m < perPixel; ++m) {
-                            if (done[m] || ids[m] != ids[k]) continue;
-                            done[m] = true;
-                            ++count;
-                            cx += double(m % ss);
-                            cy += double(m / ss);
-                        }
-                        const double fx = double(px * ss) + 0.5 + cx / count;
-                        const double fy = double(py * ss) + 0.5 + cy / count;
-                        acc += shadeAt(ids[k], fx, fy) * float(count);
-                        if (aovs) addFragment(ids[k], float(count) / float(perPixel));
-                    }
-                    acc /= float(perPixel);
-                    if (aovs) aovs->write(out);
-                }
-                out[0] = acc.x;
-                out[1] = acc.y;
-                out[2] = acc.z;
-                if (look.transparentSky) {
-                    int covered = 0;
-                    for (int k = 0; k < perPixel; ++k) covered += ids[k] != kNoOwner ? 1 : 0;
-                    out[3] = float(covered) / float(perPixel);
-                } else {
-                    out[3] = 1.0f;
-                }
-            }
-    });
+    const BinShading shading{P,
+                             ss,
+                             binSide,
+                             binsX,
+                             {x0, y0},
+                             nearIw,
+                             farIw,
+                             glm::vec3(camRot * glm::dvec3(1, 0, 0)),
+                             glm::vec3(camRot * glm::dvec3(0, 1, 0)),
+                             glm::vec3(camRot * glm::dvec3(0, 0, -1)),
+                             1.0 / P.f,
+                             look,
+                             sh,
+                             props,
+                             fragments,
+                             layout,
+                             binList,
+                             binStart,
+                             img};
+    tbb::enumerable_thread_specific<BinShading::Scratch> scratch(layout);
+    tbb::parallel_for(std::size_t(0), nBins,
+                      [&](std::size_t bin) { shading.bin(bin, scratch.local()); });
 }
 
 }  // namespace celwater
