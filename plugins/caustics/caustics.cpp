@@ -246,7 +246,7 @@ public:
         buildSurface();
         mWaterLook = waterLook(mLook, mLineOpacity);
         mSkyLook = {0.5f * (mSky.top + mSky.bottom), 1.0f, "sky"};
-        mMattes = causticsMattes();
+        declareMattes();
         // The props under water: the sun's bands, the caustic lines falling on them from the
         // plane above (its texture at their x, z), fogged towards the background's colours.
         mPropLook.underwater = true;
@@ -374,15 +374,7 @@ private:
         in.water = 0;
         in.sky = skyIndex(data);
         in.matteObject = matteObjects(data.mattes, objects);
-        for (const MatteElement& e : data.mattes) {
-            const std::string& n = e.name;
-            in.matteKind.push_back(!e.object.empty() ? UnderwaterMatte::Object
-                                   : n == "lines"    ? UnderwaterMatte::Lines
-                                   : n == "sun"      ? UnderwaterMatte::Sun
-                                   : n == "beams"    ? UnderwaterMatte::Beams
-                                   : n == "water"    ? UnderwaterMatte::Water
-                                                     : UnderwaterMatte::Sky);
-        }
+        in.matteKind = mMatteKinds;
         for (std::size_t k = 0; k < objects.size(); ++k)
             in.ids.emplace_back(cryptomatteId(cryptomatteHash(objects[k])), std::uint32_t(k));
         in.sunCentre = {mSky.sun.x * settings.width, mSky.sun.y * settings.height};
@@ -392,16 +384,21 @@ private:
         return in;
     }
 
-    /// The shot's mattes (docs/COMPOSITING.md): the view's elements, then each prop.
-    std::vector<MatteElement> causticsMattes() const {
-        std::vector<MatteElement> m = {{"lines", "", "", "", false},
-                                       {"sun", "", "", "", false},
-                                       {"beams", "", "", "", false},
-                                       {"water", "", "", "", false},
-                                       {"sky", "", "", "", false}};
-        for (const PropTrack& track : mProps)
-            m.push_back({track.name, "/World/Props/" + track.name, "", "", false});
-        return m;
+    /// The shot's mattes (docs/COMPOSITING.md) and what each is in the view: the view's
+    /// elements, then each prop.
+    void declareMattes() {
+        const std::pair<const char*, UnderwaterMatte> view[] = {
+            {"lines", UnderwaterMatte::Lines}, {"sun", UnderwaterMatte::Sun},
+            {"beams", UnderwaterMatte::Beams}, {"water", UnderwaterMatte::Water},
+            {"sky", UnderwaterMatte::Sky}};
+        for (const auto& [name, kind] : view) {
+            mMattes.push_back({name, "", "", "", false});
+            mMatteKinds.push_back(kind);
+        }
+        for (const PropTrack& track : mProps) {
+            mMattes.push_back({track.name, "/World/Props/" + track.name, "", "", false});
+            mMatteKinds.push_back(UnderwaterMatte::Object);
+        }
     }
 
     /// What one frame hands from evaluate to render, kept with its FrameData for the next one.
@@ -632,6 +629,7 @@ private:
     SkyLook mSkyLook;
     SurfaceMesh mSurface;
     std::vector<MatteElement> mMattes;
+    std::vector<UnderwaterMatte> mMatteKinds;  ///< per element of mMattes
     ShotLook mPropLook;  ///< the props' pass (renderProps)
     mutable std::mutex mBackgroundMutex;
     mutable std::shared_ptr<const Image> mBackground;

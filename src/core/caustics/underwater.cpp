@@ -881,6 +881,35 @@ void UnderwaterView::renderInto(Image& out, const TextureMips& texture, const Sc
     });
 }
 
+float UnderwaterView::propFragments(const AovFrame& F, const float* q, float beams,
+                                    PixelAovs& acc) const {
+    const PropChannels& pc = F.props;
+    if (pc.a < 0 || !(q[pc.a] > 0.0f)) return 0.0f;
+    const UnderwaterAovs& in = F.in;
+    const std::size_t nm = in.matteKind.size();
+    acc.clear();
+    AovFragment f;
+    if (pc.z >= 0) f.depth = q[pc.z];
+    if (pc.n >= 0) f.normal = {q[pc.n], q[pc.n + 1], q[pc.n + 2]};
+    if (pc.p >= 0) f.position = {q[pc.p], q[pc.p + 1], q[pc.p + 2]};
+    if (pc.fwd >= 0) f.forward = {q[pc.fwd], q[pc.fwd + 1]};
+    if (pc.bwd >= 0) f.backward = {q[pc.bwd], q[pc.bwd + 1]};
+    float mattes[kMaxMattes];
+    for (int k = 0; pc.crypto >= 0 && k < kCryptoRanks; ++k) {
+        f.weight = q[pc.crypto + 2 * k + 1];
+        if (!(f.weight > 0.0f)) break;
+        f.object = F.objectOf(q[pc.crypto + 2 * k]);
+        // Beams lie over everything; a prop's matte is its share under them.
+        for (std::size_t m = 0; m < nm; ++m)
+            mattes[m] = in.matteKind[m] == UnderwaterMatte::Beams ? beams
+                        : in.matteKind[m] == UnderwaterMatte::Object && in.matteObject[m] == f.object
+                            ? 1.0f - beams
+                            : 0.0f;
+        acc.add(f, mattes);
+    }
+    return std::min(1.0f, q[pc.a]);
+}
+
 void UnderwaterView::aovRow(const AovFrame& F, PixelAovs& acc, int y, const float* beauty,
                             const float* alphas, const float* scatterRow, int begin, int end,
                             const float* propsRow, std::size_t pnc, const ShotWindow& win,
@@ -889,41 +918,19 @@ void UnderwaterView::aovRow(const AovFrame& F, PixelAovs& acc, int y, const floa
     const int w = mBackground->width, h = mBackground->height;
     const std::size_t nc = std::size_t(F.layout.channelCount);
     const std::size_t nm = in.matteKind.size();
-    const PropChannels& pc = F.props;
     const float* const p = rowBlock(y);
     float mattes[kMaxMattes];
     const double sy = y + 0.5 - in.sunCentre.y;
     for (int x = 0; x < w; ++x) {
         float* o = out + std::size_t(x) * nc;
         std::copy(beauty + std::size_t(x) * 4, beauty + std::size_t(x) * 4 + 4, o);
-        const float beams = scatterRow && x >= begin && x < end ? scatterRow[std::size_t(x) * 4 + 3] : 0.0f;
+        const float beams =
+            scatterRow && x >= begin && x < end ? scatterRow[std::size_t(x) * 4 + 3] : 0.0f;
         const float under = 1.0f - beams;  // what ScatI lets through
-        // The props' fragments: one per Cryptomatte rank of the pass.
-        float covered = 0.0f;
-        const bool inWindow = propsRow && pc.a >= 0 && x >= win.x0 && x < win.x0 + win.width;
-        const float* q = inWindow ? propsRow + std::size_t(x - win.x0) * pnc : nullptr;
-        if (q && q[pc.a] > 0.0f) {
-            acc.clear();
-            covered = std::min(1.0f, q[pc.a]);
-            AovFragment f;
-            if (pc.z >= 0) f.depth = q[pc.z];
-            if (pc.n >= 0) f.normal = {q[pc.n], q[pc.n + 1], q[pc.n + 2]};
-            if (pc.p >= 0) f.position = {q[pc.p], q[pc.p + 1], q[pc.p + 2]};
-            if (pc.fwd >= 0) f.forward = {q[pc.fwd], q[pc.fwd + 1]};
-            if (pc.bwd >= 0) f.backward = {q[pc.bwd], q[pc.bwd + 1]};
-            for (int k = 0; pc.crypto >= 0 && k < kCryptoRanks; ++k) {
-                f.weight = q[pc.crypto + 2 * k + 1];
-                if (!(f.weight > 0.0f)) break;
-                f.object = F.objectOf(q[pc.crypto + 2 * k]);
-                for (std::size_t m = 0; m < nm; ++m)
-                    mattes[m] = in.matteKind[m] == UnderwaterMatte::Beams ? beams
-                                : in.matteKind[m] == UnderwaterMatte::Object &&
-                                          in.matteObject[m] == f.object
-                                    ? under
-                                    : 0.0f;
-                acc.add(f, mattes);
-            }
-        }
+        // The props' fragments.
+        const bool inWindow = propsRow && x >= win.x0 && x < win.x0 + win.width;
+        const float covered =
+            inWindow ? propFragments(F, propsRow + std::size_t(x - win.x0) * pnc, beams, acc) : 0.0f;
         // What lies behind them: the plane where the ray meets it, else the sky.
         AovFragment f;
         f.weight = 1.0f - covered;

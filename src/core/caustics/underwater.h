@@ -256,8 +256,9 @@ private:
                 const float* lineAlphas, const float* scatterRow, int begin, int end,
                 const float* propsRow, std::size_t propChannels, const ShotWindow& window,
                 float* out) const;
-    /// The lines' opacity at pixel x of row block p (0 without lines or off the plane).
-    float lineAlpha(const TextureMips& texture, const float* p, int x) const;
+    /// The props' fragments of a pixel of their pass (its values at q; one per Cryptomatte rank)
+    /// into `acc`, cleared first; their coverage (0: none, `acc` untouched).
+    float propFragments(const AovFrame& frame, const float* q, float beams, PixelAovs& acc) const;
     /// Row y's block of per-pixel values (see mPixels).
     const float* rowBlock(int y) const {
         return mPixels.data() + static_cast<std::size_t>(y) * kValues * mPitch;
