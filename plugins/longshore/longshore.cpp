@@ -308,7 +308,8 @@ public:
 
     ScenePose pose(double frame) const override { return {cameraAt(frame), {}}; }
 
-    /// The render mesh's masks (render()): beach (the sand, the object /World/FX/Beach), foam,
+    /// The render mesh's masks (render()): beach (the dry sand, the object /World/FX/Beach: where
+    /// the swash covers it the water is on top, as in the stage), foam,
     /// wet_sand (under the swash, foam-free), dry_sand, backwash (the foam of waves washing
     /// back: the foam layer's backwash channel, where the foam is).
     static constexpr const char* kMaskLayer = "shot_masks";
@@ -716,7 +717,7 @@ void LongshoreEffect::render(FrameData& data, const RenderSettings& settings) co
             px[3] = a;
             if (!masks.image.empty()) {
                 float* m = &masks.image.at(x, y, 0);
-                m[0] = onBeach ? 1.0f : 0.0f;
+                m[0] = onBeach && !wetBySwash ? 1.0f : 0.0f;  // under the swash: the water
                 m[1] = onBeach && !wetBySwash ? 0.0f : f;
                 m[2] = wetBySwash ? 1.0f - f : 0.0f;
                 m[3] = onBeach && !wetBySwash ? 1.0f : 0.0f;
