@@ -59,3 +59,56 @@ def test_cycles_render_of_the_wake_resembles_the_preview(wake_small, tmp_path):
     print(f"wake: brightness {brightness:.3f}, chromaticity distance {chroma:.4f}")
     assert 0.8 < brightness < 1.25 and chroma < 0.03, (brightness, chroma, got)
     assert got["world"] == "texture", got  # the renderer's sky as the dome (docs/LOOK.md §3)
+
+
+SHIP_POSE = """
+import bpy_extras.object_utils
+from mathutils import Vector
+r = celwater_blender.import_stage(sys.argv[1])
+scene = bpy.context.scene
+scene.render.resolution_x, scene.render.resolution_y = int(sys.argv[3]), int(sys.argv[4])
+scene.render.resolution_percentage = 100
+scene.frame_set(int(sys.argv[2]))
+deps = bpy.context.evaluated_depsgraph_get()
+ship = [o for o in scene.objects if o.type == "MESH" and "Ship" in o.name or
+        (o.parent and "Ship" in o.parent.name and o.type == "MESH")]
+points = []
+for o in ship:
+    ev = o.evaluated_get(deps)
+    points += [ev.matrix_world @ v.co for v in ev.data.vertices]
+# Pixels (x right, y down) of the ship's points through the scene camera.
+px = []
+for p in points:
+    c = bpy_extras.object_utils.world_to_camera_view(scene, scene.camera, p)
+    px.append([c.x * scene.render.resolution_x, (1.0 - c.y) * scene.render.resolution_y, p.z])
+# A render of the import, to look at beside the preview.
+if len(sys.argv) > 5:
+    scene.render.engine = "BLENDER_WORKBENCH"
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.filepath = sys.argv[5]
+    bpy.ops.render.render(write_still=True)
+emit({"objects": [o.name for o in ship], "pixels": px})
+"""
+
+
+def test_the_ship_stands_in_blender_where_the_preview_draws_it(tmp_path):
+    """Blender's import of the wake stage puts the ship (the asset the stage references, at the
+    stage's sampled pose) through ShotCam on the pixels where the render's matte_ship is: the
+    left, top and right bounds of its projected points and of the matte agree within 2 pixels
+    (the bottom is the waterline, where the water cuts the hull in the render)."""
+    import numpy as np
+    import OpenEXR
+    out = render(EXAMPLES / "wake.json", tmp_path / "wake", "--usd-mode", "single", "--frames", "1001-1012",
+                 "--set", "output.resolution=128", "--set", "params.ocean.grid=64", "--set", "params.mesh.margin=10",
+                 "--set", "output.render_resolution=[320,180]", "--set", 'output.write=["usd","render"]')
+    exr = out / "render" / "wake.1012.exr"
+    ship = np.array(OpenEXR.File(str(exr), separate_channels=True).channels()["matte_ship.A"].pixels)
+    got = blender(SHIP_POSE, out / "wake.usda", 1012, 320, 180)
+    assert got["objects"], "Blender imported the ship"
+    p = np.array(got["pixels"])
+    p = p[p[:, 2] > 0.5]  # above the water (Blender's Z up)
+    ys, xs = np.nonzero(ship > 0.5)
+    ours = np.array([xs.min(), ys.min(), xs.max() + 1], dtype=np.float64)
+    theirs = np.array([p[:, 0].min(), p[:, 1].min(), p[:, 0].max()])
+    print("matte bounds", ours, "Blender's projected ship", theirs)
+    assert np.abs(ours - theirs).max() <= 2.0, (ours, theirs)
