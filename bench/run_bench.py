@@ -47,7 +47,8 @@ VS_OCEAN = [
 # Issue 21: the shot with every AOV (output.render_aovs "all") next to the beauty alone ([]),
 # each example as it stands (the longshore from frame 125, as above), in one run: the render
 # in-process (celwater_bench E_shot/aovs:none|all, one invocation of their own, random order),
-# the render and its EXR alone (output.write ["render"]) and the whole frame (every output).
+# the shot's EXR alone (output.write ["render"]: evaluate, render, EXR) and the whole frame
+# (every output).
 AOV_EXAMPLES = [("ocean", OCEAN_JOB, None), ("caustics", CAUSTICS_JOB, None),
                 ("wake", os.path.join(ROOT, "examples", "wake.json"), None),
                 ("longshore", os.path.join(ROOT, "examples", "longshore.json"), 125)]
@@ -462,7 +463,7 @@ def aov_rows(effects, process):
     for name, _, _ in AOV_EXAMPLES:
         for what, table, key, label in (
                 ("render, in-process (no I/O)", effects, "median_ms", "shot"),
-                ("render + its EXR (whole process, output.write [\"render\"])", process,
+                ("evaluate, render and its EXR (whole process, output.write [\"render\"])", process,
                  "wall_ms_per_frame", "render"),
                 ("whole frame, every output (whole process)", process, "wall_ms_per_frame", "all")):
             none = table.get(aov_label(name, label, "none"), {}).get(key)
