@@ -483,6 +483,16 @@ FrameData aovScene() {
     return data;
 }
 
+TEST(Cryptomatte, HashesAsThePublicSpecification) {
+    // MurmurHash3_x86_32, seed 0 (the reference implementation's vector for "hello").
+    EXPECT_EQ(cryptomatteHash("hello"), 0x248bfa47u);
+    // A hash whose float exponent is all ones gets bit 23 flipped: a normal float id.
+    EXPECT_EQ(cryptomatteHash("/World/Props/Fish_104"), 0x7fa1d2deu ^ (1u << 23));
+    EXPECT_TRUE(std::isnormal(cryptomatteId(cryptomatteHash("/World/Props/Fish_104"))));
+    // The layer's key: the first 7 hex digits of the layer name's hash.
+    EXPECT_EQ(cryptomatteKey("CryptoObject"), "3ae39a5");
+}
+
 TEST_F(RenderTest, AovsComeFromTheBeautysSamples) {
     const FrameData data = aovScene();
     ShotLook look;
