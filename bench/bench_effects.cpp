@@ -25,6 +25,7 @@
 #include "core/math/srgb.h"
 #include "core/ocean/ocean.h"
 #include "io/color/color.h"
+#include "io/install/install_dirs.h"
 #include "io/preview/preview_writer.h"
 #include "job/job.h"
 #include "job/plugin_loader.h"
@@ -90,7 +91,7 @@ Prepared prepare(const Case& c, const Options& options) {
     job::Job parsed = job::parseJob(std::move(doc));
 
     Prepared p;
-    p.plugin = job::loadEffect(parsed.effect, job::pluginSearchPath(""));
+    p.plugin = job::loadEffect(parsed.effect, job::pluginSearchPath("", celwater::io::installedPluginDir()));
     job::checkParams(parsed, p.plugin->paramsSchema());
 
     p.context = job::effectContext(parsed, "Linear Rec.709 (sRGB)",
@@ -222,6 +223,8 @@ std::vector<Case> allCases() {
                          {"params.grid=" + n, "output.resolution=" + n, "params.simd_fft=true"},
                          false});
     }
+    // The Python module's evaluate() is measured against this one (bench/python_bench.py).
+    cases.push_back({"ocean_eval/grid:512", "ocean.json", {"params.grid=512", "output.resolution=512"}, false});
     // Evaluate + the shot (1280×720, supersample 2) at grid 1024: the renderer's share of the
     // issue-8 export, which is its largest stage.
     cases.push_back({"ocean_frame/grid:1024", "ocean.json",
@@ -287,7 +290,7 @@ std::shared_ptr<DisplayInput> displayInput(const std::string& jobFile, const Opt
     nlohmann::json doc = job::readJobFile(options.jobsDir / jobFile);
     job::applyOverride(doc, "output.render_resolution=[1920,1080]");
     job::Job parsed = job::parseJob(std::move(doc));
-    auto plugin = job::loadEffect(parsed.effect, job::pluginSearchPath(""));
+    auto plugin = job::loadEffect(parsed.effect, job::pluginSearchPath("", celwater::io::installedPluginDir()));
     job::checkParams(parsed, plugin->paramsSchema());
     auto in = std::make_shared<DisplayInput>();
     const celwater::io::ColorManager& cm = in->color;

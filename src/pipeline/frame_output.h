@@ -58,6 +58,9 @@ constexpr std::size_t kFrameBudgetBytes = std::size_t(512) << 20;
 /// as long as they fit kFrameBudgetBytes, at least one. `bytes` 0 (unknown): threads.
 std::size_t framesInFlight(std::size_t bytes, std::size_t threads);
 
+/// The shot's render settings as a render writes it (the render EXR's AOVs, the preview).
+RenderSettings shotSettings(const job::Job& job);
+
 struct FrameOutputContext {
     const job::Job& job;
     const io::OutputPaths& paths;
