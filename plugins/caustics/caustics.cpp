@@ -118,7 +118,7 @@
 #include <celwater/effect.h>
 
 #include "core/caustics/caustic_texture.h"
-#include "core/caustics/large_image.h"
+#include "core/memory/large_image.h"
 #include "core/caustics/scatter.h"
 #include "core/caustics/underwater.h"
 #include "core/math/srgb.h"
@@ -246,7 +246,7 @@ public:
         buildSurface();
         mWaterLook = waterLook(mLook, mLineOpacity);
         mSkyLook = {0.5f * (mSky.top + mSky.bottom), 1.0f, "sky"};
-        mMattes = causticsMattes();
+        declareMattes();
         // The props under water: the sun's bands, the caustic lines falling on them from the
         // plane above (its texture at their x, z), fogged towards the background's colours.
         mPropLook.underwater = true;
@@ -320,17 +320,15 @@ public:
         const std::shared_ptr<const UnderwaterView> view =
             viewOf(data.camera, mips.width(), mips.height(), background);
         const ShotMotion motion = shotMotion(*this, data, settings);
-        const Image props = renderProps(data, settings, motion);
-        const Image* fish = props.empty() ? nullptr : &props;
+        UnderwaterProps fish;
+        if (renderProps(data, settings, motion, state->props, fish.window)) fish.image = &state->props;
         if (data.render.pixels.empty()) data.render = std::move(state->spareRender);
         if (settings.aovs == 0) {
-            view->renderInto(data.render, mips, &scatter, fish);
+            view->renderInto(data.render, mips, &scatter, &fish);
         } else {
-            Image beauty;
-            view->renderInto(beauty, mips, &scatter, fish);
             const AovLayout layout(settings.aovs, data.mattes, shotObjects(data));
-            view->fillAovs(data.render, beauty, mips, &scatter, fish,
-                           underwaterAovs(data, settings, layout, motion));
+            const UnderwaterAovs aovs = underwaterAovs(data, settings, layout, motion);
+            view->renderInto(data.render, mips, &scatter, &fish, &aovs);
         }
         data.effectState = std::move(state);
     }
@@ -343,28 +341,27 @@ public:
     }
 
 private:
-    /// The props with a mesh through the shot renderer over nothing (premultiplied RGBA, with
-    /// the geometry AOVs and the Cryptomatte the composite needs): lit by the sun's bands and
-    /// the caustic lines above them, fogged like the water. Empty without such props.
-    Image renderProps(FrameData& data, const RenderSettings& settings,
-                      const ShotMotion& motion) const {
-        bool any = false;
-        for (const Prop& p : data.props) any = any || (p.mesh && !p.mesh->triangles.empty());
-        if (!any) return Image();
+    /// The props with a mesh through the shot renderer over nothing, in the window of the frame
+    /// they cover (premultiplied RGBA, with the geometry AOVs and the Cryptomatte the composite
+    /// needs), into `out`, whose storage is kept from frame to frame: lit by the sun's bands and
+    /// the caustic lines above them, fogged like the water. False without such props in view.
+    bool renderProps(FrameData& data, const RenderSettings& settings, const ShotMotion& motion,
+                     Image& out, ShotWindow& window) const {
+        window = propsWindow(data, settings);
+        if (window.width <= 0 || window.height <= 0) return false;
         RenderSettings pass = settings;
         pass.aovs = settings.aovs ? (settings.aovs & ~unsigned(kAovMattes)) | kAovCryptomatte : 0u;
         // The props alone: the plane is the view's (its surface would hide them from below).
         SurfaceMesh surface = std::move(data.surface);
         data.surface = SurfaceMesh();
-        Image out;
         try {
-            out = renderShot(data, pass, mPropLook, &motion);
+            renderShotInto(out, data, pass, mPropLook, &motion, &window);
         } catch (...) {
             data.surface = std::move(surface);
             throw;
         }
         data.surface = std::move(surface);
-        return out;
+        return true;
     }
 
     /// The AOV inputs of the view: the objects, the kinds of the mattes (lines, sun, beams,
@@ -377,15 +374,7 @@ private:
         in.water = 0;
         in.sky = skyIndex(data);
         in.matteObject = matteObjects(data.mattes, objects);
-        for (const MatteElement& e : data.mattes) {
-            const std::string& n = e.name;
-            in.matteKind.push_back(!e.object.empty() ? UnderwaterMatte::Object
-                                   : n == "lines"    ? UnderwaterMatte::Lines
-                                   : n == "sun"      ? UnderwaterMatte::Sun
-                                   : n == "beams"    ? UnderwaterMatte::Beams
-                                   : n == "water"    ? UnderwaterMatte::Water
-                                                     : UnderwaterMatte::Sky);
-        }
+        in.matteKind = mMatteKinds;
         for (std::size_t k = 0; k < objects.size(); ++k)
             in.ids.emplace_back(cryptomatteId(cryptomatteHash(objects[k])), std::uint32_t(k));
         in.sunCentre = {mSky.sun.x * settings.width, mSky.sun.y * settings.height};
@@ -395,16 +384,21 @@ private:
         return in;
     }
 
-    /// The shot's mattes (docs/COMPOSITING.md): the view's elements, then each prop.
-    std::vector<MatteElement> causticsMattes() const {
-        std::vector<MatteElement> m = {{"lines", "", "", "", false},
-                                       {"sun", "", "", "", false},
-                                       {"beams", "", "", "", false},
-                                       {"water", "", "", "", false},
-                                       {"sky", "", "", "", false}};
-        for (const PropTrack& track : mProps)
-            m.push_back({track.name, "/World/Props/" + track.name, "", "", false});
-        return m;
+    /// The shot's mattes (docs/COMPOSITING.md) and what each is in the view: the view's
+    /// elements, then each prop.
+    void declareMattes() {
+        const std::pair<const char*, UnderwaterMatte> view[] = {
+            {"lines", UnderwaterMatte::Lines}, {"sun", UnderwaterMatte::Sun},
+            {"beams", UnderwaterMatte::Beams}, {"water", UnderwaterMatte::Water},
+            {"sky", UnderwaterMatte::Sky}};
+        for (const auto& [name, kind] : view) {
+            mMattes.push_back({name, "", "", "", false});
+            mMatteKinds.push_back(kind);
+        }
+        for (const PropTrack& track : mProps) {
+            mMattes.push_back({track.name, "/World/Props/" + track.name, "", "", false});
+            mMatteKinds.push_back(UnderwaterMatte::Object);
+        }
     }
 
     /// What one frame hands from evaluate to render, kept with its FrameData for the next one.
@@ -412,6 +406,7 @@ private:
         TextureMips mips;    ///< of the caustics layer's A times the line opacity
         bool mipsReady = false;
         Image spareRender;   ///< the previous render's storage
+        Image props;         ///< the props' pass (renderProps), its storage kept
     };
 
     /// The render's mip pyramid from the layer itself (A × line opacity), when evaluate did not
@@ -640,6 +635,7 @@ private:
     SkyLook mSkyLook;
     SurfaceMesh mSurface;
     std::vector<MatteElement> mMattes;
+    std::vector<UnderwaterMatte> mMatteKinds;  ///< per element of mMattes
     ShotLook mPropLook;  ///< the props' pass (renderProps)
     mutable std::mutex mBackgroundMutex;
     mutable std::shared_ptr<const Image> mBackground;
