@@ -3,7 +3,7 @@ reaches the horizon and past both ends of the shore, and the sea (the longshore'
 reaches it too, in the preview and in the stage. Checked on both longshore examples' frames
 (longshore 120, longshore_moving 200: before, the beach was a rectangle with sky under the
 horizon beside it) and on the wake: no pixel that lies below the horizon line the camera sees
-shows the sky, in celwater's render (its depth AOV: the sky is +inf) and in a Blender 4.4 render
+shows the sky, in celwater's render (its depth AOV: the sky is the header's celwater/skyDepth) and in a Blender 4.4 render
 of the stage (its film transparent: the sky is alpha 0)."""
 import numpy as np
 import OpenEXR
@@ -55,8 +55,9 @@ def test_no_sky_under_the_horizon_in_the_render(shots, shot):
     name, frame = shot, SHOTS[shot][1]
     exr = shots[name] / "render" / f"{name}.{frame:04d}.exr"
     w, h, below = horizon_below(exr)
-    z = np.array(OpenEXR.File(str(exr), separate_channels=True).channels()["Z"].pixels)
-    sky = np.isinf(z)
+    f = OpenEXR.File(str(exr), separate_channels=True)
+    z = np.array(f.channels()["Z"].pixels)
+    sky = z >= f.header()["celwater/skyDepth"]
     assert sky[~below].any() and below.sum() > w * h // 4, "the shot sees both the sky and the world"
     rows, cols = np.nonzero(sky & below)
     assert not len(rows), f"{name}: sky under the horizon at {list(zip(cols[:10], rows[:10]))} ({len(rows)} pixels)"
